@@ -1,0 +1,30 @@
+# Every target bootstraps .venv on first use, so a fresh machine needs only Python 3.11+, g++, make, perl.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+ARENA ?= exp1
+BACKEND ?= golden
+DURATION ?= 1500
+SEED ?= 0
+
+.PHONY: test curves bench-model sim clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --upgrade pip==24.3.1
+	$(VENV)/bin/pip install --quiet -e .
+	touch $@
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+curves: $(STAMP)
+	$(PY) -m model.curves --out out/curves
+
+bench-model: $(STAMP)
+	$(PY) -m model.bench
+
+clean:
+	rm -rf build out fpga/build sim_build

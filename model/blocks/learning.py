@@ -1,0 +1,118 @@
+"""The TD learning protocol of Sec. III-F (the arithmetic of (9)-(14) is passed in).
+
+A layer-4 neuron connected to layer 5 learns its three movements one at a time, in a random
+order drawn when it connected (`order`). A learning movement starts at one of its output
+spikes, lasts up to three 1-s epochs, and runs one TD update (10)-(11) at the end of each; it is
+interrupted after an epoch in which the active layer-1 neurons changed, and resumed at the
+neuron's next output spike. At the end of the forward movement the forward connection is cut if
+its ASE ended below its initial value; once both turns are learned the weaker one is cut, or
+both if they differ by less than the "small difference". Only one movement is learned at a time;
+while it runs, only its own connection transmits.
+
+Episode state S.ep: [running, l4 index, movement, tick in epoch, changed, front, left, right,
+orient] (the last four: active layer-1 neurons at the start of the epoch).
+"""
+
+from numba import njit
+
+from .. import topology as T
+from .receptors import turn_value
+
+PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
+FORWARD, LEFT, RIGHT = 0, 1, 2
+
+
+@njit(inline="always")
+def transmit_mask(S, mask):
+    """Which layer 4 -> layer 5 connections (j, m) pass current this tick."""
+    l5_conn, cut, complete, ep = S.l5_conn, S.cut, S.complete, S.ep
+    for j in range(T.N_L4):
+        for m in range(3):
+            ok = l5_conn[j] != 0 and cut[j, m] == 0
+            if ok and complete[j] == 0:
+                ok = ep[0] == 1 and ep[1] == j and ep[2] == m
+            mask[j, m] = ok
+
+
+@njit(inline="always")
+def _l1_changed(S):
+    for i in range(4):
+        if S.active[T.L1_CLUSTERS[i]] != S.ep[5 + i]:
+            return True
+    return False
+
+
+@njit(inline="always")
+def _mark_epoch_start(S):
+    S.ep[3] = 0
+    S.ep[4] = 0
+    for i in range(4):
+        S.ep[5 + i] = S.active[T.L1_CLUSTERS[i]]
+
+
+@njit(inline="always")
+def _finish(S, j, m, forward_cut, turn_cut, C):
+    if m == FORWARD:
+        if forward_cut(S.ase[j, FORWARD], C):
+            S.cut[j, FORWARD] = 1
+    elif S.epoch[j, LEFT] == C.epochs and S.epoch[j, RIGHT] == C.epochs:
+        which = turn_cut(S.ase[j, LEFT], S.ase[j, RIGHT], C)  # bit 0 left, bit 1 right
+        S.cut[j, LEFT] = which & 1
+        S.cut[j, RIGHT] = (which >> 1) & 1
+    done = 1
+    for k in range(3):
+        if S.epoch[j, k] < C.epochs:
+            done = 0
+    S.complete[j] = done
+
+
+@njit(inline="always")
+def step(S, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, turn_cut):
+    value = turn_value(sonar, follow, regime, C.turn_ideal_offset)
+    if S.ep[0]:
+        j, m = S.ep[1], S.ep[2]
+        S.ep[3] += 1
+        if _l1_changed(S):
+            S.ep[4] = 1
+        if S.ep[3] == C.epoch_ticks:
+            t = S.epoch[j, m] + 1
+            r, delta = td_epoch(S, j, m, t, frame, value, C)
+            S.epoch[j, m] = t
+            n = S.log_n[0]
+            if n < S.log.shape[0]:
+                S.log[n, 0] = S.clock[0]
+                S.log[n, 1] = j
+                S.log[n, 2] = m
+                S.log[n, 3] = t
+                S.log[n, 4] = S.ase[j, m]
+                S.log[n, 5] = r
+                S.log[n, 6] = delta
+                S.log_n[0] = n + 1
+            if t == C.epochs:
+                _finish(S, j, m, forward_cut, turn_cut, C)
+                S.ep[0] = 0
+            elif S.ep[4]:
+                S.ep[0] = 0       # interrupted: resumed at this neuron's next output spike
+            else:
+                _mark_epoch_start(S)
+    if S.ep[0] == 0:
+        for side in range(2):
+            n = S.active[T.C_L4[side]]
+            if n < 0:
+                continue
+            j = n - T.L4_BASE[0]
+            if S.spk_out[n] and S.l5_conn[j] and not S.complete[j]:
+                perm = PERMUTATIONS[S.order[j]]
+                m = -1
+                for k in range(3):
+                    if m < 0 and S.epoch[j, perm[k]] < C.epochs:
+                        m = perm[k]
+                if S.epoch[j, m] == 0:
+                    td_start(S, j, m, frame, value, C)
+                S.ep[0] = 1
+                S.ep[1] = j
+                S.ep[2] = m
+                _mark_epoch_start(S)
+                S.motor[0] = 1 << m   # the movement persists after the episode (CPG)
+                S.motor[1] = 0
+                break

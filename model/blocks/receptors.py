@@ -1,0 +1,40 @@
+"""Receptor codes that are the same in every model: the orientation of (8) and the sonar index
+value of (13) / Fig. 15, both from the closest sonar and the follow side."""
+
+from numba import njit
+
+ORIENT_FRONT, ORIENT_SIDE, ORIENT_BACK = 0, 1, 2
+
+
+@njit(inline="always")
+def sonar_position(sonar, follow):
+    """Signed ring position of a sonar from the wall-follow side pair (Fig. 17).
+
+    0 for the two side sonars (0 and 15 when following on the left, 7 and 8 on the right),
+    +k for the k-th sonar toward the front, -k toward the back (-7..+7)."""
+    if follow == 0:
+        return sonar if sonar <= 7 else sonar - 15
+    return 7 - sonar if sonar <= 7 else 8 - sonar
+
+
+@njit(inline="always")
+def orientation(sonar, follow):
+    """(8): front (facing the wall), wall-follow side (alongside) or back (facing away)."""
+    p = sonar_position(sonar, follow)
+    if p > 0:
+        return ORIENT_FRONT
+    if p == 0:
+        return ORIENT_SIDE
+    return ORIENT_BACK
+
+
+@njit(inline="always")
+def turn_value(sonar, follow, regime, ideal_offset):
+    """(13) / Fig. 15: 7 when the closest sonar is the ideal one, one less per sonar between.
+
+    regime: -1 too close (ideal: facing away), 0 at the target distance (ideal: alongside),
+    +1 too far (ideal: facing toward the wall)."""
+    d = sonar_position(sonar, follow) - regime * ideal_offset
+    if d < 0:
+        d = -d
+    return 7 - d if d < 7 else 0

@@ -1,0 +1,266 @@
+"""The controller object: float reference or golden model behind one interface.
+
+One call per tick (`tick`), or many ticks with the same frame (`run`), sensor frame in, motor
+command out; `state` gives read access to every state variable, `stats()` a summary."""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numpy as np
+
+from . import topology as T
+from .fixed import derive, F_ASE, F_MEM, F_SYN, F_TD, ONE
+from .frame import Move, SensorFrame
+from .kernel import N_LOG_FIELDS, make_kernel
+from .params import ControllerParams, DEFAULT
+
+__all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS"]
+
+LOG_CAPACITY = 8192
+
+_STATE_FIELDS = (
+    "rec_phase", "tx", "ty", "tu", "t_live", "t_src", "t_cls",
+    "nv", "nref", "n_live", "n_in", "n_cls", "spk_out", "act", "active",
+    "map2", "cnt2", "map3", "cnt3",
+    "l5_conn", "complete", "order", "ase", "epoch", "cut", "r_prev", "v_prev",
+    "ep", "motor", "lfsr", "clock", "log", "log_n",
+)
+State = namedtuple("State", _STATE_FIELDS)
+
+
+def _new_state(num, one, seed: int) -> State:
+    tables = T.static_tables()
+    n_live = np.zeros(T.N_NEURONS, np.int64)
+    n_live[:T.L2_BASE[0]] = 1      # layer 1 and the decision neurons exist from the start
+    n_live[T.L5_BASE:] = 1
+    t_live = np.zeros(T.N_TERMINALS, np.int64)
+    t_live[:T.T_L3_L2] = 1
+    t_live[T.T_GATE:T.T_GATE + 2] = 1
+    z = lambda *shape: np.zeros(shape, np.int64)  # noqa: E731
+    return State(
+        rec_phase=np.zeros(5, num), tx=np.full(T.N_TERMINALS, one, num),
+        ty=np.zeros(T.N_TERMINALS, num), tu=np.zeros(T.N_TERMINALS, num),
+        t_live=t_live, t_src=tables["t_src"], t_cls=tables["t_cls"],
+        nv=np.zeros(T.N_NEURONS, num), nref=z(T.N_NEURONS), n_live=n_live,
+        n_in=tables["n_in"], n_cls=tables["n_cls"], spk_out=z(T.N_NEURONS),
+        act=z(T.N_NEURONS), active=np.full(T.N_CLUSTERS, -1, np.int64),
+        map2=np.full((2, T.N_L2), -1, np.int64), cnt2=z(2),
+        map3=np.full((2, T.N_L3), -1, np.int64), cnt3=z(2),
+        l5_conn=z(T.N_L4), complete=z(T.N_L4), order=z(T.N_L4),
+        ase=np.zeros((T.N_L4, 3), num), epoch=z(T.N_L4, 3), cut=z(T.N_L4, 3),
+        r_prev=np.zeros((T.N_L4, 3), num), v_prev=np.zeros((T.N_L4, 3), num),
+        ep=z(9), motor=z(3), lfsr=np.array([seed % 65535 + 1], np.int64), clock=z(1),
+        log=np.zeros((LOG_CAPACITY, N_LOG_FIELDS), np.float64), log_n=z(1),
+    )
+
+
+def _float_constants(p: ControllerParams, fx):
+    cls = p.synapses
+    arr = lambda vals: np.array(vals, np.float64)  # noqa: E731
+    fields = dict(
+        tau_rec=arr([c.tau_rec_ms for c in cls]), tau_in=arr([c.tau_in_ms for c in cls]),
+        tau_facil=arr([c.tau_facil_ms or 1.0 for c in cls]),
+        facil=np.array([int(c.facilitating) for c in cls], np.int64),
+        use=arr([c.u_se for c in cls]), ase=arr([c.ase_na for c in cls]),
+        r_in=p.neuron.r_in_mohm, ase_gate=p.synapse("decision_gate").ase_na,
+        tau_mem=p.neuron.tau_mem_ms, threshold=p.neuron.threshold_mv, reset=p.neuron.reset_mv,
+        refractory=p.neuron.refractory_ms,
+        isi_at_zero=p.receptors.isi_at_zero_ms, isi_per_m=p.receptors.isi_per_m,
+        orient_isi=arr(p.receptors.orient_isi_ms), decision_isi=arr(p.receptors.decision_isi_ms),
+        turn_near_m=p.learning.turn_near_m, turn_far_m=p.learning.turn_far_m,
+        front_far_m=p.learning.front_far_m, forward_offset=p.learning.forward_offset,
+        v0=p.learning.v0, v_coef=arr(p.learning.v_coef), gamma=p.learning.gamma,
+        eta=p.learning.eta_na, ase_init=p.learning.ase_init_na, ase_max=p.learning.ase_max_na,
+        turn_small_difference=p.learning.turn_small_difference_na,
+    )
+    fields.update(_shared_constants(fx))
+    return namedtuple("FloatConstants", fields)(**fields)
+
+
+def _shared_constants(fx) -> dict:
+    """Constants of the shared discrete blocks: identical in both models."""
+    return dict(act_shift=fx.act_shift, act_inc=fx.act_inc, act_max=fx.act_max,
+                motor_window=fx.motor_window, epoch_ticks=fx.epoch_ticks, epochs=fx.epochs,
+                turn_ideal_offset=fx.turn_ideal_offset)
+
+
+def _golden_constants(fx):
+    fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
+    return namedtuple("GoldenConstants", fields)(**fields)
+
+
+_KERNELS: dict[str, object] = {}
+
+
+def _kernel(backend: str):
+    if backend not in _KERNELS:
+        if backend == "golden":
+            from .golden import ARITH
+        else:
+            from .reference import ARITH
+        _KERNELS[backend] = make_kernel(ARITH)
+    return _KERNELS[backend]
+
+
+class Controller:
+    """Common interface; use FloatController or GoldenController (or make_controller)."""
+    backend = ""
+
+    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
+        if not isinstance(params, ControllerParams):
+            raise TypeError(f"params must be a ControllerParams, not {params!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+        self.params = params
+        self.seed = seed
+        self.fixed = derive(params)
+        self._run = _kernel(self.backend)
+        self._moves = np.zeros(1, np.int64)
+
+    # -- driving ---------------------------------------------------------------------------------
+    def encode(self, frame: SensorFrame) -> np.ndarray:
+        raise NotImplementedError
+
+    def run_trace(self, frame: SensorFrame, n_ticks: int) -> np.ndarray:
+        """Advance n_ticks with the same frame; the motor command after every tick."""
+        if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
+            raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
+        if not isinstance(frame, SensorFrame):
+            raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
+        out = np.zeros(int(n_ticks), np.int64)
+        self._run(self.state, self.consts, self.class_table, self.encode(frame), int(n_ticks), out)
+        return out
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        return Move(int(self.run_trace(frame, n_ticks)[-1]))
+
+    def tick(self, frame: SensorFrame) -> Move:
+        return self.run(frame, 1)
+
+    # -- reading ---------------------------------------------------------------------------------
+    @property
+    def ticks(self) -> int:
+        return int(self.state.clock[0])
+
+    def ase_na(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Copies of every state array (for tests and plots)."""
+        return {k: np.array(v) for k, v in self.state._asdict().items() if k != "log"}
+
+    def active_names(self) -> dict[str, int]:
+        return {name: int(self.state.active[c]) for c, (name, _, _) in enumerate(T.CLUSTERS)}
+
+    def stats(self) -> dict:
+        S = self.state
+        ase = self.ase_na()
+        counts = {"l2_left": int(S.cnt2[0]), "l2_right": int(S.cnt2[1]),
+                  "l3_left": int(S.cnt3[0]), "l3_right": int(S.cnt3[1])}
+        learned = []
+        for side, name in enumerate(("left", "right")):
+            lo, hi = side * T.N_L3, side * T.N_L3 + int(S.cnt3[side])
+            counts[f"l4_{name}"] = {"connected": hi - lo,
+                                   "fired": int(S.l5_conn[lo:hi].sum()),
+                                   "completed": int(S.complete[lo:hi].sum())}
+            for j in range(lo, hi):
+                if not S.l5_conn[j]:
+                    continue
+                move = Move.NONE
+                if S.complete[j]:
+                    for m, flag in enumerate((Move.FORWARD, Move.LEFT, Move.RIGHT)):
+                        if not S.cut[j, m]:
+                            move |= flag
+                learned.append({"cluster": name, "index": j - lo, "move": move.label,
+                                "ase": [float(a) for a in ase[j]],
+                                "cut": [bool(c) for c in S.cut[j]],
+                                "epochs": [int(e) for e in S.epoch[j]],
+                                "complete": bool(S.complete[j])})
+        ase_scale = 1.0 if self.backend == "float" else 2.0 ** -F_ASE
+        log = []
+        for row in S.log[:int(S.log_n[0])]:
+            j = int(row[1])
+            log.append({"tick": int(row[0]), "cluster": "left" if j < T.N_L3 else "right",
+                        "index": j % T.N_L3, "movement": T.L5_NAMES[int(row[2])],
+                        "epoch": int(row[3]), "ase": float(row[4]) * ase_scale})
+        network = {"l2": [], "l3": []}
+        for side, name in enumerate(("left", "right")):
+            for pair, i in enumerate(S.map2[side]):
+                if i >= 0:
+                    network["l2"].append({"cluster": name, "index": int(i),
+                                          "front": "DE"[pair // 3],
+                                          "side": "ABCFGH"[side * 3 + pair % 3]})
+            for code, i in enumerate(S.map3[side]):
+                if i >= 0:
+                    network["l3"].append({"cluster": name, "index": int(i),
+                                          "orient": "IJK"[code // T.N_L2],
+                                          "l2": int(code % T.N_L2)})
+        network["l2"].sort(key=lambda e: (e["cluster"], e["index"]))
+        network["l3"].sort(key=lambda e: (e["cluster"], e["index"]))
+        return {"layer_counts": counts, "learned": learned, "ase_log": log, "network": network}
+
+
+class GoldenController(Controller):
+    """The bit-exact fixed-point specification of the hardware."""
+    backend = "golden"
+
+    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
+        super().__init__(params=params, seed=seed)
+        self.consts = _golden_constants(self.fixed)
+        from .golden import CLASS_COLUMNS
+        self.class_table = np.stack([getattr(self.fixed, col) for col in CLASS_COLUMNS], axis=1)
+        self.state = _new_state(np.int64, ONE, seed)
+
+    def encode(self, frame: SensorFrame) -> np.ndarray:
+        """Frame as the hardware sees it: distances in whole mm (rounded), sonar, side."""
+        mm = [min(int(round(d * 1000.0)), self.fixed.d_max_mm)
+              for d in (frame.d_left, frame.d_front, frame.d_right)]
+        return np.array(mm + [frame.closest_sonar, int(frame.follow)], np.int64)
+
+    def ase_na(self) -> np.ndarray:
+        return self.state.ase / 2.0 ** F_ASE
+
+    def real(self) -> dict[str, np.ndarray]:
+        """State in real units, for comparison with the float reference."""
+        S = self.state
+        return {"x": S.tx / ONE, "y": S.ty / ONE, "u": S.tu / ONE, "ase": self.ase_na(),
+                "r_prev": S.r_prev / 2.0 ** F_TD, "v_prev": S.v_prev / 2.0 ** F_TD,
+                "membrane_norm": S.nv / 2.0 ** F_MEM}
+
+
+class FloatController(Controller):
+    """The paper's equations in double precision (the reference the golden model is held to)."""
+    backend = "float"
+
+    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
+        super().__init__(params=params, seed=seed)
+        self.consts = _float_constants(params, self.fixed)
+        from .reference import CLASS_COLUMNS
+        self.class_table = np.stack([getattr(self.consts, col) for col in CLASS_COLUMNS], axis=1)
+        self.state = _new_state(np.float64, 1.0, seed)
+
+    def encode(self, frame: SensorFrame) -> np.ndarray:
+        return np.array([frame.d_left, frame.d_front, frame.d_right,
+                         frame.closest_sonar, int(frame.follow)], np.float64)
+
+    def ase_na(self) -> np.ndarray:
+        return np.array(self.state.ase)
+
+    def real(self) -> dict[str, np.ndarray]:
+        S = self.state
+        return {"x": np.array(S.tx), "y": np.array(S.ty), "u": np.array(S.tu),
+                "ase": np.array(S.ase), "r_prev": np.array(S.r_prev),
+                "v_prev": np.array(S.v_prev)}
+
+
+BACKENDS = {"float": FloatController, "golden": GoldenController}
+
+
+def make_controller(backend: str, *, seed: int = 0,
+                    params: ControllerParams = DEFAULT) -> Controller:
+    try:
+        cls = BACKENDS[backend]
+    except KeyError:
+        raise ValueError(f"unknown controller backend {backend!r}; known: {sorted(BACKENDS)}") from None
+    return cls(params=params, seed=seed)

@@ -1,0 +1,220 @@
+"""Every constant of the controller, with its unit and the paper's equation or section.
+
+Float values live here and only here. The fixed-point constants of the golden model (and so of
+the hardware) are derived from these in `model.fixed`; nothing is typed twice.
+
+Values the paper leaves open (threshold, reset, refractory period, ASE values, tau_in of the
+facilitating synapses, time step, activity measure, "small difference", reward regimes) are
+marked CHOICE; `docs/model.md` gives the reason for each.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+__all__ = [
+    "SynapseClass", "NeuronParams", "ReceptorParams", "ActivityParams", "LearningParams",
+    "MotorParams", "ControllerParams", "DEFAULT", "SYNAPSE_CLASS_NAMES",
+]
+
+DT_MS = 1.0  # CHOICE: one Euler step = one tick = 1 ms of model time
+
+
+def _positive(owner: str, name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{owner}.{name} must be a positive finite number, not {value!r}")
+
+
+@dataclass(frozen=True)
+class SynapseClass:
+    """Tsodyks-Markram kinetics (4)-(6) with facilitation (7), and the efficacy of (3).
+
+    tau_facil_ms None marks a depressing synapse: U1 stays at u_se (no (7))."""
+    name: str
+    u_se: float                  # utilisation of synaptic efficacy, (4), (5), (7)
+    tau_rec_ms: float            # recovery, (4), (6)
+    tau_facil_ms: float | None   # facilitation, (7)
+    tau_in_ms: float             # inactivation, (5), (6)
+    ase_na: float                # absolute synaptic efficacy, (3), nA
+    source: str                  # where the numbers come from
+
+    def __post_init__(self):
+        owner = f"SynapseClass({self.name!r})"
+        if not (isinstance(self.u_se, (int, float)) and 0.0 < self.u_se <= 1.0):
+            raise ValueError(f"{owner}.u_se must be in (0, 1], not {self.u_se!r}")
+        _positive(owner, "tau_rec_ms", self.tau_rec_ms)
+        _positive(owner, "tau_in_ms", self.tau_in_ms)
+        if self.tau_facil_ms is not None:
+            _positive(owner, "tau_facil_ms", self.tau_facil_ms)
+        if min(self.tau_rec_ms, self.tau_in_ms) < DT_MS:
+            raise ValueError(f"{owner}: time constants below the {DT_MS} ms step make Euler unstable")
+        if not (isinstance(self.ase_na, (int, float)) and math.isfinite(self.ase_na)
+                and self.ase_na >= 0):
+            raise ValueError(f"{owner}.ase_na must be a non-negative number, not {self.ase_na!r}")
+
+    @property
+    def facilitating(self) -> bool:
+        return self.tau_facil_ms is not None
+
+
+TAU_IN_FAST_MS = 3.0     # Tsodyks, Pawelzik & Markram 1998 [25]; CHOICE for the facilitating ones
+TAU_IN_GATE_MS = 2000.0  # CHOICE: slow (NMDA-like) decision -> layer-4 synapse, a tonic gate
+
+# Order matters: the index of a class is its id in the golden model and the hardware.
+_CLASSES = (
+    # Layer 1 (Sec. III-A). ASE values: CHOICE, calibrated by model/calibrate.py so that a
+    # neuron fires once per input spike exactly over the paper's ISI ranges.
+    SynapseClass("front_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.20988, "III-A, neuron D"),
+    SynapseClass("front_far", 0.05, 804.0, 4000.0, TAU_IN_FAST_MS, 14.18023, "III-A, neuron E"),
+    SynapseClass("side_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.20988, "III-A, A/F/I"),
+    SynapseClass("side_mid", 0.05, 505.0, 1455.0, TAU_IN_FAST_MS, 14.20356, "III-A, B/G/J"),
+    SynapseClass("side_far", 0.05, 826.0, 4000.0, TAU_IN_FAST_MS, 14.22617, "III-A, C/H/K"),
+    # Decision neurons L and M (Sec. III-D, Fig. 12)
+    SynapseClass("decision_left", 0.05, 250.0, 980.0, TAU_IN_FAST_MS, 14.23, "III-D, neuron L"),
+    SynapseClass("decision_right", 0.05, 820.0, 4000.0, TAU_IN_FAST_MS, 14.23, "III-D, neuron M"),
+    # Layers 2-4 (Secs. III-B to III-D)
+    SynapseClass("layer2", 0.03, 600.0, 1950.0, TAU_IN_FAST_MS, 18.27, "III-B, Fig. 8"),
+    SynapseClass("layer3", 0.05, 250.0, 4000.0, TAU_IN_FAST_MS, 15.83, "III-C, Fig. 10"),
+    SynapseClass("layer4", 0.05, 10.0, 2000.0, TAU_IN_FAST_MS, 11.87, "III-D, Fig. 14"),
+    SynapseClass("decision_gate", 0.05, 250.0, 4000.0, TAU_IN_GATE_MS, 0.16,
+                 "III-D: decision -> layer 4, layer-3 parameters"),
+    # Layer 5: depressing, the standard parameters of [25]; ASE is learned from 100 nA
+    SynapseClass("layer5", 0.5, 800.0, None, TAU_IN_FAST_MS, 100.0, "III-E/F, [25]"),
+)
+SYNAPSE_CLASS_NAMES = tuple(c.name for c in _CLASSES)
+
+
+@dataclass(frozen=True)
+class NeuronParams:
+    """Leaky integrate-and-fire neuron (1)-(3)."""
+    tau_mem_ms: float = 40.0      # (1)
+    r_in_mohm: float = 100.0      # (1)
+    threshold_mv: float = 15.0    # CHOICE: firing threshold, above rest
+    reset_mv: float = 0.0         # CHOICE: reset to rest
+    refractory_ms: int = 2        # CHOICE: absolute refractory period
+
+    def __post_init__(self):
+        _positive("NeuronParams", "tau_mem_ms", self.tau_mem_ms)
+        _positive("NeuronParams", "r_in_mohm", self.r_in_mohm)
+        _positive("NeuronParams", "threshold_mv", self.threshold_mv)
+        if not 0.0 <= self.reset_mv < self.threshold_mv:
+            raise ValueError(f"NeuronParams.reset_mv must be in [0, threshold), not {self.reset_mv!r}")
+        if not (isinstance(self.refractory_ms, int) and 0 <= self.refractory_ms <= 255):
+            raise ValueError(f"NeuronParams.refractory_ms must be an integer 0-255, "
+                             f"not {self.refractory_ms!r}")
+
+
+@dataclass(frozen=True)
+class ReceptorParams:
+    """Receptors: distance (15), orientation (8), decision (Fig. 11). ISIs in ms."""
+    isi_per_m: float = 20.0        # (15): ISI = 20 d + 160
+    isi_at_zero_ms: float = 160.0  # (15)
+    d_max_m: float = 2.0           # Sec. IV: readings above 2 m are 2 m
+    orient_isi_ms: tuple = (160.0, 180.0, 200.0)  # (8): front, wall-follow side, back
+    decision_isi_ms: tuple = (160.0, 200.0)       # Fig. 11: follow left, follow right
+    # Fixed-point receptors count time in 1/ticks_per_ms_unit ms: the ISI of (15) is then the
+    # exact integer (8000 + d_mm) / 50 ms -> 8000 + d_mm units (see model.fixed).
+    phase_units_per_ms: int = 50
+
+    def __post_init__(self):
+        _positive("ReceptorParams", "isi_per_m", self.isi_per_m)
+        _positive("ReceptorParams", "isi_at_zero_ms", self.isi_at_zero_ms)
+        _positive("ReceptorParams", "d_max_m", self.d_max_m)
+        for name in ("orient_isi_ms", "decision_isi_ms"):
+            for v in getattr(self, name):
+                _positive("ReceptorParams", name, v)
+        if len(self.orient_isi_ms) != 3 or len(self.decision_isi_ms) != 2:
+            raise ValueError("ReceptorParams: orient_isi_ms needs 3 values, decision_isi_ms 2")
+
+
+@dataclass(frozen=True)
+class ActivityParams:
+    """CHOICE: "active" = highest output spike frequency in the cluster (Sec. III), measured by
+    a leaky spike counter per neuron: a <- a - ceil(a / 2^decay_shift) + increment * spike.
+    The active neuron is the cluster's argmax (ties: lowest index) among traces > 0."""
+    decay_shift: int = 9      # time constant 2^9 ms = 512 ms, about three ISIs
+    increment: int = 128
+    bits: int = 16            # saturating counter width
+
+    def __post_init__(self):
+        if not (isinstance(self.decay_shift, int) and 1 <= self.decay_shift <= 16):
+            raise ValueError(f"ActivityParams.decay_shift must be 1-16, not {self.decay_shift!r}")
+        if not (isinstance(self.increment, int) and 1 <= self.increment < 2 ** self.bits):
+            raise ValueError(f"ActivityParams.increment must be 1..2^bits-1, not {self.increment!r}")
+
+
+@dataclass(frozen=True)
+class LearningParams:
+    """TD learning of layer 4 -> layer 5 efficacy (9)-(14) and its movement protocol."""
+    eta_na: float = 10.0            # (11) learning rate
+    gamma: float = 0.99             # (10) discount
+    v0: float = 1.98                # (14) V(S0)
+    v_coef: tuple = ((5.0, -3.0), (2.0, -1.0), (0.0, 0.0))  # (14): V(St) = a r(St) + b r(St-1)
+    ase_init_na: float = 100.0      # Sec. V: all ASE values initialised to 100
+    ase_max_na: float = 255.0       # saturation of the stored efficacy
+    epoch_ms: int = 1000            # r(S) every second (Sec. III-F)
+    epochs: int = 3                 # 3 s movements
+    front_far_m: float = 0.9        # (12): full reward when dfront >= 0.9 m
+    forward_offset: float = 0.1     # (12): r = 0.1 + dfront
+    turn_near_m: float = 0.9        # CHOICE: closer than this -> ideal is facing away
+    turn_far_m: float = 1.1         # CHOICE: farther than this -> ideal is facing toward
+    turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
+    turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
+
+    def __post_init__(self):
+        for name in ("eta_na", "v0", "ase_init_na", "ase_max_na", "front_far_m",
+                     "turn_near_m", "turn_far_m"):
+            _positive("LearningParams", name, getattr(self, name))
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"LearningParams.gamma must be in (0, 1], not {self.gamma!r}")
+        if not self.turn_near_m <= self.turn_far_m:
+            raise ValueError("LearningParams.turn_near_m must not exceed turn_far_m")
+        if self.epochs != len(self.v_coef):
+            raise ValueError(f"LearningParams.v_coef needs one pair per epoch ({self.epochs})")
+        if not self.ase_init_na < self.ase_max_na:
+            raise ValueError("LearningParams.ase_init_na must be below ase_max_na")
+        if self.turn_small_difference_na < 0:
+            raise ValueError("LearningParams.turn_small_difference_na must not be negative")
+
+
+@dataclass(frozen=True)
+class MotorParams:
+    """CHOICE: the layer-5 spikes that follow one layer-4 spike are gathered for window_ms
+    after the first of them and then latched as the movement (the CPG of Sec. III-F keeps it)."""
+    window_ms: int = 8
+
+    def __post_init__(self):
+        if not (isinstance(self.window_ms, int) and 1 <= self.window_ms <= 255):
+            raise ValueError(f"MotorParams.window_ms must be 1-255, not {self.window_ms!r}")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    synapses: tuple = _CLASSES
+    neuron: NeuronParams = field(default_factory=NeuronParams)
+    receptors: ReceptorParams = field(default_factory=ReceptorParams)
+    activity: ActivityParams = field(default_factory=ActivityParams)
+    learning: LearningParams = field(default_factory=LearningParams)
+    motor: MotorParams = field(default_factory=MotorParams)
+
+    def __post_init__(self):
+        names = tuple(c.name for c in self.synapses)
+        if names != SYNAPSE_CLASS_NAMES:
+            raise ValueError(f"ControllerParams.synapses must be the classes {SYNAPSE_CLASS_NAMES}"
+                             f" in that order, not {names}")
+
+    def synapse(self, name: str) -> SynapseClass:
+        try:
+            return self.synapses[SYNAPSE_CLASS_NAMES.index(name)]
+        except ValueError:
+            raise KeyError(f"unknown synapse class {name!r}; known: {SYNAPSE_CLASS_NAMES}") from None
+
+    def with_synapse(self, name: str, **changes) -> "ControllerParams":
+        i = SYNAPSE_CLASS_NAMES.index(name)
+        classes = list(self.synapses)
+        classes[i] = replace(classes[i], **changes)
+        return replace(self, synapses=tuple(classes))
+
+
+DEFAULT = ControllerParams()

@@ -1,0 +1,67 @@
+"""Wall segments and vectorised ray casting against them, in numpy.
+
+Every physics step the sensors ask how far each of their rays travels before it meets a wall.
+``cast_rays`` answers for all rays against all segments in a handful of array operations, not one
+query per beam. Walls are line segments of zero thickness; a thick wall is written as its outline.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Walls", "cast_rays"]
+
+
+class Walls:
+    """Wall segments as arrays: start points ``a`` and edge vectors ``e`` (end minus start), (S, 2).
+
+    Parameters
+    ----------
+    segments : array-like of shape (S, 4)
+        Rows ``x1, y1, x2, y2`` in metres; every segment must have a positive length."""
+
+    def __init__(self, segments):
+        seg = np.array(segments, dtype=float)
+        if seg.ndim != 2 or seg.shape[1] != 4 or len(seg) == 0:
+            raise ValueError(f"wall segments must be a non-empty (S, 4) array, not shape {seg.shape}")
+        if not np.all(np.isfinite(seg)):
+            raise ValueError("wall segment coordinates must be finite numbers")
+        a, e = seg[:, :2], seg[:, 2:] - seg[:, :2]
+        short = np.flatnonzero(np.hypot(e[:, 0], e[:, 1]) == 0.0)
+        if short.size:
+            raise ValueError(f"wall segment {int(short[0])} has zero length: {seg[short[0]].tolist()}")
+        self.segments, self.a, self.e = seg, a, e
+        # Ray-casting terms that depend on the walls only (see cast_rays).
+        self._n_e = np.column_stack([e[:, 1], -e[:, 0]])                 # (S, 2): p . n_e = cross(p, e)
+        self._n_a = np.column_stack([-a[:, 1], a[:, 0]])                 # (S, 2): p . n_a = cross(a, p)
+        self._a_x_e = (a[:, 0] * e[:, 1] - a[:, 1] * e[:, 0])[:, None]   # (S, 1): cross(a, e)
+        for arr in (self.segments, self.a, self.e, self._n_e, self._n_a, self._a_x_e):
+            arr.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self.segments)
+
+
+def cast_rays(walls: Walls, origins: np.ndarray, directions: np.ndarray,
+              max_range: float | np.ndarray) -> np.ndarray:
+    """Distance along each ray to the first wall it meets, capped at ``max_range`` (a number, or
+    one per ray), which is also what a ray that meets no wall reads.
+
+    ``origins`` is (R, 2) or (1, 2) (one origin for every ray), ``directions`` (R, 2) unit vectors.
+    Solving ``o + t d = a + u e`` gives ``t = cross(a - o, e) / cross(d, e)`` and
+    ``u = cross(a - o, d) / cross(d, e)``; a ray-segment pair is a hit when ``t >= 0`` and
+    ``0 <= u <= 1`` (a ray parallel to a wall never hits it). The cross products are expanded into
+    matrix products so that all S x R pairs come out of three ``@``; the arrays are laid out
+    (S, R) because numpy reduces quickly over the first axis and slowly over a short last one."""
+    o, d = origins.T, directions.T                                    # (2, R)
+    den = walls._n_e @ d                                              # cross(d, e)
+    t_num = walls._a_x_e - walls._n_e @ o                             # cross(a, e) - cross(o, e)
+    u_num = walls._n_a @ d + (o[1] * d[0] - o[0] * d[1])              # cross(a, d) - cross(o, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = t_num / den
+        u = u_num / den
+    miss = np.abs(u - 0.5) > 0.5
+    miss |= t < 0.0
+    miss |= np.isnan(u)
+    t[miss] = np.inf
+    return np.minimum(t.min(axis=0), max_range)

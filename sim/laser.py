@@ -1,0 +1,89 @@
+"""The front laser (SICK LMS200) and its three region minima dright, dfront, dleft (Fig. 18).
+
+361 beams every half degree from the robot's right (-90 degrees) to its left (+90), from the
+mount 18 mm ahead of the centre of rotation, 9 m range (``sim.pioneer``). Each beam gets MobileSim's
+noise: a uniform bearing error of +-``angle_noise_rad`` and a uniform range error of
++-``range_noise_m``, drawn from the caller's seeded generator. The paper does not give the region
+boundaries; ours are two bearings, by default -30 and +30 degrees::
+
+    dright: [-90, -30)    dfront: [-30, +30]    dleft: (+30, +90]
+
+and each region reports its smallest range, clamped at 2 m (Sec. IV; ``model.frame.D_MAX_M``).
+With these, a wall 1 m to the side (the band centre) is seen at 2 m or more by the edge beam of
+the front region, so the front region does not see the wall being followed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from model.frame import D_MAX_M
+from sim import pioneer
+
+__all__ = ["Laser", "REGION_BOUNDARIES_DEG"]
+
+REGION_BOUNDARIES_DEG = (-30.0, 30.0)
+
+
+def _noise(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value < 0:
+        raise ValueError(f"{name} must be a non-negative finite number, not {value!r}")
+    return float(value)
+
+
+class Laser:
+    """Laser scanner and region minima.
+
+    Parameters (keyword-only)
+    -------------------------
+    boundaries_deg : (right_front, front_left) bearings, -90 < a < b < 90; default (-30, 30).
+    range_noise_m : half-width of the uniform range noise, default 0.005 (MobileSim).
+    angle_noise_rad : half-width of the uniform bearing noise, default 0.0007 (MobileSim)."""
+
+    def __init__(self, *, boundaries_deg: tuple[float, float] = REGION_BOUNDARIES_DEG,
+                 range_noise_m: float = pioneer.LASER_RANGE_NOISE_M,
+                 angle_noise_rad: float = pioneer.LASER_ANGLE_NOISE_RAD):
+        try:
+            lo, hi = (float(b) for b in boundaries_deg)
+        except (TypeError, ValueError):
+            raise ValueError(f"boundaries_deg must be two bearings in degrees, not {boundaries_deg!r}") from None
+        if not pioneer.LASER_FIRST_DEG < lo < hi < pioneer.LASER_LAST_DEG:
+            raise ValueError(f"boundaries_deg must satisfy -90 < right_front < front_left < 90, "
+                             f"not {boundaries_deg!r}")
+        self.boundaries_deg = (lo, hi)
+        self.range_noise_m = _noise("range_noise_m", range_noise_m)
+        self.angle_noise_rad = _noise("angle_noise_rad", angle_noise_rad)
+        self.bearings_deg = np.linspace(pioneer.LASER_FIRST_DEG, pioneer.LASER_LAST_DEG,
+                                        pioneer.LASER_BEAMS)
+        self._bearings = np.radians(self.bearings_deg)
+        # Bearings ascend, so each region is a slice: right [:i), front [i:j), left [j:).
+        i = int(np.searchsorted(self.bearings_deg, lo, side="left"))
+        j = int(np.searchsorted(self.bearings_deg, hi, side="right"))
+        self._right, self._front, self._left = slice(0, i), slice(i, j), slice(j, None)
+
+    def rays(self, pose: tuple[float, float, float],
+             rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """World-frame ray origins and unit directions of the 361 beams, right to left, bearing
+        noise included: both (361, 2)."""
+        x, y, th = pose
+        angles = th + self._bearings
+        if self.angle_noise_rad:
+            angles = angles + rng.uniform(-self.angle_noise_rad, self.angle_noise_rad, angles.size)
+        origin = (x + pioneer.LASER_X_M * math.cos(th), y + pioneer.LASER_X_M * math.sin(th))
+        origins = np.broadcast_to(np.array(origin), (angles.size, 2))
+        return origins, np.column_stack([np.cos(angles), np.sin(angles)])
+
+    def ranges(self, hits: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        """Beam ranges from the ray-cast distances ``hits``: range noise added, kept in [0, 9] m."""
+        if self.range_noise_m:
+            hits = hits + rng.uniform(-self.range_noise_m, self.range_noise_m, hits.size)
+        return np.clip(hits, 0.0, pioneer.LASER_RANGE_M)
+
+    def regions(self, ranges: np.ndarray) -> tuple[float, float, float]:
+        """``(d_left, d_front, d_right)``: the smallest range in each region, clamped at 2 m."""
+        return (min(float(ranges[self._left].min()), D_MAX_M),
+                min(float(ranges[self._front].min()), D_MAX_M),
+                min(float(ranges[self._right].min()), D_MAX_M))

@@ -1,0 +1,93 @@
+"""The Pioneer 3-DX as a dynamic pymunk body driven by the controller's movement commands.
+
+The body is a 9 kg rectangle (``sim.pioneer``) whose centre of gravity is the centre of rotation,
+so that a turn pivots about the axle midpoint. It is driven like the paper's robot, at constant
+speed (Sec. IV): each physics step ``drive`` sets the body's velocity and angular velocity from
+the command, and because the body is dynamic, with mass, the walls still stop it.
+
+Movement mapping (v forward speed, w turning rate)::
+
+    FORWARD -> (v, 0)      LEFT -> (0, +w)            RIGHT -> (0, -w)
+    FORWARD|LEFT -> (v, +w)    FORWARD|RIGHT -> (v, -w)    NONE -> (0, 0)
+"""
+
+from __future__ import annotations
+
+import math
+
+import pymunk
+
+from model.frame import Move
+from sim import pioneer
+
+__all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYPE"]
+
+# The paper drives the wheels at one constant speed but does not give it; these are our choice,
+# well inside MobileSim's limits of 1.0 m/s and 1.74 rad/s.
+FORWARD_SPEED_M_S = 0.2
+TURN_RATE_RAD_S = 0.3
+ROBOT_COLLISION_TYPE = 1
+
+
+def _speed(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, not {value!r}")
+    return float(value)
+
+
+class Robot:
+    """A P3-DX body added to ``space`` at ``pose = (x_m, y_m, heading_rad)``.
+
+    Parameters (keyword-only)
+    -------------------------
+    pose : the start pose.
+    forward_speed : m/s, default ``FORWARD_SPEED_M_S``.
+    turn_rate : rad/s, default ``TURN_RATE_RAD_S``."""
+
+    def __init__(self, space: pymunk.Space, *, pose: tuple[float, float, float],
+                 forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S):
+        self._forward_speed = _speed("forward_speed", forward_speed)
+        self._turn_rate = _speed("turn_rate", turn_rate)
+        v, w = self._forward_speed, self._turn_rate
+        self._twist = {Move.NONE: (0.0, 0.0), Move.FORWARD: (v, 0.0), Move.LEFT: (0.0, w),
+                       Move.RIGHT: (0.0, -w), Move.FORWARD | Move.LEFT: (v, w),
+                       Move.FORWARD | Move.RIGHT: (v, -w)}
+        front, rear, half = pioneer.BODY_FRONT_M, pioneer.BODY_REAR_M, pioneer.BODY_WIDTH_M / 2
+        corners = [(-rear, -half), (front, -half), (front, half), (-rear, half)]
+        self.body = pymunk.Body(pioneer.MASS_KG, pymunk.moment_for_poly(pioneer.MASS_KG, corners))
+        self.body.position = pose[0], pose[1]
+        self.body.angle = pose[2]
+        self.shape = pymunk.Poly(self.body, corners)
+        self.shape.collision_type = ROBOT_COLLISION_TYPE
+        self.shape.elasticity = 0.0
+        self.shape.friction = 0.0      # a robot pressed against a wall slides along it
+        space.add(self.body, self.shape)
+
+    @property
+    def forward_speed(self) -> float:
+        return self._forward_speed
+
+    @property
+    def turn_rate(self) -> float:
+        return self._turn_rate
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        """``(x_m, y_m, heading_rad)`` of the centre of rotation."""
+        p = self.body.position
+        return p.x, p.y, self.body.angle
+
+    def twist(self, move: Move) -> tuple[float, float]:
+        """``(v_m_s, w_rad_s)`` for ``move``; refuses anything but the five movements and NONE."""
+        try:
+            return self._twist[move]
+        except KeyError:
+            raise ValueError(f"motor command must be one of the five movements or NONE, not {move!r}") from None
+
+    def drive(self, move: Move) -> None:
+        """Set the body's velocity for the coming physics step from the motor command."""
+        v, w = self.twist(move)
+        heading = self.body.angle
+        self.body.velocity = v * math.cos(heading), v * math.sin(heading)
+        self.body.angular_velocity = w
