@@ -9,7 +9,7 @@ BACKEND ?= golden
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test curves bench-model sim clean
+.PHONY: test curves bench-model sim bench-sim clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,12 @@ curves: $(STAMP)
 
 bench-model: $(STAMP)
 	$(PY) -m model.bench
+
+sim: $(STAMP)
+	$(PY) -m sim --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED) --out out/sim
+
+bench-sim: $(STAMP)
+	$(PY) -m sim.bench --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED)
 
 clean:
 	rm -rf build out fpga/build sim_build

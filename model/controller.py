@@ -12,19 +12,21 @@ import numpy as np
 from . import topology as T
 from .fixed import derive, F_ASE, F_MEM, F_SYN, F_TD, ONE
 from .frame import Move, SensorFrame
+from .blocks.selforg import movement_orders
 from .kernel import N_LOG_FIELDS, make_kernel
 from .params import ControllerParams, DEFAULT
 
 __all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS"]
 
 LOG_CAPACITY = 8192
+_NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
 
 _STATE_FIELDS = (
     "rec_phase", "tx", "ty", "tu", "t_live", "t_src", "t_cls",
     "nv", "nref", "n_live", "n_in", "n_cls", "spk_out", "act", "active",
     "map2", "cnt2", "map3", "cnt3",
     "l5_conn", "complete", "order", "ase", "epoch", "cut", "r_prev", "v_prev",
-    "ep", "motor", "lfsr", "clock", "log", "log_n",
+    "ep", "motor", "clock", "log", "log_n",
 )
 State = namedtuple("State", _STATE_FIELDS)
 
@@ -47,10 +49,11 @@ def _new_state(num, one, seed: int) -> State:
         act=z(T.N_NEURONS), active=np.full(T.N_CLUSTERS, -1, np.int64),
         map2=np.full((2, T.N_L2), -1, np.int64), cnt2=z(2),
         map3=np.full((2, T.N_L3), -1, np.int64), cnt3=z(2),
-        l5_conn=z(T.N_L4), complete=z(T.N_L4), order=z(T.N_L4),
+        l5_conn=z(T.N_L4), complete=z(T.N_L4),
+        order=np.array(movement_orders(seed, T.N_L4), np.int64),
         ase=np.zeros((T.N_L4, 3), num), epoch=z(T.N_L4, 3), cut=z(T.N_L4, 3),
         r_prev=np.zeros((T.N_L4, 3), num), v_prev=np.zeros((T.N_L4, 3), num),
-        ep=z(9), motor=z(3), lfsr=np.array([seed % 65535 + 1], np.int64), clock=z(1),
+        ep=z(9), motor=z(3), clock=z(1),
         log=np.zeros((LOG_CAPACITY, N_LOG_FIELDS), np.float64), log_n=z(1),
     )
 
@@ -122,14 +125,23 @@ class Controller:
     def encode(self, frame: SensorFrame) -> np.ndarray:
         raise NotImplementedError
 
-    def run_trace(self, frame: SensorFrame, n_ticks: int) -> np.ndarray:
-        """Advance n_ticks with the same frame; the motor command after every tick."""
+    def run_trace(self, frame: SensorFrame, n_ticks: int, *, actives: np.ndarray | None = None
+                  ) -> np.ndarray:
+        """Advance n_ticks with the same frame; the motor command after every tick.
+
+        actives, if given, an int64 array (n_ticks, N_CLUSTERS) that receives each tick's
+        active neuron of every cluster (-1: none)."""
         if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
             raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
         if not isinstance(frame, SensorFrame):
             raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
         out = np.zeros(int(n_ticks), np.int64)
-        self._run(self.state, self.consts, self.class_table, self.encode(frame), int(n_ticks), out)
+        if actives is None:
+            actives = _NO_RECORD
+        elif actives.shape != (n_ticks, T.N_CLUSTERS) or actives.dtype != np.int64:
+            raise ValueError(f"actives must be int64 of shape ({n_ticks}, {T.N_CLUSTERS})")
+        self._run(self.state, self.consts, self.class_table, self.encode(frame), int(n_ticks),
+                  out, actives)
         return out
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:

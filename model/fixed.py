@@ -4,9 +4,9 @@ This is the bit-level contract shared by the golden model and the hardware gener
 width and integer constant below is computed from `model.params`, never typed.
 
 Formats (RFC 41 notation, UQ = unsigned, SQ = signed two's complement):
-  synapse x            UQ1.24   (x = 1.0 at rest is representable)
-  synapse y, U1        UQ0.24
-  membrane u           UQ7.28   in units of R_in * ASE of the neuron's class (see below)
+  synapse x            UQ1.26   (x = 1.0 at rest is representable)
+  synapse y, U1        UQ0.26
+  membrane u           UQ7.30   in units of R_in * ASE of the neuron's class (see below)
   ASE (layer 5)        UQ8.16   nA
   reward r, V, delta   SQ4.16
   activity trace       UQ16.0
@@ -30,18 +30,22 @@ import numpy as np
 
 from .params import ControllerParams, DEFAULT
 
-F_SYN = 24
+# Widths measured, not guessed: with 24-bit synapse state the two models' spike trains part
+# after ~8 s of varied input (a near-threshold layer-1 neuron) and the motor commands agree on
+# 77% of 200 s; with 26 bits they agree on >= 99.9% (docs/fixed_point.md).
+F_SYN = 26
 ONE = 1 << F_SYN
-F_MEM = 28
-MEM_BITS = 35
+F_MEM = 30
+MEM_BITS = 37
 MEM_MAX = (1 << MEM_BITS) - 1
 F_ASE = 16
 ASE_BITS = 24
 F_TD = 16
 TD_ONE = 1 << F_TD
-CONST_BITS = 18
-Y_TO_MEM = F_MEM - F_SYN            # y (UQ0.24) -> membrane (UQ7.28): << 4
-L5_PRODUCT_SHIFT = F_SYN + F_ASE - F_MEM  # y * ASE (UQ8.40) -> UQ8.28: >> 12
+CONST_BITS = 20
+TD_CONST_BITS = 24    # once-a-second TD path: gamma V(S1) = 1.98 = V(S0) to the last bit
+Y_TO_MEM = F_MEM - F_SYN            # y (UQ0.26) -> membrane (UQ7.30): << 4
+L5_PRODUCT_SHIFT = F_SYN + F_ASE - F_MEM  # y * ASE (UQ8.42) -> UQ8.30: >> 12
 
 
 def const(c: float, bits: int = CONST_BITS) -> tuple[int, int]:
@@ -74,7 +78,7 @@ class FixedParams:
     s_fac: np.ndarray
     facil: np.ndarray
     use: np.ndarray
-    theta: np.ndarray      # threshold of a neuron normalised by this class, UQ7.28
+    theta: np.ndarray      # threshold of a neuron normalised by this class, UQ7.30
     reset: np.ndarray      # reset potential, same units
     # neuron
     k_leak: int
@@ -162,7 +166,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         if a != round(a) or b != round(b):
             raise ValueError(f"LearningParams.v_coef must be integers for the golden model, not {lp.v_coef}")
     k_eta, s_eta = const(lp.eta_na * 2 ** (F_ASE - F_TD))
-    k_gamma, s_gamma = const(lp.gamma)
+    k_gamma, s_gamma = const(lp.gamma, TD_CONST_BITS)
     k_mm, s_mm = const(TD_ONE / 1000.0)
     k_7, s_7 = const(TD_ONE / 7.0)
     act = p.activity

@@ -39,7 +39,8 @@ def make_kernel(arith):
     turn_regime = arith.turn_regime
 
     @njit
-    def run(S, C, K, frame, n_ticks, moves_out):
+    def run(S, C, K, frame, n_ticks, moves_out, actives_out):
+        record = actives_out.shape[0] > 0
         periods = receptor_periods(frame, C)
         sonar = int(frame[3])
         follow = int(frame[4])
@@ -98,5 +99,8 @@ def make_kernel(arith):
             selforg.connect_layer5(S, ase_init_value(C))
             # -- motor output: latch layer-5 spikes, the learning movement overrides
             moves_out[it] = motor.step(S, spk, C)
+            if record:
+                for c in range(T.N_CLUSTERS):
+                    actives_out[it, c] = active[c]
             S.clock[0] += 1
     return run

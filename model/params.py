@@ -65,18 +65,18 @@ TAU_IN_GATE_MS = 2000.0  # CHOICE: slow (NMDA-like) decision -> layer-4 synapse,
 _CLASSES = (
     # Layer 1 (Sec. III-A). ASE values: CHOICE, calibrated by model/calibrate.py so that a
     # neuron fires once per input spike exactly over the paper's ISI ranges.
-    SynapseClass("front_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.20988, "III-A, neuron D"),
-    SynapseClass("front_far", 0.05, 804.0, 4000.0, TAU_IN_FAST_MS, 14.18023, "III-A, neuron E"),
-    SynapseClass("side_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.20988, "III-A, A/F/I"),
-    SynapseClass("side_mid", 0.05, 505.0, 1455.0, TAU_IN_FAST_MS, 14.20356, "III-A, B/G/J"),
-    SynapseClass("side_far", 0.05, 826.0, 4000.0, TAU_IN_FAST_MS, 14.22617, "III-A, C/H/K"),
+    SynapseClass("front_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.220570, "III-A, neuron D"),
+    SynapseClass("front_far", 0.05, 804.0, 4000.0, TAU_IN_FAST_MS, 14.177625, "III-A, neuron E"),
+    SynapseClass("side_near", 0.05, 200.0, 915.0, TAU_IN_FAST_MS, 14.220570, "III-A, A/F/I"),
+    SynapseClass("side_mid", 0.05, 505.0, 1455.0, TAU_IN_FAST_MS, 14.205918, "III-A, B/G/J"),
+    SynapseClass("side_far", 0.05, 826.0, 4000.0, TAU_IN_FAST_MS, 14.230820, "III-A, C/H/K"),
     # Decision neurons L and M (Sec. III-D, Fig. 12)
-    SynapseClass("decision_left", 0.05, 250.0, 980.0, TAU_IN_FAST_MS, 14.23, "III-D, neuron L"),
-    SynapseClass("decision_right", 0.05, 820.0, 4000.0, TAU_IN_FAST_MS, 14.23, "III-D, neuron M"),
+    SynapseClass("decision_left", 0.05, 250.0, 980.0, TAU_IN_FAST_MS, 14.243113, "III-D, neuron L"),
+    SynapseClass("decision_right", 0.05, 820.0, 4000.0, TAU_IN_FAST_MS, 14.246171, "III-D, neuron M"),
     # Layers 2-4 (Secs. III-B to III-D)
     SynapseClass("layer2", 0.03, 600.0, 1950.0, TAU_IN_FAST_MS, 18.27, "III-B, Fig. 8"),
     SynapseClass("layer3", 0.05, 250.0, 4000.0, TAU_IN_FAST_MS, 15.83, "III-C, Fig. 10"),
-    SynapseClass("layer4", 0.05, 10.0, 2000.0, TAU_IN_FAST_MS, 11.87, "III-D, Fig. 14"),
+    SynapseClass("layer4", 0.05, 10.0, 2000.0, TAU_IN_FAST_MS, 1.19, "III-D, Fig. 14"),
     SynapseClass("decision_gate", 0.05, 250.0, 4000.0, TAU_IN_GATE_MS, 0.16,
                  "III-D: decision -> layer 4, layer-3 parameters"),
     # Layer 5: depressing, the standard parameters of [25]; ASE is learned from 100 nA
@@ -134,8 +134,8 @@ class ActivityParams:
     a leaky spike counter per neuron: a <- a - ceil(a / 2^decay_shift) + increment * spike.
     The active neuron is the cluster's argmax (ties: lowest index) among traces > 0."""
     decay_shift: int = 9      # time constant 2^9 ms = 512 ms, about three ISIs
-    increment: int = 128
-    bits: int = 16            # saturating counter width
+    increment: int = 4096     # >> 2^decay_shift, so that the decay is exponential
+    bits: int = 20            # saturating counter width
 
     def __post_init__(self):
         if not (isinstance(self.decay_shift, int) and 1 <= self.decay_shift <= 16):

@@ -28,7 +28,8 @@ from model.frame import Side
 from sim.clearance import box_clearance
 from sim.geometry import Walls, cast_rays
 
-__all__ = ["Arena", "ArenaError", "load_arena", "known_arenas", "ARENA_DIR", "MIN_START_CLEARANCE_M"]
+__all__ = ["Arena", "ArenaError", "load_arena", "parse_arena", "known_arenas", "ARENA_DIR",
+           "MIN_START_CLEARANCE_M"]
 
 ARENA_DIR = Path(__file__).with_name("arenas")
 MIN_START_CLEARANCE_M = 0.1   # the robot body must start at least this far from every wall
@@ -111,7 +112,8 @@ def _number(value, what: str, where: str) -> float:
 
 def _walls(raw, where: str) -> Walls:
     if not isinstance(raw, list) or not raw:
-        raise ArenaError(f"{where}: walls must be a non-empty list of [x1, y1, x2, y2], not {raw!r}")
+        raise ArenaError(f"{where}: walls must be a non-empty list of [x1, y1, x2, y2], "
+                         f"not {raw!r}")
     rows = []
     for i, seg in enumerate(raw):
         if not isinstance(seg, list) or len(seg) != 4:
@@ -125,7 +127,8 @@ def _walls(raw, where: str) -> Walls:
 
 def _start(raw, where: str) -> tuple[float, float, float]:
     if not isinstance(raw, dict) or set(raw) != _START_KEYS:
-        raise ArenaError(f"{where}: start must be an object with keys {sorted(_START_KEYS)}, not {raw!r}")
+        raise ArenaError(f"{where}: start must be an object with keys {sorted(_START_KEYS)}, "
+                         f"not {raw!r}")
     x, y, heading = (_number(raw[k], f"start {k}", where) for k in ("x", "y", "heading_deg"))
     return x, y, math.radians(heading)
 
@@ -134,8 +137,8 @@ def _check_start(walls: Walls, start: tuple[float, float, float], where: str) ->
     clearance = box_clearance(walls, start)
     if clearance < MIN_START_CLEARANCE_M:
         state = "overlaps a wall" if clearance == 0.0 else f"is {clearance:.3f} m from a wall"
-        raise ArenaError(f"{where}: at the start pose x={start[0]}, y={start[1]} the robot body {state}; "
-                         f"it must start at least {MIN_START_CLEARANCE_M} m clear")
+        raise ArenaError(f"{where}: at the start pose x={start[0]}, y={start[1]} the robot body "
+                         f"{state}; it must start at least {MIN_START_CLEARANCE_M} m clear")
     angles = np.linspace(0.0, 2 * np.pi, _ENCLOSURE_RAYS, endpoint=False)
     dirs = np.column_stack([np.cos(angles), np.sin(angles)])
     dist = cast_rays(walls, np.array([start[:2]]), dirs, np.inf)

@@ -45,7 +45,7 @@ def box_clearance(walls: Walls, pose: tuple[float, float, float]) -> float:
     corner_to_wall = np.hypot(ax + u * ex - cx, ay + u * ey - cy).min(axis=0)
     dist = np.minimum(np.minimum(end_to_box(ax, ay), end_to_box(bx, by)), corner_to_wall)
 
-    side = (cx - ax) * ey - (cy - ay) * ex                             # corners against the wall line
+    side = (cx - ax) * ey - (cy - ay) * ex                         # corners against the wall line
     overlap = ((np.minimum(ax, bx) <= _FRONT) & (np.maximum(ax, bx) >= -_REAR)
                & (np.minimum(ay, by) <= _HALF) & (np.maximum(ay, by) >= -_HALF)
                & (side.min(axis=0) <= 0.0) & (side.max(axis=0) >= 0.0))

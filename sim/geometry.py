@@ -23,17 +23,19 @@ class Walls:
     def __init__(self, segments):
         seg = np.array(segments, dtype=float)
         if seg.ndim != 2 or seg.shape[1] != 4 or len(seg) == 0:
-            raise ValueError(f"wall segments must be a non-empty (S, 4) array, not shape {seg.shape}")
+            raise ValueError(f"wall segments must be a non-empty (S, 4) array, "
+                             f"not shape {seg.shape}")
         if not np.all(np.isfinite(seg)):
             raise ValueError("wall segment coordinates must be finite numbers")
         a, e = seg[:, :2], seg[:, 2:] - seg[:, :2]
         short = np.flatnonzero(np.hypot(e[:, 0], e[:, 1]) == 0.0)
         if short.size:
-            raise ValueError(f"wall segment {int(short[0])} has zero length: {seg[short[0]].tolist()}")
+            raise ValueError(f"wall segment {int(short[0])} has zero length: "
+                             f"{seg[short[0]].tolist()}")
         self.segments, self.a, self.e = seg, a, e
         # Ray-casting terms that depend on the walls only (see cast_rays).
-        self._n_e = np.column_stack([e[:, 1], -e[:, 0]])                 # (S, 2): p . n_e = cross(p, e)
-        self._n_a = np.column_stack([-a[:, 1], a[:, 0]])                 # (S, 2): p . n_a = cross(a, p)
+        self._n_e = np.column_stack([e[:, 1], -e[:, 0]])      # (S, 2): p . n_e = cross(p, e)
+        self._n_a = np.column_stack([-a[:, 1], a[:, 0]])      # (S, 2): p . n_a = cross(a, p)
         self._a_x_e = (a[:, 0] * e[:, 1] - a[:, 1] * e[:, 0])[:, None]   # (S, 1): cross(a, e)
         for arr in (self.segments, self.a, self.e, self._n_e, self._n_a, self._a_x_e):
             arr.setflags(write=False)

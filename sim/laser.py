@@ -49,7 +49,8 @@ class Laser:
         try:
             lo, hi = (float(b) for b in boundaries_deg)
         except (TypeError, ValueError):
-            raise ValueError(f"boundaries_deg must be two bearings in degrees, not {boundaries_deg!r}") from None
+            raise ValueError(f"boundaries_deg must be two bearings in degrees, "
+                             f"not {boundaries_deg!r}") from None
         if not pioneer.LASER_FIRST_DEG < lo < hi < pioneer.LASER_LAST_DEG:
             raise ValueError(f"boundaries_deg must satisfy -90 < right_front < front_left < 90, "
                              f"not {boundaries_deg!r}")

@@ -9,6 +9,10 @@ Movement mapping (v forward speed, w turning rate)::
 
     FORWARD -> (v, 0)      LEFT -> (0, +w)            RIGHT -> (0, -w)
     FORWARD|LEFT -> (v, +w)    FORWARD|RIGHT -> (v, -w)    NONE -> (0, 0)
+
+that is, the layer-5 commands add up as wheel commands do: ``(v * FORWARD, w * (LEFT - RIGHT))``.
+So LEFT|RIGHT, not one of the paper's five movements but a latch state the controller can be in
+before it has learned, turns not at all: "both turns cancel each other" (Sec. III-F).
 """
 
 from __future__ import annotations
@@ -49,10 +53,9 @@ class Robot:
                  forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S):
         self._forward_speed = _speed("forward_speed", forward_speed)
         self._turn_rate = _speed("turn_rate", turn_rate)
-        v, w = self._forward_speed, self._turn_rate
-        self._twist = {Move.NONE: (0.0, 0.0), Move.FORWARD: (v, 0.0), Move.LEFT: (0.0, w),
-                       Move.RIGHT: (0.0, -w), Move.FORWARD | Move.LEFT: (v, w),
-                       Move.FORWARD | Move.RIGHT: (v, -w)}
+        self._twist = {code: (self._forward_speed * bool(code & Move.FORWARD),
+                              self._turn_rate * (bool(code & Move.LEFT) - bool(code & Move.RIGHT)))
+                       for code in range(8)}
         front, rear, half = pioneer.BODY_FRONT_M, pioneer.BODY_REAR_M, pioneer.BODY_WIDTH_M / 2
         corners = [(-rear, -half), (front, -half), (front, half), (-rear, half)]
         self.body = pymunk.Body(pioneer.MASS_KG, pymunk.moment_for_poly(pioneer.MASS_KG, corners))
@@ -79,11 +82,12 @@ class Robot:
         return p.x, p.y, self.body.angle
 
     def twist(self, move: Move) -> tuple[float, float]:
-        """``(v_m_s, w_rad_s)`` for ``move``; refuses anything but the five movements and NONE."""
+        """``(v_m_s, w_rad_s)`` for ``move``; refuses anything but the three layer-5 bits."""
         try:
             return self._twist[move]
         except KeyError:
-            raise ValueError(f"motor command must be one of the five movements or NONE, not {move!r}") from None
+            raise ValueError(f"motor command must be a Move of FORWARD, LEFT and RIGHT bits, "
+                             f"not {move!r}") from None
 
     def drive(self, move: Move) -> None:
         """Set the body's velocity for the coming physics step from the motor command."""

@@ -46,9 +46,11 @@ class Sensors:
         self._n_laser = pioneer.LASER_BEAMS
         self._max_range = np.concatenate([
             np.full(pioneer.LASER_BEAMS, pioneer.LASER_RANGE_M),
-            np.full(pioneer.SONAR_POSES.shape[0] * self.sonar.rays_per_cone, pioneer.SONAR_MAX_RANGE_M)])
+            np.full(pioneer.SONAR_POSES.shape[0] * self.sonar.rays_per_cone,
+                    pioneer.SONAR_MAX_RANGE_M)])
 
-    def read(self, walls: Walls, pose: tuple[float, float, float], rng: np.random.Generator) -> Reading:
+    def read(self, walls: Walls, pose: tuple[float, float, float],
+             rng: np.random.Generator) -> Reading:
         """Sense the walls from ``pose = (x_m, y_m, heading_rad)``; noise drawn from ``rng``."""
         laser_o, laser_d = self.laser.rays(pose, rng)
         sonar_o, sonar_d = self.sonar.rays(pose)

@@ -1,11 +1,11 @@
 """The ring of 16 sonars (Fig. 17) and the index of the one closest to a wall.
 
 Transducers sit at the ARIA poses (``sim.pioneer.SONAR_POSES``). A real sonar hears the nearest
-echo inside its beam, so each reading is the minimum over ``rays_per_cone`` rays spread evenly across the
-30 degree cone (edges included), then noise, then clipped to the 0.1-5 m range (MobileSim/Stage):
-an echo-less transducer reads 5 m. The noise is uniform +-``noise_m``; MobileSim's reference
-gives no figure for it, so the default, 1 cm, is our choice of "small". ``closest`` is the index
-of the smallest reading, the lowest index on a tie.
+echo inside its beam, so each reading is the minimum over ``rays_per_cone`` rays spread evenly
+across the 30 degree cone (edges included), then noise, then clipped to the 0.1-5 m range
+(MobileSim/Stage): an echo-less transducer reads 5 m. The noise is uniform +-``noise_m``;
+MobileSim's reference gives no figure for it, so the default, 1 cm, is our choice of "small".
+``closest`` is the index of the smallest reading, the lowest index on a tie.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ class SonarRing:
         half = pioneer.SONAR_CONE_DEG / 2 if rays > 1 else 0.0
         spread = np.radians(np.linspace(-half, half, rays))
         poses = pioneer.SONAR_POSES
-        self._mount = np.repeat(poses[:, :2], rays, axis=0)                       # (16 * rays_per_cone, 2)
+        self._mount = np.repeat(poses[:, :2], rays, axis=0)            # (16 * rays_per_cone, 2)
         self._bearings = (np.radians(poses[:, 2])[:, None] + spread[None, :]).ravel()
 
     def rays(self, pose: tuple[float, float, float]) -> tuple[np.ndarray, np.ndarray]:

@@ -1,6 +1,10 @@
 """Self-organisation (Secs. III-B to III-E): neurons of layers 2-4 are grown the first time their
 inputs are active together, and a layer-4 neuron is fully connected to layer 5 at its first
-output spike."""
+output spike.
+
+The random order in which a layer-4 neuron learns its three movements is drawn per neuron at
+reset (`movement_orders`), from a seeded 16-bit LFSR, so that it does not depend on the order in
+which neurons happen to connect."""
 
 from numba import njit
 
@@ -57,16 +61,19 @@ def connect_layer5(S, ase0):
                 S.ase[j, m] = ase0
                 S.epoch[j, m] = 0
                 S.cut[j, m] = 0
-            S.order[j] = lfsr_permutation(S)
 
 
-@njit(inline="always")
-def lfsr_permutation(S):
-    """Advance the 16-bit Galois LFSR (taps 0xB400) and map it to one of the 6 orders."""
-    s = S.lfsr[0]
-    lsb = s & 1
-    s >>= 1
-    if lsb:
-        s ^= 0xB400
-    S.lfsr[0] = s
-    return (s * 6) >> 16
+
+def lfsr_step(s: int) -> int:
+    """16-bit Galois LFSR, taps 0xB400 (maximal length)."""
+    return (s >> 1) ^ (0xB400 if s & 1 else 0)
+
+
+def movement_orders(seed: int, n: int) -> list[int]:
+    """Index into learning.PERMUTATIONS for each of n layer-4 neurons: the LFSR, started at
+    seed mod 65535 + 1, advanced once per neuron, mapped to 0-5 by (state * 6) >> 16."""
+    s, out = seed % 65535 + 1, []
+    for _ in range(n):
+        s = lfsr_step(s)
+        out.append((s * 6) >> 16)
+    return out

@@ -1,4 +1,4 @@
-"""LIF neuron update, fixed point (1)-(3), membrane UQ7.28 normalised by R_in x ASE.
+"""LIF neuron update, fixed point (1)-(3), membrane UQ7.30 normalised by R_in x ASE.
 
 u <- u + (I - u) / tau_mem, saturating; a neuron in its refractory period is held at reset;
 at or above threshold it spikes, resets and becomes refractory."""
@@ -32,7 +32,7 @@ def input_from_gate(y, C):
 
 @njit(inline="always")
 def input_l5(y, ase, C):
-    """A layer 4 -> layer 5 connection: y ASE (UQ0.24 x UQ8.16) in units of R x 1 nA."""
+    """A layer 4 -> layer 5 connection: y ASE (UQ0.26 x UQ8.16) in units of R x 1 nA."""
     return (y * ase + (1 << (L5_PRODUCT_SHIFT - 1))) >> L5_PRODUCT_SHIFT
 
 

@@ -6,6 +6,8 @@ from numba import njit
 
 from ..blocks.receptors import orientation
 
+EPS_MS = 1e-9   # the phase accumulates float rounding; a period reached within it has elapsed
+
 
 @njit(inline="always")
 def periods(frame, C):
@@ -23,7 +25,7 @@ def periods(frame, C):
 def advance(phase, r, period, C):
     ph = phase[r] + 1.0
     spike = 0
-    if ph >= period:
+    if ph >= period - EPS_MS:
         spike = 1
         ph -= period
         if ph >= period:

@@ -1,0 +1,210 @@
+"""The closed loop: sensors -> controller -> wheels, one physics and sensing period at a time.
+
+Each period (default 10 ms) the robot senses the walls from its current pose, hands the
+controller one ``SensorFrame`` for ``period_ms`` ticks of its own 1 ms clock (``run(frame,
+n_ticks)``), sets its wheel speeds from the motor command that comes back, and the physics
+advances one period. The trajectory row of step ``k`` is the pose at ``t = k * period``, what was
+sensed there and the command then chosen (applied during ``[t, t + period)``).
+
+Determinism: the only random draws of the simulator are its sensor noise, from
+``numpy.random.default_rng(SeedSequence(seed).spawn(1)[0])``, a stream independent of the
+controller's own ``seed``; pymunk is deterministic for the same inputs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+from tqdm import tqdm
+
+from model.frame import Move, SensorFrame, Side
+from sim.arena import Arena, load_arena
+from sim.clearance import MinClearance
+from sim.metrics import BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length
+from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.sensors import Sensors
+from sim.world import World
+
+__all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng"]
+
+_PROGRESS_EVERY = 1000   # steps between progress-bar updates
+DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped at 2 m"
+
+
+class Controller(Protocol):
+    """What the loop needs of a controller (``model.controller.make_controller`` makes one)."""
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move: ...
+    def stats(self) -> dict: ...
+
+
+def controller_for(backend: str, *, seed: int) -> Controller:
+    """The project's controller for ``backend`` ("float" or "golden"), from ``model.controller``."""
+    try:
+        from model.controller import make_controller
+    except ImportError as err:
+        raise RuntimeError(f"backend {backend!r} needs model.controller.make_controller, "
+                           f"which is not available: {err}") from None
+    return make_controller(backend, seed=seed)
+
+
+def sensor_rng(seed: int) -> np.random.Generator:
+    """The generator of the simulator's sensor noise for a run with ``seed``."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+
+
+@dataclass
+class RunResult:
+    """A finished run: the per-step trajectory, its measures and the controller's stats.
+
+    Arrays have one entry per physics step; ``heading_rad`` is unwrapped, ``move`` holds ``Move``
+    codes. ``timing_s`` splits ``wall_seconds`` into sensing (ray casts and noise), controller,
+    physics (pymunk) and the rest (clearance, bookkeeping)."""
+    arena: Arena
+    backend: str
+    seed: int
+    period_ms: int
+    forward_speed: float
+    turn_rate: float
+    time_s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    heading_rad: np.ndarray
+    move: np.ndarray
+    d_left: np.ndarray
+    d_front: np.ndarray
+    d_right: np.ndarray
+    closest_sonar: np.ndarray
+    collisions: int
+    min_clearance_m: float
+    wall_seconds: float
+    timing_s: dict[str, float]
+    stats: dict = field(repr=False)
+
+    @property
+    def steps(self) -> int:
+        return int(self.time_s.size)
+
+    @property
+    def model_seconds(self) -> float:
+        return self.steps * self.period_ms / 1000.0
+
+    @property
+    def d_follow(self) -> np.ndarray:
+        """Distance to the wall: the laser region minimum on the follow side (m, <= 2)."""
+        return self.d_left if self.arena.follow == Side.LEFT else self.d_right
+
+    def summary(self) -> dict:
+        """The measures written to ``summary.json``."""
+        last = self.time_s >= self.model_seconds - LAST_WINDOW_S
+        return {
+            "arena": self.arena.name,
+            "backend": self.backend,
+            "seed": self.seed,
+            "follow": self.arena.follow.name.lower(),
+            "model_seconds": self.model_seconds,
+            "wall_seconds": self.wall_seconds,
+            "period_ms": self.period_ms,
+            "steps": self.steps,
+            "forward_speed_m_s": self.forward_speed,
+            "turn_rate_rad_s": self.turn_rate,
+            "distance_to_wall": DISTANCE_TO_WALL,
+            "band_m": list(BAND_M),
+            "in_band_fraction": in_band_fraction(self.d_follow),
+            "in_band_fraction_last_500s": in_band_fraction(self.d_follow[last]),
+            "collisions": self.collisions,
+            "min_clearance_m": self.min_clearance_m,
+            "path_length_m": path_length(self.x, self.y),
+            "move_fractions": move_fractions(self.move),
+            "timing_s": dict(self.timing_s),
+            "layer_counts": self.stats["layer_counts"],
+            "learned": self.stats["learned"],
+        }
+
+
+def _period(period_ms) -> int:
+    if isinstance(period_ms, bool) or not isinstance(period_ms, int) or period_ms < 1:
+        raise ValueError(f"period_ms must be a positive whole number of 1 ms ticks, "
+                         f"not {period_ms!r}")
+    return period_ms
+
+
+def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, duration_s: float,
+                   seed: int, period_ms: int = 10, forward_speed: float = FORWARD_SPEED_M_S,
+                   turn_rate: float = TURN_RATE_RAD_S, sensors: Sensors | None = None,
+                   progress: bool = False) -> RunResult:
+    """Run the robot in ``arena`` (an ``Arena``, a name or a path) for ``duration_s`` model seconds.
+
+    ``controller`` is a backend name ("float", "golden": made by ``model.controller`` with
+    ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
+    stats must hold "layer_counts" and "learned". ``seed`` also seeds the sensor noise."""
+    arena = arena if isinstance(arena, Arena) else load_arena(arena)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+    period_ms = _period(period_ms)
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) \
+            or not duration_s > 0:
+        raise ValueError(f"duration_s must be a positive number of seconds, not {duration_s!r}")
+    n_steps = int(round(duration_s * 1000 / period_ms))
+    if n_steps < 1:
+        raise ValueError(f"duration_s={duration_s!r} is shorter than one period of {period_ms} ms")
+    if isinstance(controller, str):
+        backend, controller = controller, controller_for(controller, seed=seed)
+    else:
+        backend = type(controller).__name__
+    sensors = sensors if sensors is not None else Sensors()
+    world = World(arena, forward_speed=forward_speed, turn_rate=turn_rate)
+    rng = sensor_rng(seed)
+    walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
+    clearance = MinClearance(walls)
+
+    pose_log = np.empty((n_steps, 3))
+    sense_log = np.empty((n_steps, 3))
+    sonar_log = np.empty(n_steps, dtype=np.int8)
+    move_log = np.empty(n_steps, dtype=np.uint8)
+    spent = dict.fromkeys(("sensing", "controller", "physics"), 0.0)
+    clock = time.perf_counter
+    start = clock()
+    with tqdm(total=n_steps, disable=not progress, unit="step", desc=f"{arena.name}-{backend}",
+              mininterval=1.0) as bar:
+        for k in range(n_steps):
+            pose = robot.pose
+            t0 = clock()
+            reading = sensors.read(walls, pose, rng)
+            t1 = clock()
+            move = controller.run(SensorFrame(reading.d_left, reading.d_front, reading.d_right,
+                                              reading.closest_sonar, follow), period_ms)
+            t2 = clock()
+            robot.drive(move)
+            world.step(dt)
+            t3 = clock()
+            spent["sensing"] += t1 - t0
+            spent["controller"] += t2 - t1
+            spent["physics"] += t3 - t2
+            clearance.update(pose)
+            pose_log[k] = pose
+            sense_log[k] = reading.d_left, reading.d_front, reading.d_right
+            sonar_log[k] = reading.closest_sonar
+            move_log[k] = move
+            if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
+                bar.update(_PROGRESS_EVERY)
+        bar.update(n_steps - bar.n)
+    wall_seconds = clock() - start
+    spent["other"] = wall_seconds - sum(spent.values())
+
+    stats = controller.stats()
+    missing = [k for k in ("layer_counts", "learned") if k not in stats]
+    if missing:
+        raise ValueError(f"controller {backend!r} stats() lacks {missing}; "
+                         f"it returned keys {sorted(stats)}")
+    return RunResult(
+        arena=arena, backend=backend, seed=seed, period_ms=period_ms,
+        forward_speed=robot.forward_speed, turn_rate=robot.turn_rate,
+        time_s=np.arange(n_steps) * dt, x=pose_log[:, 0], y=pose_log[:, 1],
+        heading_rad=pose_log[:, 2], move=move_log, d_left=sense_log[:, 0], d_front=sense_log[:, 1],
+        d_right=sense_log[:, 2], closest_sonar=sonar_log, collisions=world.collisions,
+        min_clearance_m=clearance.minimum, wall_seconds=wall_seconds, timing_s=spent, stats=stats)

@@ -1,0 +1,37 @@
+"""Wall-following measures of a run (see pioneer3dx.md, "metrics in use elsewhere").
+
+The distance to the wall is the laser region minimum on the follow side (dright when following
+on the right, dleft on the left; clamped at 2 m), as the robot sensed it, noise included: the
+quantity the paper plots in Figs. 22 and 25. The target band is 0.8-1.2 m (ibid.).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model.frame import Move
+
+__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "path_length", "move_fractions"]
+
+BAND_M = (0.8, 1.2)     # Figs. 22 and 25
+LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
+
+
+def in_band_fraction(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M) -> float:
+    """Fraction of samples with ``band[0] <= distance <= band[1]``; NaN for no samples."""
+    d = np.asarray(distance_m, dtype=float)
+    if d.size == 0:
+        return float("nan")
+    return float(np.mean((d >= band[0]) & (d <= band[1])))
+
+
+def path_length(x: np.ndarray, y: np.ndarray) -> float:
+    """Length of the polyline through the points (m)."""
+    return float(np.hypot(np.diff(x), np.diff(y)).sum())
+
+
+def move_fractions(moves: np.ndarray) -> dict[str, float]:
+    """Share of steps spent on each motor command that occurs, by ``Move.label``."""
+    codes, counts = np.unique(np.asarray(moves), return_counts=True)
+    total = counts.sum()
+    return {Move(int(c)).label: float(n / total) for c, n in zip(codes, counts)}

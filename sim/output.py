@@ -1,0 +1,62 @@
+"""A run's files, in ``<out>/<arena>-<backend>/``: ``summary.json``, ``trajectory.csv``, plots.
+
+``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
+[-180, 180)), ``move`` (``Move.label``), the three laser region minima ``d_left_m, d_front_m,
+d_right_m`` and ``closest_sonar``. The controller plots are drawn when the controller's stats hold
+what they need ("learned", "ase_log", "network").
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from model.frame import Move
+from sim import plots
+from sim.loop import RunResult
+
+__all__ = ["write_run"]
+
+_HEADER = "time_s,x_m,y_m,heading_deg,move,d_left_m,d_front_m,d_right_m,closest_sonar\n"
+
+
+def write_run(result: RunResult, out: str | Path) -> Path:
+    """Write the run's files under ``out`` and return the run's directory."""
+    run_dir = Path(out) / f"{result.arena.name}-{result.backend}"
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
+    _write_trajectory(result, run_dir / "trajectory.csv")
+    plots.plot_proximity(result.time_s, result.d_follow, follow=result.arena.follow,
+                         path=run_dir / "proximity.png")
+    plots.plot_path(result.arena, result.x, result.y, path=run_dir / "path.png")
+    _controller_plots(result.stats, result.arena.follow.name.lower(), run_dir)
+    return run_dir
+
+
+def _write_trajectory(result: RunResult, path: Path) -> None:
+    labels = {code: Move(int(code)).label for code in np.unique(result.move)}
+    heading = (np.degrees(result.heading_rad) + 180.0) % 360.0 - 180.0
+    with path.open("w") as f:
+        f.write(_HEADER)
+        columns = (result.time_s, result.x, result.y, heading, result.move, result.d_left,
+                   result.d_front, result.d_right, result.closest_sonar)
+        for row in zip(*(c.tolist() for c in columns)):
+            f.write(f"{row[0]:.3f},{row[1]:.4f},{row[2]:.4f},{row[3]:.2f},{labels[row[4]]},"
+                    f"{row[5]:.4f},{row[6]:.4f},{row[7]:.4f},{row[8]}\n")
+
+
+def _controller_plots(stats: dict, follow: str, run_dir: Path) -> None:
+    """Figs. 20/26, 21 and 23/27 for the follow-side cluster, from what the stats hold."""
+    if "learned" in stats:
+        plots.plot_learned_ase(stats, cluster=follow, path=run_dir / "learned_ase.png")
+    if stats.get("ase_log"):
+        # Fig. 21 shows one neuron; take the follow-side one with the most logged updates.
+        entries = [e["index"] for e in stats["ase_log"] if e["cluster"] == follow]
+        if entries:
+            index = max(set(entries), key=lambda i: (entries.count(i), -i))
+            plots.plot_ase_epochs(stats, cluster=follow, index=index,
+                                  path=run_dir / "ase_epochs.png")
+    if "network" in stats:
+        plots.plot_network(stats, path=run_dir / "network.png")

@@ -1,0 +1,137 @@
+"""The closed loop with test-only scripted controllers: determinism, collisions, outputs, CLI."""
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+import sim.loop
+from model.frame import Move, Side
+from sim.__main__ import main
+from sim.loop import run_experiment
+from sim.output import write_run
+
+STATS = {"layer_counts": {"l2_left": 0}, "learned": []}
+
+
+class Forward:
+    """Test-only: always forward; records what the loop hands it."""
+
+    def __init__(self):
+        self.ticks, self.frames = [], 0
+
+    def run(self, frame, n_ticks):
+        self.ticks.append(n_ticks)
+        self.frames += 1
+        return Move.FORWARD
+
+    def stats(self):
+        return STATS
+
+
+class BangBang:
+    """Test-only wall follower: turn away when the front is near, else steer into the band."""
+
+    def run(self, frame, n_ticks):
+        toward, away = ((Move.RIGHT, Move.LEFT) if frame.follow == Side.RIGHT
+                        else (Move.LEFT, Move.RIGHT))
+        if frame.d_front < 0.9:
+            return away
+        if frame.d_side < 0.9:
+            return Move.FORWARD | away
+        if frame.d_side > 1.1:
+            return Move.FORWARD | toward
+        return Move.FORWARD
+
+    def stats(self):
+        return STATS
+
+
+def test_loop_ticks_and_trajectory_shape():
+    ctl = Forward()
+    r = run_experiment("exp1", ctl, duration_s=2.0, seed=0, period_ms=5)
+    assert r.steps == 400 and ctl.frames == 400 and set(ctl.ticks) == {5}
+    assert r.model_seconds == 2.0
+    np.testing.assert_allclose(r.time_s[:3], [0.0, 0.005, 0.01])
+    # exp1 starts at (2.5, 1.0) heading east; the pose of step k is the one before it moved
+    assert (r.x[0], r.y[0]) == (2.5, 1.0)
+    assert r.x[-1] == pytest.approx(2.5 + 0.2 * (2.0 - 0.005))
+    assert set(r.timing_s) == {"sensing", "controller", "physics", "other"}
+
+
+def test_same_seed_same_run_other_seed_other_noise():
+    a = run_experiment("exp3", BangBang(), duration_s=20.0, seed=7)
+    b = run_experiment("exp3", BangBang(), duration_s=20.0, seed=7)
+    c = run_experiment("exp3", BangBang(), duration_s=20.0, seed=8)
+    for name in ("x", "y", "heading_rad", "move", "d_left", "d_front", "d_right", "closest_sonar"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert not np.array_equal(a.d_right, c.d_right)
+
+
+def test_driving_straight_into_a_wall_collides():
+    # exp1: the middle wall stands 3.45 m ahead of the start; 25 s of forward reaches it
+    r = run_experiment("exp1", Forward(), duration_s=25.0, seed=0)
+    assert r.collisions == 1
+    assert r.min_clearance_m < 0.005
+    assert r.summary()["collisions"] == 1
+
+
+def test_closed_loop_wall_following_stays_in_band():
+    r = run_experiment("exp1", BangBang(), duration_s=120.0, seed=0)
+    s = r.summary()
+    assert s["collisions"] == 0 and s["min_clearance_m"] > 0.3
+    assert s["in_band_fraction"] > 0.8
+    assert s["path_length_m"] > 15.0
+    assert set(s["move_fractions"]) <= {"forward", "left", "right", "forward+left", "forward+right"}
+    np.testing.assert_array_equal(r.d_follow, r.d_right)
+
+
+def test_run_files(tmp_path):
+    r = run_experiment("exp2", BangBang(), duration_s=10.0, seed=3)
+    run_dir = write_run(r, tmp_path)
+    assert run_dir == tmp_path / "exp2-BangBang"
+    summary = json.loads((run_dir / "summary.json").read_text())
+    for key in ("arena", "backend", "seed", "model_seconds", "wall_seconds", "in_band_fraction",
+                "in_band_fraction_last_500s", "collisions", "min_clearance_m", "layer_counts",
+                "learned"):
+        assert key in summary
+    assert summary["arena"] == "exp2" and summary["follow"] == "left" and summary["seed"] == 3
+    with (run_dir / "trajectory.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == r.steps
+    assert rows[0]["move"] in {"forward", "forward+left", "forward+right", "left", "right"}
+    assert float(rows[0]["heading_deg"]) == -180.0      # exp2 starts heading west
+    assert (run_dir / "proximity.png").stat().st_size > 0 and (run_dir / "path.png").exists()
+    assert (run_dir / "learned_ase.png").exists()
+
+
+def test_cli_writes_the_run_folder(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(sim.loop, "controller_for", lambda backend, seed: BangBang())
+    assert main(["--arena", "exp3", "--backend", "scripted", "--duration", "5", "--seed", "1",
+                 "--out", str(tmp_path), "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "exp3-scripted" / "summary.json").read_text())
+    assert summary["backend"] == "scripted" and summary["model_seconds"] == 5.0
+    assert "exp3-scripted" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"period_ms": 0}, "period_ms must be a positive whole number"),
+    ({"period_ms": 2.5}, "not 2.5"),
+    ({"duration_s": -1}, "duration_s must be a positive number of seconds, not -1"),
+    ({"duration_s": 0.001}, "shorter than one period"),
+    ({"seed": -3}, "seed must be a non-negative integer, not -3"),
+])
+def test_run_parameters_are_checked(kwargs, message):
+    args = {"duration_s": 1.0, "seed": 0, **kwargs}
+    with pytest.raises(ValueError, match=message):
+        run_experiment("exp1", Forward(), **args)
+
+
+def test_stats_must_carry_layer_counts_and_learned():
+    class NoStats(Forward):
+        def stats(self):
+            return {"layer_counts": {}}
+
+    with pytest.raises(ValueError, match=r"lacks \['learned'\]"):
+        run_experiment("exp1", NoStats(), duration_s=0.1, seed=0)
