@@ -71,7 +71,8 @@ def _float_constants(p: ControllerParams, fx):
         refractory=p.neuron.refractory_ms,
         isi_at_zero=p.receptors.isi_at_zero_ms, isi_per_m=p.receptors.isi_per_m,
         orient_isi=arr(p.receptors.orient_isi_ms), decision_isi=arr(p.receptors.decision_isi_ms),
-        turn_near_m=p.learning.turn_near_m, turn_far_m=p.learning.turn_far_m,
+        turn_near=p.learning.turn_near_m, turn_far=p.learning.turn_far_m,
+        phase_step=1.0, phase_eps=1e-9,   # ms per tick; the accumulator's float rounding
         front_far_m=p.learning.front_far_m, forward_offset=p.learning.forward_offset,
         v0=p.learning.v0, v_coef=arr(p.learning.v_coef), gamma=p.learning.gamma,
         eta=p.learning.eta_na, ase_init=p.learning.ase_init_na, ase_max=p.learning.ase_max_na,
@@ -90,6 +91,7 @@ def _shared_constants(fx) -> dict:
 
 def _golden_constants(fx):
     fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
+    fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0)
     return namedtuple("GoldenConstants", fields)(**fields)
 
 

@@ -35,8 +35,6 @@ def make_kernel(arith):
     turn_cut = arith.turn_cut
     forward_cut = arith.forward_cut
     receptor_periods = arith.receptor_periods
-    receptor_advance = arith.receptor_advance
-    turn_regime = arith.turn_regime
 
     @njit
     def run(S, C, K, frame, n_ticks, moves_out, actives_out):
@@ -55,7 +53,7 @@ def make_kernel(arith):
             learning.transmit_mask(S, tmask)
             # -- receptors (Figs. 2, 4, 6, 11): one spike train each
             for r in range(5):
-                rsp[r] = receptor_advance(rec_phase, r, periods[r], C)
+                rsp[r] = receptors.advance(rec_phase, r, periods[r], C)
             # -- LIF neurons (1)-(3) from the synaptic state at the start of the tick
             for n in range(T.N_NEURONS):
                 spk[n] = 0
@@ -93,7 +91,7 @@ def make_kernel(arith):
             # -- self-organisation of layers 2-4 (Secs. III-B to III-D)
             selforg.grow(S)
             # -- TD learning protocol (Sec. III-F) and layer 4 -> 5 growth (Sec. III-E)
-            regime = turn_regime(frame, C)
+            regime = receptors.turn_regime(frame, C)
             learning.step(S, C, frame, sonar, follow, regime, td_epoch, td_start,
                           forward_cut, turn_cut)
             selforg.connect_layer5(S, ase_init_value(C))

@@ -1,5 +1,7 @@
-"""Receptor codes that are the same in every model: the orientation of (8) and the sonar index
-value of (13) / Fig. 15, both from the closest sonar and the follow side."""
+"""Receptor logic that is the same in every model: the phase accumulator that times a spike
+train, the orientation of (8), the sonar index value of (13) / Fig. 15 and the distance regime
+of the turn reward. Times and distances come in each model's own units (C.phase_step per tick,
+C.turn_near / C.turn_far against the frame's distances)."""
 
 from numba import njit
 
@@ -38,3 +40,33 @@ def turn_value(sonar, follow, regime, ideal_offset):
     if d < 0:
         d = -d
     return 7 - d if d < 7 else 0
+
+
+@njit(inline="always")
+def advance(phase, r, period, C):
+    """One tick of receptor r: spike when the time since its last spike reaches the period
+    (within C.phase_eps: the float model's accumulated rounding); a period that shrank below the
+    phase restarts it."""
+    ph = phase[r] + C.phase_step
+    spike = 0
+    if ph >= period - C.phase_eps:
+        spike = 1
+        ph -= period
+        if ph >= period:
+            ph = 0 * ph
+    phase[r] = ph
+    return spike
+
+
+@njit(inline="always")
+def turn_regime(frame, C):
+    """Distance regime of the turn reward: min(d_side, d_front) against the 0.9 / 1.1 m bounds;
+    frame = [d_left, d_front, d_right, sonar, follow]."""
+    d = frame[0] if frame[4] == 0 else frame[2]
+    if frame[1] < d:
+        d = frame[1]
+    if d < C.turn_near:
+        return -1
+    if d > C.turn_far:
+        return 1
+    return 0
