@@ -9,7 +9,7 @@ BACKEND ?= golden
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test curves bench-model sim bench-sim clean
+.PHONY: test cocotb curves bench-model sim bench-sim clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,6 +19,11 @@ $(STAMP): pyproject.toml
 
 test: $(STAMP)
 	$(PY) -m pytest
+
+# RTL against the golden model under cocotb + Verilator (builds in build/cocotb/<block>/).
+# WAVES=1 records waveforms there, SEED=n changes the stimulus, OPT_FAST=-O.. the C++ flags.
+cocotb: $(STAMP)
+	$(PY) -m pytest cocotb_tests
 
 curves: $(STAMP)
 	$(PY) -m model.curves --out out/curves

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .params import ControllerParams, DEFAULT
+from .topology import N_L4
 
 # Widths measured, not guessed: with 24-bit synapse state the two models' spike trains part
 # after ~8 s of varied input (a near-threshold layer-1 neuron) and the motor commands agree on
@@ -145,6 +146,13 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         if theta[i] > MEM_MAX:
             raise ValueError(f"threshold of class {c.name!r} overflows the membrane format")
     k_leak, s_leak = const(dt / neu.tau_mem_ms)
+    # the largest membrane input: every layer-4 neuron into one layer-5 neuron at the ASE cap;
+    # (I - u) * k_leak must fit the golden model's int64
+    ase_cap = round(p.learning.ase_max_na * 2 ** F_ASE)
+    i_max = max((N_L4 * ase_cap * ONE) >> L5_PRODUCT_SHIFT, MEM_MAX)
+    if i_max * k_leak >= 2 ** 63:
+        raise ValueError(f"LearningParams.ase_max_na={p.learning.ase_max_na!r} lets the layer-5 "
+                         f"input overflow the 64-bit membrane update")
     k_gate, s_gate = const(p.synapse("decision_gate").ase_na / p.synapse("layer4").ase_na)
 
     r = p.receptors

@@ -41,8 +41,9 @@ class SynapseClass:
 
     def __post_init__(self):
         owner = f"SynapseClass({self.name!r})"
-        if not (isinstance(self.u_se, (int, float)) and 0.0 < self.u_se <= 1.0):
-            raise ValueError(f"{owner}.u_se must be in (0, 1], not {self.u_se!r}")
+        if not (isinstance(self.u_se, (int, float)) and 0.0 < self.u_se < 1.0):
+            raise ValueError(f"{owner}.u_se must be in (0, 1) (y must stay below 1), "
+                             f"not {self.u_se!r}")
         _positive(owner, "tau_rec_ms", self.tau_rec_ms)
         _positive(owner, "tau_in_ms", self.tau_in_ms)
         if self.tau_facil_ms is not None:

@@ -85,3 +85,10 @@ def test_impossible_parameters_are_refused():
         NeuronParams(threshold_mv=10.0, reset_mv=12.0)
     with pytest.raises(ValueError, match="synapses"):
         type(DEFAULT)(synapses=DEFAULT.synapses[:3])
+
+
+def test_ase_cap_that_would_overflow_the_membrane_is_refused():
+    from dataclasses import replace
+    big = replace(DEFAULT, learning=replace(DEFAULT.learning, ase_max_na=400.0))
+    with pytest.raises(ValueError, match="ase_max_na=400.0"):
+        derive(big)

@@ -45,8 +45,8 @@ def turn_value(sonar, follow, regime, ideal_offset):
 @njit(inline="always")
 def advance(phase, r, period, C):
     """One tick of receptor r: spike when the time since its last spike reaches the period
-    (within C.phase_eps: the float model's accumulated rounding); a period that shrank below the
-    phase restarts it."""
+    (within C.phase_eps: the float model's accumulated rounding) and subtract the period; if the
+    remainder is still a whole period (the period shrank by more than half), restart from 0."""
     ph = phase[r] + C.phase_step
     spike = 0
     if ph >= period - C.phase_eps:

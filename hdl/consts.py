@@ -1,0 +1,103 @@
+"""Turning `model.fixed` values into Amaranth constants, ROMs and rounding shifts.
+
+One source of truth: every function here takes the integers of `model.fixed.FixedParams` (or the
+format constants of `model.fixed`) and never a typed number.
+
+Rounding of a constant multiply, `mulc(v, k, s) = (v k + 2^(s-1)) >> s` (`model.fixed.mulc`), is
+built in two forms:
+
+* `mulc_const(v, k, s)`: k and s Python ints, the literal formula.
+* `round_shift(p, sh, base)`: the product p = v k already formed, s = base + sh with sh a signal
+  (per-class shifts differ).  It uses two exact identities of floor division:
+  `(p + 2^(s-1)) >> s == ((p >> (s-1)) + 1) >> 1` and `(p >> a) >> b == p >> (a + b)`, so the
+  hardware is a fixed shift by base - 1, a small variable shift by sh and a 1-bit round; no
+  rounding constant has to be shifted into place.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from amaranth.hdl import Module, Signal, Value, unsigned
+
+from model.fixed import FixedParams
+from model.golden import CLASS_COLUMNS
+
+__all__ = ["bits_for", "check_fixed", "class_column", "ShiftColumn", "rom", "round_shift",
+           "mulc_const"]
+
+
+def bits_for(max_value: int) -> int:
+    """Width of an unsigned value holding 0..max_value (at least 1 bit)."""
+    max_value = int(max_value)
+    if max_value < 0:
+        raise ValueError(f"bits_for needs a non-negative maximum, not {max_value!r}")
+    return max(1, max_value.bit_length())
+
+
+def check_fixed(fixed) -> FixedParams:
+    if not isinstance(fixed, FixedParams):
+        raise TypeError(f"fixed must be a model.fixed.FixedParams (model.fixed.derive(params)), "
+                        f"not {fixed!r}")
+    return fixed
+
+
+def class_column(fixed: FixedParams, name: str) -> tuple[int, ...]:
+    """One column of the golden per-class table (`model.golden.CLASS_COLUMNS`) as Python ints."""
+    if name not in CLASS_COLUMNS:
+        raise KeyError(f"unknown class column {name!r}; known: {CLASS_COLUMNS}")
+    return tuple(int(v) for v in np.asarray(getattr(fixed, name)))
+
+
+class ShiftColumn:
+    """The (k, s) constants of one `mulc` per class, normalised for `round_shift`.
+
+    used: which classes use the constant (others get k = 0, sh = 0: their result is masked).
+    base = min(s) over the used classes, sh = s - base."""
+
+    def __init__(self, ks: Sequence[int], ss: Sequence[int], used: Sequence[bool] | None = None):
+        if len(ks) != len(ss):
+            raise ValueError("ShiftColumn: k and s columns differ in length")
+        used = [True] * len(ks) if used is None else [bool(u) for u in used]
+        for k, s, u in zip(ks, ss, used):
+            if u and (k < 0 or s < 1):
+                raise ValueError(f"ShiftColumn: mulc needs k >= 0 and s >= 1, not k={k}, s={s}")
+        live = [s for s, u in zip(ss, used) if u]
+        self.base = min(live) if live else 1
+        self.k = tuple(int(k) if u else 0 for k, u in zip(ks, used))
+        self.sh = tuple(int(s) - self.base if u else 0 for s, u in zip(ss, used))
+        self.k_bits = bits_for(max(self.k))
+        self.sh_bits = bits_for(max(self.sh))
+
+
+def rom(m: Module, index: Value, values: Sequence[int], *, name: str,
+        width: int | None = None) -> Signal:
+    """Combinational look-up `values[index]` (0 for an index past the end)."""
+    values = [int(v) for v in values]
+    if min(values) < 0:
+        raise ValueError(f"rom {name!r}: values must be non-negative")
+    out = Signal(unsigned(width if width is not None else bits_for(max(values))), name=name)
+    with m.Switch(index):
+        for i, v in enumerate(values):
+            with m.Case(i):
+                m.d.comb += out.eq(v)
+        with m.Default():
+            m.d.comb += out.eq(0)
+    return out
+
+
+def round_shift(p: Value, sh: Value, base: int) -> Value:
+    """`(p + 2^(s-1)) >> s` for s = base + sh, exactly (floor division, also for signed p)."""
+    if base < 1:
+        raise ValueError(f"round_shift: the shift must be at least 1, not base={base}")
+    q = p >> (base - 1)
+    q = q >> sh
+    return (q + 1) >> 1
+
+
+def mulc_const(v: Value, k: int, s: int) -> Value:
+    """`model.fixed.mulc(v, k, s)` with Python-int constants k, s."""
+    if k < 0 or s < 1:
+        raise ValueError(f"mulc_const: k >= 0 and s >= 1 needed, not k={k}, s={s}")
+    return (v * k + (1 << (s - 1))) >> s
