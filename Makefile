@@ -9,7 +9,7 @@ BACKEND ?= golden
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test cocotb curves bench-model sim bench-sim clean
+.PHONY: test cocotb curves bench-model sim bench-sim experiments clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -33,6 +33,9 @@ bench-model: $(STAMP)
 
 sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED) --out out/sim
+
+experiments: $(STAMP)
+	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED)

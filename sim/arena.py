@@ -6,8 +6,12 @@ A file looks like this (lengths in metres, the heading in degrees counter-clockw
       "description": "free text, optional",
       "walls": [[x1, y1, x2, y2], ...],
       "start": {"x": 2.0, "y": 1.0, "heading_deg": 0.0},
-      "follow": "right"
+      "follow": "right",
+      "regions": {"name": [x_min, y_min, x_max, y_max], ...}
     }
+
+``regions`` (optional) are named boxes the measures report on, e.g. the cul-de-sacs of exp3:
+whether the robot entered each and left it again.
 
 ``load_arena`` takes the name of a shipped arena (a file in ``sim/arenas/``) or the path of a
 file of one's own, and refuses, with a message naming the problem, a file that is not of this
@@ -19,7 +23,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -34,7 +38,7 @@ __all__ = ["Arena", "ArenaError", "load_arena", "parse_arena", "known_arenas", "
 ARENA_DIR = Path(__file__).with_name("arenas")
 MIN_START_CLEARANCE_M = 0.1   # the robot body must start at least this far from every wall
 _ENCLOSURE_RAYS = 720         # rays from the start point that must all meet a wall
-_KEYS = {"description", "walls", "start", "follow"}
+_KEYS = {"description", "walls", "start", "follow", "regions"}
 _START_KEYS = {"x", "y", "heading_deg"}
 
 
@@ -50,6 +54,7 @@ class Arena:
     walls: Walls
     start: tuple[float, float, float]
     follow: Side
+    regions: dict = field(default_factory=dict)   # name -> (x_min, y_min, x_max, y_max)
 
     def bounds(self) -> tuple[float, float, float, float]:
         """``(x_min, y_min, x_max, y_max)`` of all wall ends."""
@@ -101,7 +106,26 @@ def parse_arena(data, *, name: str, where: str) -> Arena:
     except ValueError as err:
         raise ArenaError(f"{where}: {err}") from None
     _check_start(walls, start, where)
-    return Arena(name=name, description=description, walls=walls, start=start, follow=follow)
+    regions = _regions(data.get("regions", {}), where)
+    return Arena(name=name, description=description, walls=walls, start=start, follow=follow,
+                 regions=regions)
+
+
+def _regions(raw, where: str) -> dict:
+    if not isinstance(raw, dict):
+        raise ArenaError(f"{where}: regions must be an object of name: [x_min, y_min, x_max, y_max],"
+                         f" not {raw!r}")
+    out = {}
+    for name, box in raw.items():
+        if not isinstance(box, list) or len(box) != 4:
+            raise ArenaError(f"{where}: region {name!r} must be [x_min, y_min, x_max, y_max], "
+                             f"not {box!r}")
+        x0, y0, x1, y1 = (_number(v, f"region {name!r} coordinate", where) for v in box)
+        if not (x0 < x1 and y0 < y1):
+            raise ArenaError(f"{where}: region {name!r} must have x_min < x_max and "
+                             f"y_min < y_max, not {box!r}")
+        out[name] = (x0, y0, x1, y1)
+    return out
 
 
 def _number(value, what: str, where: str) -> float:

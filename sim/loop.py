@@ -24,7 +24,8 @@ from tqdm import tqdm
 from model.frame import Move, SensorFrame, Side
 from sim.arena import Arena, load_arena
 from sim.clearance import MinClearance
-from sim.metrics import BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length
+from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
+                         region_visit)
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
 from sim.world import World
@@ -121,6 +122,8 @@ class RunResult:
             "path_length_m": path_length(self.x, self.y),
             "move_fractions": move_fractions(self.move),
             "timing_s": dict(self.timing_s),
+            "regions": {name: region_visit(self.x, self.y, box)
+                        for name, box in self.arena.regions.items()},
             "layer_counts": self.stats["layer_counts"],
             "learned": self.stats["learned"],
         }
@@ -155,7 +158,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     if isinstance(controller, str):
         backend, controller = controller, controller_for(controller, seed=seed)
     else:
-        backend = type(controller).__name__
+        backend = getattr(controller, "backend", type(controller).__name__)
     sensors = sensors if sensors is not None else Sensors()
     world = World(arena, forward_speed=forward_speed, turn_rate=turn_rate)
     rng = sensor_rng(seed)

@@ -11,7 +11,8 @@ import numpy as np
 
 from model.frame import Move
 
-__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "path_length", "move_fractions"]
+__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "path_length", "move_fractions",
+           "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
@@ -35,3 +36,12 @@ def move_fractions(moves: np.ndarray) -> dict[str, float]:
     codes, counts = np.unique(np.asarray(moves), return_counts=True)
     total = counts.sum()
     return {Move(int(c)).label: float(n / total) for c, n in zip(codes, counts)}
+
+
+def region_visit(x: np.ndarray, y: np.ndarray, box: tuple[float, float, float, float]) -> dict:
+    """Did the robot's centre enter the box, and leave it again afterwards (an escape)?"""
+    inside = (x >= box[0]) & (x <= box[2]) & (y >= box[1]) & (y <= box[3])
+    if not inside.any():
+        return {"entered": False, "escaped": False, "entered_at_step": None}
+    first = int(np.argmax(inside))
+    return {"entered": True, "escaped": bool((~inside[first:]).any()), "entered_at_step": first}

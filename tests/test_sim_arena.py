@@ -91,3 +91,18 @@ def test_a_wall_with_a_gap_is_not_an_enclosure():
     with pytest.raises(ArenaError, match="not enclosed: a ray at"):
         parse_arena(_with(walls=walls, start={"x": 2.5, "y": 2.0, "heading_deg": 0.0}),
                     name="t", where="t.json")
+
+
+def test_regions_are_validated_and_reported():
+    from sim.metrics import region_visit
+    base = {"walls": [[0, 0, 4, 0], [4, 0, 4, 4], [4, 4, 0, 4], [0, 4, 0, 0]],
+            "start": {"x": 1.0, "y": 1.0, "heading_deg": 0.0}, "follow": "right"}
+    with pytest.raises(ArenaError, match="region 'dead end'"):
+        parse_arena({**base, "regions": {"dead end": [3, 3, 2, 4]}}, name="t", where="t.json")
+    arena = parse_arena({**base, "regions": {"corner": [3, 3, 4, 4]}}, name="t", where="t.json")
+    assert arena.regions == {"corner": (3.0, 3.0, 4.0, 4.0)}
+    x = np.array([1.0, 3.5, 3.5, 2.0])
+    y = np.array([1.0, 3.5, 3.6, 2.0])
+    assert region_visit(x, y, arena.regions["corner"]) == {"entered": True, "escaped": True,
+                                                           "entered_at_step": 1}
+    assert region_visit(x[:3], y[:3], arena.regions["corner"])["escaped"] is False

@@ -1,0 +1,103 @@
+"""`make experiments`: the paper's sequence of experiments (Sec. V) and docs/results.md.
+
+exp1 follows the wall on the right with a new network; exp2 follows on the left with the
+network exp1 grew and learned (the paper keeps the connectivity); exp3, the room with two
+cul-de-sacs, starts a new network. Each run writes its files under out/experiments/; the
+table of our figures beside the paper's goes to docs/results.md."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from model.controller import make_controller
+from sim.loop import run_experiment
+from sim.output import write_run
+
+PAPER = {
+    "exp1": {"l2": "6 + 6", "l3": "23 (10 left, 13 right)", "l4": "13 fired, 12 completed (right)",
+             "band": "inside for the last 500 s", "collisions": "not reported"},
+    "exp2": {"l2": "6 + 6", "l3": "30 in all (+5 left, +2 right)", "l4": "12 completed (left)",
+             "band": "inside after 1100 s", "collisions": "not reported"},
+    "exp3": {"l2": "-", "l3": "-", "l4": "-", "band": "-", "collisions": "both cul-de-sacs escaped"},
+}
+
+
+def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True) -> dict:
+    results = {}
+    shared = make_controller(backend, seed=seed)
+    for name, ctrl in (("exp1", shared), ("exp2", shared),
+                       ("exp3", make_controller(backend, seed=seed))):
+        r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress)
+        write_run(r, out)
+        results[name] = r.summary()
+    return results
+
+
+def _l4(s: dict, side: str) -> str:
+    c = s["layer_counts"][f"l4_{side}"]
+    return f"{c['fired']} fired, {c['completed']} completed ({side})"
+
+
+def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, seed: int) -> str:
+    lines = ["# Results: the paper's experiments, reproduced", "",
+             f"`make experiments` ({duration_s:.0f} s per experiment, seed {seed}); "
+             "exp2 continues with exp1's network. Regenerate to update; numbers below are from "
+             "the last run.", ""]
+    for backend, runs in results.items():
+        lines += [f"## Backend `{backend}`", "",
+                  "| | exp1 (follow right) | paper | exp2 (follow left) | paper | exp3 (cul-de-sacs) | paper |",
+                  "|---|---|---|---|---|---|---|"]
+        e1, e2, e3 = runs["exp1"], runs["exp2"], runs["exp3"]
+        c1, c2 = e1["layer_counts"], e2["layer_counts"]
+
+        def row(label, f1, p1, f2, p2, f3, p3):
+            lines.append(f"| {label} | {f1} | {p1} | {f2} | {p2} | {f3} | {p3} |")
+        row("layer-2 neurons (left + right)", f"{c1['l2_left']} + {c1['l2_right']}",
+            PAPER["exp1"]["l2"], f"{c2['l2_left']} + {c2['l2_right']}", PAPER["exp2"]["l2"],
+            f"{e3['layer_counts']['l2_left']} + {e3['layer_counts']['l2_right']}", "-")
+        row("layer-3 neurons (left, right)", f"{c1['l3_left'] + c1['l3_right']} "
+            f"({c1['l3_left']}, {c1['l3_right']})", PAPER["exp1"]["l3"],
+            f"{c2['l3_left'] + c2['l3_right']} ({c2['l3_left']}, {c2['l3_right']})",
+            PAPER["exp2"]["l3"], str(e3["layer_counts"]["l3_left"] + e3["layer_counts"]["l3_right"]), "-")
+        row("layer-4 follow-side cluster", _l4(e1, "right"), PAPER["exp1"]["l4"], _l4(e2, "left"),
+            PAPER["exp2"]["l4"], _l4(e3, e3["follow"]), "-")
+        row("in 0.8-1.2 m band, whole run", f"{e1['in_band_fraction']:.1%}", "",
+            f"{e2['in_band_fraction']:.1%}", "", f"{e3['in_band_fraction']:.1%}", "")
+        row("in band, last 500 s", f"{e1['in_band_fraction_last_500s']:.1%}", PAPER["exp1"]["band"],
+            f"{e2['in_band_fraction_last_500s']:.1%}", PAPER["exp2"]["band"],
+            f"{e3['in_band_fraction_last_500s']:.1%}", "-")
+        row("collisions", e1["collisions"], "-", e2["collisions"], "-", e3["collisions"], "-")
+        escapes = ", ".join(f"{k}: {'escaped' if v['escaped'] else 'entered' if v['entered'] else 'not entered'}"
+                            for k, v in e3["regions"].items())
+        row("cul-de-sacs", "-", "-", "-", "-", escapes or "-", PAPER["exp3"]["collisions"])
+        lines.append("")
+        for name, s in runs.items():
+            moves = {}
+            for e in s["learned"]:
+                if e["complete"] and e["cluster"] == s["follow"]:
+                    moves[e["move"]] = moves.get(e["move"], 0) + 1
+            lines.append(f"- {name}: learned movements of the {s['follow']} cluster: "
+                         + (", ".join(f"{k} {v}" for k, v in sorted(moves.items())) or "none")
+                         + f"; plots in `out/experiments/{name}-{backend}/`.")
+        lines.append("")
+    lines += ["Paper (Sec. V): exp1 learned 2 forward, 4 left, 3 forward-left, 3 forward-right; "
+              "exp2 2 forward, 4 right, 3 forward-left, 3 forward-right.", ""]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backends", default="golden,float")
+    ap.add_argument("--duration", type=float, default=1500.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=Path("out/experiments"))
+    ap.add_argument("--results", type=Path, default=Path("docs/results.md"))
+    args = ap.parse_args(argv)
+    results = {b: run_all(b, args.duration, args.seed, args.out) for b in args.backends.split(",")}
+    args.results.write_text(results_markdown(results, args.duration, args.seed))
+    print(f"wrote {args.results} and out/experiments/")
+
+
+if __name__ == "__main__":
+    main()
