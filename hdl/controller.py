@@ -295,11 +295,11 @@ class Controller(wiring.Component):
             for i in range(len(T.CLUSTERS) - 1))
         self._rb_width = max(MEM_BITS, X_BITS, clock_bits, self._td.v_bits, ASE_BITS,
                              bits_for(fixed.epoch_ticks) + 1, NID.width, TID.width)
-        self._bank = ReceptorBank(fixed=fixed)
+        self._distance_bits = bits_for(fixed.d_max_mm)          # as ReceptorBank's ports
         super().__init__({
             "tick": In(1),
-            "d_left": In(self._bank.distance_bits), "d_front": In(self._bank.distance_bits),
-            "d_right": In(self._bank.distance_bits),
+            "d_left": In(self._distance_bits), "d_front": In(self._distance_bits),
+            "d_right": In(self._distance_bits),
             "closest_sonar": In(SONAR_BITS), "follow": In(1),
             "busy": Out(1), "done": Out(1), "overrun": Out(1), "motor": Out(N_MOVES),
             "rb_addr": In(REGION_BITS + INDEX_BITS), "rb_data": Out(self._rb_width),
@@ -366,7 +366,8 @@ class Controller(wiring.Component):
         r_bits, v_bits = td.r_bits, td.v_bits
         win_bits = bits_for(fx.motor_window)
 
-        m.submodules.receptors = bank = self._bank
+        m.submodules.receptors = bank = ReceptorBank(fixed=fx)
+        assert bank.distance_bits == self._distance_bits
         m.submodules.synapse = syn = SynapseUnit(fixed=fx, tag_width=TERM_BITS)
         m.submodules.membrane = mem = MembraneUnit(fixed=fx, current_width=cur_bits,
                                                    tag_width=NEURON_BITS + act_bits)
@@ -439,7 +440,7 @@ class Controller(wiring.Component):
         motor_fired = Signal(N_MOVES, name="motor_fired")      # S.motor[2]
         clock = Signal(self._clock_bits, name="clock")
         # the frame of the running tick
-        f_d = [Signal(self._bank.distance_bits, name=f"frame_{n}")
+        f_d = [Signal(self._distance_bits, name=f"frame_{n}")
                for n in ("d_left", "d_front", "d_right")]
         f_sonar = Signal(SONAR_BITS, name="frame_sonar")
         f_follow = Signal(name="frame_follow")
