@@ -91,7 +91,3 @@ class Bench:
         ymax, spikes, inputs = self._drive(self._K, self._C, c, period, step, self._one,
                                            settle_ms, count_ms)
         return Response(float(ymax) * self._scale, int(spikes), int(inputs))
-
-
-def with_class_ase(params: ControllerParams, cls: str, ase_na: float) -> ControllerParams:
-    return params.with_synapse(cls, ase_na=ase_na)

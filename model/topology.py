@@ -54,7 +54,6 @@ T_L4 = 36         # 36: from each L3 neuron (layer-4 class)
 T_GATE = 72       # 2: from L, M (decision_gate class)
 T_L5 = 74         # 36: from each L4 neuron (layer-5 class)
 N_TERMINALS = 110
-N_BASE_TERMINALS = 26   # receptor, L2-class and orientation/decision terminals: always live
 
 # ---- clusters for the activity detector -------------------------------------------------------
 CLUSTERS = (
