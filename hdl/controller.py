@@ -63,6 +63,11 @@ NID = signed(NEURON_BITS + 1)                   # a neuron index or -1 (none)
 TID = signed(TERM_BITS + 1)                     # a terminal index or -1
 J_BITS = bits_for(T.N_L4 - 1)
 M_BITS = bits_for(N_MOVES - 1)
+# neuron slots: every neuron but layer 5 (whose three neurons are the last indices and live in
+# registers); the first N_FIXED slots hold layer 1 and L, M (always live, index order)
+N_SLOTS = T.L5_BASE
+N_FIXED = T.L2_BASE[0]
+assert T.L5_BASE + N_MOVES == T.N_NEURONS
 NO_CLUSTER = T.N_CLUSTERS                       # cluster ROM value of the layer-5 neurons
 CLUSTER_BITS = bits_for(NO_CLUSTER)
 N_L1_CLUSTERS = len(T.L1_CLUSTERS)
@@ -208,7 +213,7 @@ def _pick(items, index):
     return Array(items)[index]
 
 
-def _lanes(word, width: int, n: int) -> list:
+def _fields(word, width: int, n: int) -> list:
     return [word.word_select(k, width) for k in range(n)]
 
 
@@ -276,8 +281,10 @@ class Controller(wiring.Component):
         is registered, then the memories / register muxes are read).
     """
 
-    def __init__(self, *, fixed: FixedParams, seed: int = 0, clock_bits: int = 32):
+    def __init__(self, *, fixed: FixedParams, seed: int = 0, clock_bits: int = 32,
+                 lanes: int = 1):
         check_fixed(fixed)
+        self._lanes = schedule.check_lanes(lanes)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
         if isinstance(clock_bits, bool) or not isinstance(clock_bits, int) or clock_bits < 1:
@@ -309,6 +316,10 @@ class Controller(wiring.Component):
     @property
     def fixed(self) -> FixedParams:
         return self._fixed
+
+    @property
+    def lanes(self) -> int:
+        return self._lanes
 
     @property
     def seed(self) -> int:
@@ -356,6 +367,8 @@ class Controller(wiring.Component):
         fx = self._fixed
         td = self._td
         tb = self._tables
+        P = self._lanes
+        lg = P.bit_length() - 1
         n_cls = [int(v) for v in tb["n_cls"]]
         cls_bits = bits_for(len(class_column(fx, "theta")) - 1)
         ep_t_bits = bits_for(fx.epoch_ticks)
@@ -368,33 +381,44 @@ class Controller(wiring.Component):
 
         m.submodules.receptors = bank = ReceptorBank(fixed=fx)
         assert bank.distance_bits == self._distance_bits
-        m.submodules.synapse = syn = SynapseUnit(fixed=fx, tag_width=TERM_BITS)
-        m.submodules.membrane = mem = MembraneUnit(fixed=fx, current_width=cur_bits,
-                                                   tag_width=NEURON_BITS + act_bits)
-        m.submodules.gate = gate = GateInput(fixed=fx)
-        m.submodules.l5in = l5in = Layer5Input(fixed=fx)
+        t_depth, n_depth = -(-T.N_TERMINALS // P), -(-N_SLOTS // P)
+        t_abits, n_abits = bits_for(t_depth - 1), bits_for(n_depth - 1)
+        syn = [SynapseUnit(fixed=fx, tag_width=TERM_BITS + t_abits) for _ in range(P)]
+        mem = [MembraneUnit(fixed=fx, current_width=cur_bits,
+                            tag_width=NEURON_BITS + act_bits + 3 + n_abits) for _ in range(P)]
+        gate = [GateInput(fixed=fx) for _ in range(P)]
+        l5in = [Layer5Input(fixed=fx) for _ in range(P)]
+        for i in range(P):
+            m.submodules[f"synapse_{i}"] = syn[i]
+            m.submodules[f"membrane_{i}"] = mem[i]
+            m.submodules[f"gate_{i}"] = gate[i]
+            m.submodules[f"l5in_{i}"] = l5in[i]
 
-        # ---- memories -------------------------------------------------------------------------
-        n_in_init = [(int(a) & 0xFF) | ((int(b) & 0xFF) << 8) for a, b in tb["n_in"]]
-        mems = dict(
-            tx=Memory(shape=X_BITS, depth=T.N_TERMINALS, init=[ONE] * T.N_TERMINALS),
-            ty=Memory(shape=Y_BITS, depth=T.N_TERMINALS, init=[]),
-            tu=Memory(shape=U_BITS, depth=T.N_TERMINALS, init=[]),
-            nv=Memory(shape=MEM_BITS, depth=T.N_NEURONS, init=[]),
-            nref=Memory(shape=ref_bits, depth=T.N_NEURONS, init=[]),
-            act=Memory(shape=act_bits, depth=T.N_NEURONS, init=[]),
-            n_in=Memory(shape=2 * TID.width, depth=T.N_NEURONS, init=n_in_init),
-            ase=Memory(shape=N_MOVES * ASE_BITS, depth=T.N_L4, init=[]),
-            r_prev=Memory(shape=N_MOVES * r_bits, depth=T.N_L4, init=[]),
-            v_prev=Memory(shape=N_MOVES * v_bits, depth=T.N_L4, init=[]),
-        )
+        # ---- memories: terminal and neuron state by slot, bank = slot mod P -------------------
+        # neuron slot word: Cat(in0, in1, neuron); the first slots hold layer 1 and L, M
+        nw_bits = 2 * TID.width + NEURON_BITS
+        slot_words = [(int(a) & 0xFF) | ((int(b) & 0xFF) << 8) | (n << 16)
+                      for n, (a, b) in enumerate(tb["n_in"][:N_FIXED])]
+        slot_words += [0xFFFF] * (N_SLOTS - N_FIXED)
+        mems = {}
+        for i in range(P):
+            mems[f"tx_{i}"] = Memory(shape=X_BITS, depth=t_depth, init=[ONE] * t_depth)
+            mems[f"ty_{i}"] = Memory(shape=Y_BITS, depth=t_depth, init=[])
+            mems[f"tu_{i}"] = Memory(shape=U_BITS, depth=t_depth, init=[])
+            mems[f"nv_{i}"] = Memory(shape=MEM_BITS, depth=n_depth, init=[])
+            mems[f"nref_{i}"] = Memory(shape=ref_bits, depth=n_depth, init=[])
+            mems[f"act_{i}"] = Memory(shape=act_bits, depth=n_depth, init=[])
+            words = slot_words[i::P]
+            mems[f"nw_{i}"] = Memory(shape=nw_bits, depth=n_depth,
+                                     init=words + [0xFFFF] * (n_depth - len(words)))
+        mems["r_prev"] = Memory(shape=N_MOVES * r_bits, depth=T.N_L4, init=[])
+        mems["v_prev"] = Memory(shape=N_MOVES * v_bits, depth=T.N_L4, init=[])
         for name, mm in mems.items():
             m.submodules[name] = mm
         rd = {name: mm.read_port() for name, mm in mems.items()}
-        rd["ty_b"] = mems["ty"].read_port()
-        wr = {name: mems[name].write_port() for name in ("tx", "ty", "tu", "nv", "nref", "act",
-                                                          "n_in")}
-        for name, g in (("ase", ASE_BITS), ("r_prev", r_bits), ("v_prev", v_bits)):
+        wr = {name: mm.write_port() for name, mm in mems.items() if name[:1] != "r"
+              and name[:1] != "v"}
+        for name, g in (("r_prev", r_bits), ("v_prev", v_bits)):
             wr[name] = mems[name].write_port(granularity=g)
 
         # ---- registers (the golden state arrays not in memories) ------------------------------
@@ -404,12 +428,36 @@ class Controller(wiring.Component):
         t_live0 = np.zeros(T.N_TERMINALS, np.int64)
         t_live0[:T.T_L3_L2] = 1
         t_live0[T.T_GATE:T.T_GATE + 2] = 1
+        t_fixed = [k for k in range(T.N_TERMINALS) if t_live0[k]]
         spk = Signal(T.N_NEURONS, name="spk")               # this tick's raw spikes
         spk_out = Signal(T.N_NEURONS, name="spk_out")       # gated spikes (terminals' input)
+        spk_prev = Signal(T.N_NEURONS, name="spk_prev")     # spk_out at the start of the tick
         n_live = Signal(T.N_NEURONS, name="n_live", init=_bits(n_live0))
         t_live = Signal(T.N_TERMINALS, name="t_live", init=_bits(t_live0))
+        # slot maps: live items in slot order (neurons: in the nw words), counts, inverses
+        n_count = Signal(range(N_SLOTS + 1), name="n_count", init=N_FIXED)
+        t_count = Signal(range(T.N_TERMINALS + 1), name="t_count", init=len(t_fixed))
+        c_count = Signal(range(T.N_L4 + 1), name="c_count")
+        t_slot = Signal(data.ArrayLayout(TERM_BITS, T.N_TERMINALS), name="t_slot",
+                        init=t_fixed + [0] * (T.N_TERMINALS - len(t_fixed)))
+        t_slot_of = Signal(data.ArrayLayout(TERM_BITS, T.N_TERMINALS), name="t_slot_of",
+                           init=[t_fixed.index(k) if k in t_fixed else 0
+                                 for k in range(T.N_TERMINALS)])
+        n_slot_of = Signal(data.ArrayLayout(NEURON_BITS, N_SLOTS), name="n_slot_of",
+                           init=list(range(N_FIXED)) + [0] * (N_SLOTS - N_FIXED))
+        c_slot = Signal(data.ArrayLayout(J_BITS, T.N_L4), name="c_slot")
+        # y of every terminal, by terminal index: the neuron pass reads 2 P arbitrary words
+        y = Signal(data.ArrayLayout(Y_BITS, T.N_TERMINALS), name="y")
+        # layer-4 -> layer-5 efficacy: the layer-5 pass reads P arbitrary (j, m) words
+        ase = Signal(data.ArrayLayout(data.ArrayLayout(ASE_BITS, N_MOVES), T.N_L4), name="ase")
+        ase_at = Array(Array(ase[j][k] for k in range(N_MOVES)) for j in range(T.N_L4))
+        # the three layer-5 neurons (the last items of every neuron pass, in any lane)
+        l5_v = Signal(data.ArrayLayout(MEM_BITS, N_MOVES), name="l5_v")
+        l5_ref = Signal(data.ArrayLayout(ref_bits, N_MOVES), name="l5_ref")
+        l5_act = Signal(data.ArrayLayout(act_bits, N_MOVES), name="l5_act")
         active = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="active",
                         init=[-1] * T.N_CLUSTERS)
+        best_a = Signal(data.ArrayLayout(act_bits, T.N_CLUSTERS), name="argmax_trace")
         map2_shape = signed(bits_for(T.N_L2 - 1) + 1)
         map3_shape = signed(bits_for(T.N_L3 - 1) + 1)
         map2 = Signal(data.ArrayLayout(map2_shape, 2 * T.N_L2), name="map2",
@@ -447,27 +495,30 @@ class Controller(wiring.Component):
         acc = [Signal(cur_bits, name=f"l5_current_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
 
         # ---- sequencing ------------------------------------------------------------------------
-        drain = Signal(range(max(schedule.L5_DRAIN, schedule.NEURON_DRAIN,
-                                 schedule.TERMINAL_DRAIN) + 1), name="drain")
-        init_addr = Signal(range(schedule.INIT_CYCLES + 1), name="init_addr")
-        pend_l5 = Signal(T.N_L4, name="pend_l5")
-        l5_m = Signal(M_BITS, name="l5_m")
-        pend_n = Signal(T.N_NEURONS, name="pend_n")
-        pend_t = Signal(T.N_TERMINALS, name="pend_t")
+        init_addr = Signal(range(schedule.init_cycles(P) + 1), name="init_addr")
+        grp = Signal(range(max(t_depth, n_depth, -(-N_MOVES * T.N_L4 // P)) + 1), name="group")
+        last_grp = Signal.like(grp, name="last_group")
+        n_tot = Signal(range(T.N_NEURONS + 1), name="pass_neurons")     # start-of-tick counts
+        n_fix = Signal.like(n_count, name="pass_slots")
+        t_tot = Signal.like(t_count, name="pass_terminals")
+        c_tot = Signal.like(c_count, name="pass_connections")
+        l5_base = Signal(range(T.N_L4 + P), name="l5_connection")     # item g P = 3 L + M
+        l5_mv = Signal(M_BITS, name="l5_movement")
         l5_issue = Signal(name="l5_issue")
         n_issue = Signal(name="n_issue")
         t_issue = Signal(name="t_issue")
         in_init = Signal(name="in_init")
         idle = Signal(name="idle")
+        ctl_sr = Signal(schedule.CONTROL_START + schedule.CONTROL_CYCLES - 1, name="ctl_sr")
         ctrl = Signal(schedule.CONTROL_CYCLES, name="ctrl")   # one-hot control step
-        j_l5, rest_l5 = _ffs(m, pend_l5, "pend_l5")
-        n0, rest_n = _ffs(m, pend_n, "pend_n")
-        k0, rest_t = _ffs(m, pend_t, "pend_t")
+        m.d.comb += ctrl.eq(ctl_sr[schedule.CONTROL_START - 1:])
+        t_sr = Signal(schedule.TERMINAL_DRAIN, name="t_sr")
+        ctl_fin = Signal(name="ctl_finished")
+        t_fin = Signal(name="t_finished")
+        m.d.sync += [ctl_sr.eq(ctl_sr << 1), t_sr.eq(t_sr << 1)]
 
-        start_neurons = [spk.eq(0), active.as_value().eq((1 << len(active.as_value())) - 1)]
-        cur_c = Signal(CLUSTER_BITS, name="argmax_cluster", init=NO_CLUSTER)
-        best_a = Signal(act_bits, name="argmax_trace")
-        best_n = Signal(NID, name="argmax_neuron")
+        def groups(items):
+            return (items + (P - 1)) >> lg
 
         m.d.comb += self.busy.eq(~idle)
         m.d.sync += self.done.eq(0)
@@ -478,7 +529,7 @@ class Controller(wiring.Component):
             with m.State("INIT"):
                 m.d.comb += in_init.eq(1)
                 m.d.sync += init_addr.eq(init_addr + 1)
-                with m.If(init_addr == schedule.INIT_CYCLES - 1):
+                with m.If(init_addr == schedule.init_cycles(P) - 1):
                     m.next = "IDLE"
             with m.State("IDLE"):
                 m.d.comb += idle.eq(1)
@@ -486,55 +537,51 @@ class Controller(wiring.Component):
                     for reg, port in zip(f_d, (self.d_left, self.d_front, self.d_right)):
                         m.d.sync += reg.eq(Mux(port > fx.d_max_mm, fx.d_max_mm, port))
                     m.d.sync += [f_sonar.eq(self.closest_sonar), f_follow.eq(self.follow),
-                                 pend_l5.eq(l5_conn), l5_m.eq(0)] + [a.eq(0) for a in acc]
-                    with m.If(l5_conn.any()):
+                                 l5_base.eq(0), l5_mv.eq(0), grp.eq(0), spk_prev.eq(spk_out),
+                                 n_tot.eq(n_count + N_MOVES), n_fix.eq(n_count),
+                                 t_tot.eq(t_count), c_tot.eq(c_count), spk.eq(0),
+                                 active.as_value().eq((1 << len(active.as_value())) - 1),
+                                 best_a.as_value().eq(0), ctl_fin.eq(0), t_fin.eq(0)]
+                    m.d.sync += [a.eq(0) for a in acc]
+                    with m.If(c_count != 0):
+                        m.d.sync += last_grp.eq(groups(c_count * N_MOVES) - 1)
                         m.next = "L5"
                     with m.Else():
-                        m.d.sync += drain.eq(schedule.L5_DRAIN - 1)
-                        m.next = "L5_DRAIN"
+                        m.d.sync += last_grp.eq(groups(n_count + N_MOVES) - 1)
+                        m.next = "NEURON"
             with m.State("L5"):
                 m.d.comb += l5_issue.eq(1)
-                with m.If(l5_m == N_MOVES - 1):
-                    m.d.sync += [l5_m.eq(0), pend_l5.eq(rest_l5)]
-                    with m.If(rest_l5 == 0):
-                        m.d.sync += drain.eq(schedule.L5_DRAIN - 1)
-                        m.next = "L5_DRAIN"
-                with m.Else():
-                    m.d.sync += l5_m.eq(l5_m + 1)
-            with m.State("L5_DRAIN"):
-                m.d.sync += drain.eq(drain - 1)
-                with m.If(drain == 0):
-                    m.d.sync += [pend_n.eq(n_live), cur_c.eq(NO_CLUSTER)] + start_neurons
+                m.d.sync += grp.eq(grp + 1)
+                with m.Switch(l5_mv):
+                    for mv in range(N_MOVES):
+                        with m.Case(mv):
+                            m.d.sync += [l5_base.eq(l5_base + (mv + P) // N_MOVES),
+                                         l5_mv.eq((mv + P) % N_MOVES)]
+                with m.If(grp == last_grp):
+                    m.d.sync += [grp.eq(0), last_grp.eq(groups(n_tot) - 1)]
                     m.next = "NEURON"
             with m.State("NEURON"):
                 m.d.comb += n_issue.eq(1)
-                m.d.sync += pend_n.eq(rest_n)
-                with m.If(rest_n == 0):
-                    m.d.sync += drain.eq(schedule.NEURON_DRAIN - 1)
-                    m.next = "NEURON_DRAIN"
-            with m.State("NEURON_DRAIN"):
-                m.d.sync += drain.eq(drain - 1)
-                with m.If(drain == 0):
-                    m.d.sync += pend_t.eq(t_live)
+                m.d.sync += grp.eq(grp + 1)
+                with m.If(grp == last_grp):
+                    m.d.sync += [grp.eq(0), last_grp.eq(groups(t_tot) - 1), ctl_sr[0].eq(1)]
                     m.next = "TERMINAL"
             with m.State("TERMINAL"):
                 m.d.comb += t_issue.eq(1)
-                m.d.sync += pend_t.eq(rest_t)
-                with m.If(rest_t == 0):
-                    m.d.sync += drain.eq(schedule.TERMINAL_DRAIN - 1)
-                    m.next = "TERMINAL_DRAIN"
-            with m.State("TERMINAL_DRAIN"):
-                m.d.sync += drain.eq(drain - 1)
-                with m.If(drain == 0):
-                    m.next = "CTRL0"
-            for i in range(schedule.CONTROL_CYCLES):
-                with m.State(f"CTRL{i}"):
-                    m.d.comb += ctrl[i].eq(1)
-                    if i + 1 < schedule.CONTROL_CYCLES:
-                        m.next = f"CTRL{i + 1}"
-                    else:
-                        m.d.sync += self.done.eq(1)
-                        m.next = "IDLE"
+                m.d.sync += grp.eq(grp + 1)
+                with m.If(grp == last_grp):
+                    m.d.sync += t_sr[0].eq(1)
+                    m.next = "TAIL"
+            with m.State("TAIL"):
+                fin_c = ctl_fin | ctrl[-1]
+                fin_t = t_fin | t_sr[-1]
+                m.d.sync += [ctl_fin.eq(fin_c), t_fin.eq(fin_t)]
+                with m.If(fin_c & fin_t):
+                    m.d.sync += self.done.eq(1)
+                    m.next = "IDLE"
+        # (the control steps may also end while the terminal pass is still issuing)
+        with m.If(ctrl[-1]):
+            m.d.sync += ctl_fin.eq(1)
 
         # receptors: advanced in the request cycle, from the frame inputs of that cycle
         m.d.comb += [bank.tick.eq(idle & self.tick), bank.d_left.eq(self.d_left),
@@ -549,140 +596,199 @@ class Controller(wiring.Component):
         rb_index = rb_addr_q[:INDEX_BITS]
         rb_region = rb_addr_q[INDEX_BITS:]
 
+        y_at = Array(y[k] for k in range(T.N_TERMINALS))
+        y_l5 = Array(y[T.T_L5 + j] for j in range(T.N_L4))
+
         # ---- L5 pass: layer-5 input currents ---------------------------------------------------
-        # transmit mask from the start-of-tick state (learning.transmit_mask)
-        tmask0 = Signal(name="l5_transmit")
-        m.d.comb += tmask0.eq(l5_conn.bit_select(j_l5, 1) & ~cut_at[j_l5][l5_m]
-                              & (complete.bit_select(j_l5, 1)
-                                 | (ep_run & (ep_j == j_l5) & (ep_m == l5_m))))
-        l5_s = [dict(valid=Signal(name=f"l5_s{i}_valid"), m=Signal(M_BITS, name=f"l5_s{i}_m"),
-                     mask=Signal(name=f"l5_s{i}_mask")) for i in range(1 + Layer5Input.LATENCY)]
-        m.d.sync += [l5_s[0]["valid"].eq(l5_issue), l5_s[0]["m"].eq(l5_m),
-                     l5_s[0]["mask"].eq(tmask0)]
-        for a, b in zip(l5_s, l5_s[1:]):
-            m.d.sync += [b[k].eq(a[k]) for k in a]
-        m.d.comb += [l5in.i_valid.eq(l5_s[0]["valid"]), l5in.i_y.eq(rd["ty"].data),
-                     l5in.i_ase.eq(_pick(_lanes(rd["ase"].data, ASE_BITS, N_MOVES),
-                                         l5_s[0]["m"]))]
-        last = l5_s[Layer5Input.LATENCY]
-        with m.If(l5in.o_valid & last["mask"]):
+        # lane i takes item g P + i = 3 (l5_base + d) + mv' of connection slot l5_base + d
+        sums = [[] for _ in range(N_MOVES)]
+        c_slot_at = Array(c_slot[c] for c in range(T.N_L4))
+        for i in range(P):
+            dl = Signal(range(P // N_MOVES + 2), name=f"l5_{i}_offset")
+            mv = Signal(M_BITS, name=f"l5_{i}_m")
+            with m.Switch(l5_mv):
+                for b in range(N_MOVES):
+                    with m.Case(b):
+                        m.d.comb += [dl.eq((b + i) // N_MOVES), mv.eq((b + i) % N_MOVES)]
+            cs = Signal.like(l5_base, name=f"l5_{i}_slot")
+            m.d.comb += cs.eq(l5_base + dl)
+            j = Signal(J_BITS, name=f"l5_{i}_j")
+            m.d.comb += j.eq(c_slot_at[cs[:J_BITS]])
+            # transmit mask from the start-of-tick state (learning.transmit_mask)
+            tmask = Signal(name=f"l5_{i}_transmit")
+            m.d.comb += tmask.eq(~cut_at[j][mv] & (complete.bit_select(j, 1)
+                                                   | (ep_run & (ep_j == j) & (ep_m == mv))))
+            s1 = dict(valid=Signal(name=f"l5_{i}_s1_valid"), y=Signal(Y_BITS, name=f"l5_{i}_s1_y"),
+                      ase=Signal(ASE_BITS, name=f"l5_{i}_s1_ase"),
+                      m=Signal(M_BITS, name=f"l5_{i}_s1_m"), mask=Signal(name=f"l5_{i}_s1_mask"))
+            m.d.sync += [s1["valid"].eq(l5_issue & (cs < c_tot)), s1["y"].eq(y_l5[j]),
+                         s1["ase"].eq(ase_at[j][mv]), s1["m"].eq(mv), s1["mask"].eq(tmask)]
+            tags = [dict(m=s1["m"], mask=s1["mask"])]
+            for st in range(Layer5Input.LATENCY):
+                t = dict(m=Signal(M_BITS, name=f"l5_{i}_s{st + 2}_m"),
+                         mask=Signal(name=f"l5_{i}_s{st + 2}_mask"))
+                m.d.sync += [t[k].eq(tags[-1][k]) for k in t]
+                tags.append(t)
+            m.d.comb += [l5in[i].i_valid.eq(s1["valid"]), l5in[i].i_y.eq(s1["y"]),
+                         l5in[i].i_ase.eq(s1["ase"])]
+            last = tags[-1]
             for k in range(N_MOVES):
-                with m.If(last["m"] == k):
-                    m.d.sync += acc[k].eq(acc[k] + l5in.o_current)
+                sums[k].append(Mux(l5in[i].o_valid & last["mask"] & (last["m"] == k),
+                                   l5in[i].o_current, 0))
+        any_l5 = Cat(*[u.o_valid for u in l5in]).any()
+        for k in range(N_MOVES):
+            total = acc[k]
+            for v in sums[k]:
+                total = total + v
+            with m.If(any_l5):
+                m.d.sync += acc[k].eq(total)
 
         # ---- NEURON pass --------------------------------------------------------------------
-        # stage s1: n_in read; s2: y reads; s2..s4: GateInput; s4..s7: MembraneUnit
-        ns = [dict(valid=Signal(name=f"n_s{i}_valid"), n=Signal(NEURON_BITS, name=f"n_s{i}_n"))
-              for i in range(5)]
-        m.d.sync += [ns[1]["valid"].eq(n_issue), ns[1]["n"].eq(n0)]
-        for a, b in zip(ns[1:], ns[2:]):
-            m.d.sync += [b[k].eq(a[k]) for k in a]
-        in0 = Signal(TID, name="n_s1_in0")
-        in1 = Signal(TID, name="n_s1_in1")
-        m.d.comb += [in0.eq(rd["n_in"].data[:TID.width]), in1.eq(rd["n_in"].data[TID.width:])]
-        has1 = Signal(name="n_s2_has1")
-        m.d.sync += has1.eq(in1 >= 0)
-        y0, y1 = rd["ty"].data, rd["ty_b"].data
-        own3 = Signal(Y_BITS + 5, name="n_s3_own")             # two own-class inputs
-        y0s3 = Signal(Y_BITS + 4, name="n_s3_y0")
-        m.d.sync += [own3.eq(input_from_y(y0) + Mux(has1, input_from_y(y1), 0)),
-                     y0s3.eq(input_from_y(y0))]
-        own4 = Signal.like(own3, name="n_s4_own")
-        y0s4 = Signal.like(y0s3, name="n_s4_y0")
-        m.d.sync += [own4.eq(own3), y0s4.eq(y0s3)]
-        m.d.comb += [gate.i_valid.eq(ns[2]["valid"]), gate.i_y.eq(y1)]
-        n4 = ns[4]["n"]
-        current = Signal(cur_bits, name="n_s4_current")
-        with m.If(n4 >= T.L5_BASE):
-            for k in range(N_MOVES):
-                with m.If(n4 == T.L5_BASE + k):
-                    m.d.comb += current.eq(acc[k])
-        with m.Elif(n4 >= T.L4_BASE[0]):
-            m.d.comb += current.eq(y0s4 + gate.o_current)
-        with m.Else():
-            m.d.comb += current.eq(own4)
-        m.d.comb += [mem.i_valid.eq(ns[4]["valid"]), mem.i_v.eq(rd["nv"].data),
-                     mem.i_ref.eq(rd["nref"].data), mem.i_current.eq(current),
-                     mem.i_cls.eq(rom(m, n4, n_cls, name="n_s4_cls", width=cls_bits)),
-                     mem.i_tag.eq(Cat(n4, rd["act"].data))]
-        # write-back, trace (activity.update_trace), raw spike, streaming argmax
-        n7 = mem.o_tag[:NEURON_BITS]
-        a_old = mem.o_tag[NEURON_BITS:]
-        a_dec = Signal(act_bits, name="n_s7_decayed")
-        m.d.comb += a_dec.eq(a_old - ((a_old + (1 << fx.act_shift) - 1) >> fx.act_shift))
-        a_inc = Signal(act_bits + 1, name="n_s7_inc")
-        m.d.comb += a_inc.eq(a_dec + fx.act_inc)
-        a_new = Signal(act_bits, name="n_s7_trace")
-        m.d.comb += a_new.eq(Mux(mem.o_fired, Mux(a_inc > fx.act_max, fx.act_max, a_inc), a_dec))
-        m.d.comb += [wr["nv"].data.eq(mem.o_v), wr["nref"].data.eq(mem.o_ref),
-                     wr["act"].data.eq(a_new)]
-        for name in ("nv", "nref", "act"):
-            m.d.comb += [wr[name].addr.eq(n7), wr[name].en.eq(mem.o_valid)]
-        with m.If(mem.o_valid & mem.o_fired):
-            m.d.sync += spk.bit_select(n7, 1).eq(1)
+        # lane i, group g: position p = g P + i; p < n_fix: slot p (bank i, address g), else
+        # layer-5 neuron p - n_fix (registers). s1 slot word; s2 y; s2..s4 GateInput;
+        # s3 v/ref/act read; s4..s7 MembraneUnit; s7 write-back, spike, argmax candidate
         n_cluster = [int(c) if c >= 0 else NO_CLUSTER for c in tb["n_cluster"]]
-        c7 = rom(m, n7, n_cluster, name="n_s7_cluster", width=CLUSTER_BITS)
-        base_a = Signal(act_bits, name="argmax_base_trace")
-        base_n = Signal(NID, name="argmax_base_neuron")
-        m.d.comb += [base_a.eq(Mux(c7 == cur_c, best_a, 0)),
-                     base_n.eq(Mux(c7 == cur_c, best_n, -1))]
-        new_a = Signal(act_bits, name="argmax_new_trace")
-        new_n = Signal(NID, name="argmax_new_neuron")
-        m.d.comb += [new_a.eq(Mux(a_new > base_a, a_new, base_a)),
-                     new_n.eq(Mux(a_new > base_a, n7, base_n))]
-        with m.If(mem.o_valid & (c7 != NO_CLUSTER)):
-            m.d.sync += [cur_c.eq(c7), best_a.eq(new_a), best_n.eq(new_n),
-                         _pick([active[c] for c in range(T.N_CLUSTERS)], c7).eq(new_n)]
+        cand = []
+        for i in range(P):
+            pos = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_pos")
+            m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
+            k5 = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_l5")
+            m.d.comb += k5.eq(pos - n_fix)
+            ns = [dict(valid=Signal(name=f"n_{i}_s{st}_valid"), l5=Signal(name=f"n_{i}_s{st}_is_l5"),
+                       k5=Signal(M_BITS, name=f"n_{i}_s{st}_l5"),
+                       g=Signal(n_abits, name=f"n_{i}_s{st}_g")) for st in range(5)]
+            m.d.sync += [ns[1]["valid"].eq(n_issue & (pos < n_tot)), ns[1]["l5"].eq(pos >= n_fix),
+                         ns[1]["k5"].eq(k5[:M_BITS]), ns[1]["g"].eq(grp)]
+            for a, b in zip(ns[1:], ns[2:]):
+                m.d.sync += [b[k].eq(a[k]) for k in a]
+            word = rd[f"nw_{i}"].data
+            in0 = Signal(TID, name=f"n_{i}_s1_in0")
+            in1 = Signal(TID, name=f"n_{i}_s1_in1")
+            n1 = Signal(NEURON_BITS, name=f"n_{i}_s1_n")
+            m.d.comb += [in0.eq(word[:TID.width]), in1.eq(word[TID.width:2 * TID.width]),
+                         n1.eq(Mux(ns[1]["l5"], T.L5_BASE + ns[1]["k5"], word[2 * TID.width:]))]
+            n_s = [n1]
+            for st in range(2, 5):
+                v = Signal(NEURON_BITS, name=f"n_{i}_s{st}_n")
+                m.d.sync += v.eq(n_s[-1])
+                n_s.append(v)
+            has1 = Signal(name=f"n_{i}_s2_has1")
+            y0 = Signal(Y_BITS, name=f"n_{i}_s2_y0")
+            y1 = Signal(Y_BITS, name=f"n_{i}_s2_y1")
+            m.d.sync += [has1.eq(in1 >= 0), y0.eq(y_at[Mux(in0 >= 0, in0, 0)]),
+                         y1.eq(y_at[Mux(in1 >= 0, in1, 0)])]
+            own3 = Signal(Y_BITS + 5, name=f"n_{i}_s3_own")             # two own-class inputs
+            y0s3 = Signal(Y_BITS + 4, name=f"n_{i}_s3_y0")
+            m.d.sync += [own3.eq(input_from_y(y0) + Mux(has1, input_from_y(y1), 0)),
+                         y0s3.eq(input_from_y(y0))]
+            own4 = Signal.like(own3, name=f"n_{i}_s4_own")
+            y0s4 = Signal.like(y0s3, name=f"n_{i}_s4_y0")
+            m.d.sync += [own4.eq(own3), y0s4.eq(y0s3)]
+            m.d.comb += [gate[i].i_valid.eq(ns[2]["valid"]), gate[i].i_y.eq(y1)]
+            n4 = n_s[3]
+            s4 = ns[4]
+            current = Signal(cur_bits, name=f"n_{i}_s4_current")
+            with m.If(s4["l5"]):
+                m.d.comb += current.eq(Array(acc)[s4["k5"]])
+            with m.Elif(n4 >= T.L4_BASE[0]):
+                m.d.comb += current.eq(y0s4 + gate[i].o_current)
+            with m.Else():
+                m.d.comb += current.eq(own4)
+            with m.If(n_issue):
+                m.d.comb += rd[f"nw_{i}"].addr.eq(grp)
+            with m.If(ns[3]["valid"]):
+                m.d.comb += [rd[f"{name}_{i}"].addr.eq(ns[3]["g"]) for name in ("nv", "nref", "act")]
+            k5_4 = s4["k5"]
+            m.d.comb += [mem[i].i_valid.eq(s4["valid"]),
+                         mem[i].i_v.eq(Mux(s4["l5"], Array(l5_v)[k5_4], rd[f"nv_{i}"].data)),
+                         mem[i].i_ref.eq(Mux(s4["l5"], Array(l5_ref)[k5_4],
+                                             rd[f"nref_{i}"].data)),
+                         mem[i].i_current.eq(current),
+                         mem[i].i_cls.eq(rom(m, n4, n_cls, name=f"n_{i}_s4_cls", width=cls_bits)),
+                         mem[i].i_tag.eq(Cat(n4, Mux(s4["l5"], Array(l5_act)[k5_4],
+                                                     rd[f"act_{i}"].data),
+                                             s4["l5"], k5_4, s4["g"]))]
+            # write-back, trace (activity.update_trace), raw spike
+            tag = mem[i].o_tag
+            n7 = tag[:NEURON_BITS]
+            a_old = tag[NEURON_BITS:NEURON_BITS + act_bits]
+            o = NEURON_BITS + act_bits
+            is_l5, k7, g7 = tag[o], tag[o + 1:o + 3], tag[o + 3:]
+            a_dec = Signal(act_bits, name=f"n_{i}_s7_decayed")
+            m.d.comb += a_dec.eq(a_old - ((a_old + (1 << fx.act_shift) - 1) >> fx.act_shift))
+            a_inc = Signal(act_bits + 1, name=f"n_{i}_s7_inc")
+            m.d.comb += a_inc.eq(a_dec + fx.act_inc)
+            a_new = Signal(act_bits, name=f"n_{i}_s7_trace")
+            m.d.comb += a_new.eq(Mux(mem[i].o_fired, Mux(a_inc > fx.act_max, fx.act_max, a_inc),
+                                     a_dec))
+            m.d.comb += [wr[f"nv_{i}"].data.eq(mem[i].o_v), wr[f"nref_{i}"].data.eq(mem[i].o_ref),
+                         wr[f"act_{i}"].data.eq(a_new)]
+            for name in ("nv", "nref", "act"):
+                m.d.comb += [wr[f"{name}_{i}"].addr.eq(g7),
+                             wr[f"{name}_{i}"].en.eq(mem[i].o_valid & ~is_l5)]
+            with m.If(mem[i].o_valid & is_l5):
+                m.d.sync += [Array(l5_v)[k7].eq(mem[i].o_v), Array(l5_ref)[k7].eq(mem[i].o_ref),
+                             Array(l5_act)[k7].eq(a_new)]
+            with m.If(mem[i].o_valid & mem[i].o_fired):
+                m.d.sync += spk.bit_select(n7, 1).eq(1)
+            c7 = rom(m, n7, n_cluster, name=f"n_{i}_s7_cluster", width=CLUSTER_BITS)
+            cand.append((mem[i].o_valid & (c7 != NO_CLUSTER), c7, a_new, n7))
+        # per-cluster argmax of the traces (activity.find_active): the largest trace above 0,
+        # the lowest index among equal ones (the items arrive in slot order, not index order)
+        any_cand = Cat(*[ok for ok, _, _, _ in cand]).any()
+        for c in range(T.N_CLUSTERS):
+            b_a, b_n = best_a[c], active[c]
+            for ok, c7, a, n in cand:
+                better = ok & (c7 == c) & ((a > b_a) | ((a == b_a) & (a != 0) & (n < b_n)))
+                b_a = Mux(better, a, b_a)
+                b_n = Mux(better, n, b_n)
+            with m.If(any_cand):
+                m.d.sync += [best_a[c].eq(b_a), active[c].eq(b_n)]
 
         # ---- TERMINAL pass --------------------------------------------------------------------
+        # lane i, group g: slot g P + i (bank i, address g); spike = the receptor spike of this
+        # tick or last tick's gated spike of the source neuron (spk_prev)
         t_src = [int(v) for v in tb["t_src"]]
-        src_is_rec = rom(m, k0, [int(s < 0) for s in t_src], name="t_s0_from_receptor", width=1)
-        src_idx = rom(m, k0, [(-1 - s) if s < 0 else s for s in t_src], name="t_s0_source",
-                      width=NEURON_BITS)
-        sp0 = Signal(name="t_s0_spike")
-        m.d.comb += sp0.eq(Mux(src_is_rec, bank.spikes.bit_select(src_idx, 1),
-                               spk_out.bit_select(src_idx, 1)))
         t_cls = [int(v) for v in tb["t_cls"]]
-        ts1 = dict(valid=Signal(name="t_s1_valid"), k=Signal(TERM_BITS, name="t_s1_k"),
-                   sp=Signal(name="t_s1_spike"), cls=Signal(cls_bits, name="t_s1_cls"))
-        m.d.sync += [ts1["valid"].eq(t_issue), ts1["k"].eq(k0), ts1["sp"].eq(sp0),
-                     ts1["cls"].eq(rom(m, k0, t_cls, name="t_s0_cls", width=cls_bits))]
-        m.d.comb += [syn.i_valid.eq(ts1["valid"]), syn.i_x.eq(rd["tx"].data),
-                     syn.i_y.eq(rd["ty"].data), syn.i_u.eq(rd["tu"].data),
-                     syn.i_sp.eq(ts1["sp"]), syn.i_cls.eq(ts1["cls"]), syn.i_tag.eq(ts1["k"])]
-        m.d.comb += [wr["tx"].data.eq(syn.o_x), wr["ty"].data.eq(syn.o_y),
-                     wr["tu"].data.eq(syn.o_u)]
-        for name in ("tx", "ty", "tu"):
-            m.d.comb += [wr[name].addr.eq(syn.o_tag), wr[name].en.eq(syn.o_valid)]
-
-        # ---- read-port addresses (the passes never overlap) -----------------------------------
-        with m.If(ns[1]["valid"]):
-            m.d.comb += [rd["ty"].addr.eq(Mux(in0 >= 0, in0, 0)),
-                         rd["ty_b"].addr.eq(Mux(in1 >= 0, in1, 0))]
-        with m.Elif(l5_issue):
-            m.d.comb += rd["ty"].addr.eq(T.T_L5 + j_l5)
-        with m.Elif(t_issue):
-            m.d.comb += rd["ty"].addr.eq(k0)
-        with m.Else():
-            m.d.comb += rd["ty"].addr.eq(rb_index)
-        for name in ("tx", "tu"):
-            m.d.comb += rd[name].addr.eq(Mux(t_issue, k0, rb_index))
-        m.d.comb += rd["n_in"].addr.eq(Mux(n_issue, n0, rb_index >> 1))
-        for name in ("nv", "nref", "act"):
-            m.d.comb += rd[name].addr.eq(Mux(ns[3]["valid"], ns[3]["n"], rb_index))
-        with m.If(l5_issue):
-            m.d.comb += rd["ase"].addr.eq(j_l5)
-        with m.Elif(ctrl.any()):
-            m.d.comb += rd["ase"].addr.eq(ep_j)
-        with m.Else():
-            m.d.comb += rd["ase"].addr.eq(rb_index >> 2)
-        for name in ("r_prev", "v_prev"):
-            m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), ep_j, rb_index >> 2))
+        for i in range(P):
+            slots_i = Array(t_slot[s] for s in range(i, T.N_TERMINALS, P))
+            k0 = Signal(TERM_BITS, name=f"t_{i}_s0_k")
+            m.d.comb += k0.eq(slots_i[grp[:t_abits]] if t_depth > 1 else slots_i[0])
+            pos = Signal(range(T.N_TERMINALS + P), name=f"t_{i}_s0_slot")
+            m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
+            src_is_rec = rom(m, k0, [int(s < 0) for s in t_src], name=f"t_{i}_s0_from_receptor",
+                             width=1)
+            src_idx = rom(m, k0, [(-1 - s) if s < 0 else s for s in t_src],
+                          name=f"t_{i}_s0_source", width=NEURON_BITS)
+            sp0 = Signal(name=f"t_{i}_s0_spike")
+            m.d.comb += sp0.eq(Mux(src_is_rec, bank.spikes.bit_select(src_idx, 1),
+                                   spk_prev.bit_select(src_idx, 1)))
+            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), k=Signal(TERM_BITS, name=f"t_{i}_s1_k"),
+                       g=Signal(t_abits, name=f"t_{i}_s1_g"), sp=Signal(name=f"t_{i}_s1_spike"),
+                       cls=Signal(cls_bits, name=f"t_{i}_s1_cls"))
+            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["k"].eq(k0),
+                         ts1["g"].eq(grp), ts1["sp"].eq(sp0),
+                         ts1["cls"].eq(rom(m, k0, t_cls, name=f"t_{i}_s0_cls", width=cls_bits))]
+            m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(rd[f"tx_{i}"].data),
+                         syn[i].i_y.eq(rd[f"ty_{i}"].data), syn[i].i_u.eq(rd[f"tu_{i}"].data),
+                         syn[i].i_sp.eq(ts1["sp"]), syn[i].i_cls.eq(ts1["cls"]),
+                         syn[i].i_tag.eq(Cat(ts1["k"], ts1["g"]))]
+            with m.If(t_issue):
+                m.d.comb += [rd[f"{name}_{i}"].addr.eq(grp) for name in ("tx", "ty", "tu")]
+            m.d.comb += [wr[f"tx_{i}"].data.eq(syn[i].o_x), wr[f"ty_{i}"].data.eq(syn[i].o_y),
+                         wr[f"tu_{i}"].data.eq(syn[i].o_u)]
+            k5_ = syn[i].o_tag[:TERM_BITS]
+            for name in ("tx", "ty", "tu"):
+                m.d.comb += [wr[f"{name}_{i}"].addr.eq(syn[i].o_tag[TERM_BITS:]),
+                             wr[f"{name}_{i}"].en.eq(syn[i].o_valid)]
+            with m.If(syn[i].o_valid):
+                m.d.sync += y_at[k5_].eq(syn[i].o_y)
 
         # ---- CONTROL ------------------------------------------------------------------------
         self._control(m, locals())
 
-        # ---- INIT sweep: every memory word back to its initial value --------------------------
+        # ---- readback (read ports while idle) and the INIT sweep ------------------------------
+        self._readback(m, locals())
         with m.If(in_init):
             for name, mm in mems.items():
                 init = [int(v) for v in mm.init] + [0] * (mm.depth - len(mm.init))
@@ -691,9 +797,6 @@ class Controller(wiring.Component):
                 with m.If(init_addr < mm.depth):
                     m.d.comb += [wr[name].addr.eq(init_addr), wr[name].data.eq(value),
                                  wr[name].en.eq((1 << len(wr[name].en)) - 1)]
-
-        # ---- readback -----------------------------------------------------------------------
-        self._readback(m, locals())
         return m
 
     def _control(self, m: Module, s: dict):
@@ -743,14 +846,15 @@ class Controller(wiring.Component):
         # growth (selforg.grow): one n_in write queued per grown neuron, written in CTRL1-6.
         # The active neuron of a cluster is -1 or one of its members, so the offsets below are
         # in range whenever the growth condition holds.
-        slots = []
+        slots, grown, t_grown = [], [], []
         front, orient = active[T.C_FRONT], active[T.C_ORIENT]
         l1_sources = T.FRONT_NEURONS + T.SIDE_NEURONS[0] + T.SIDE_NEURONS[1]
         for side in range(2):
             q = [dict(valid=Signal(name=f"grow_s{side}_{lay}_valid"),
                       n=Signal(NEURON_BITS, name=f"grow_s{side}_{lay}_n"),
                       in0=Signal(TID, name=f"grow_s{side}_{lay}_in0"),
-                      in1=Signal(TID, name=f"grow_s{side}_{lay}_in1"))
+                      in1=Signal(TID, name=f"grow_s{side}_{lay}_in1"),
+                      slot=Signal(NEURON_BITS, name=f"grow_s{side}_{lay}_slot"))
                  for lay in ("l2", "l3", "l4")]
             slots += q
             # layer 2: a front / side pair active together for the first time
@@ -776,6 +880,9 @@ class Controller(wiring.Component):
             slot3 = _pick([map3[side * T.N_L3 + c] for c in range(T.N_L3)], code)
             grow3 = Signal(name=f"grow_s{side}_l3")
             m.d.comb += grow3.eq((orient >= 0) & (l2 >= 0) & (slot3 < 0) & (c3 < T.N_L3))
+            grown += [grow2, grow3, grow3]
+            t_grown += [(grow2, T.T_L3_L2 + side * T.N_L2 + c2),
+                        (grow3, T.T_L4 + side * T.N_L3 + c3)]
             with m.If(ctrl[0]):
                 m.d.sync += [q[0]["valid"].eq(grow2), q[1]["valid"].eq(grow3),
                              q[2]["valid"].eq(grow3)]
@@ -799,11 +906,37 @@ class Controller(wiring.Component):
                                  q[2]["n"].eq(T.L4_BASE[side] + c3),
                                  q[2]["in0"].eq(T.T_L4 + side * T.N_L3 + c3),
                                  q[2]["in1"].eq(T.T_GATE + side)]
-        assert len(slots) <= schedule.CONTROL_CYCLES - 2
+        # the grown neurons and terminals take the next free slots, in queue order
+        P, lg = self._lanes, self._lanes.bit_length() - 1
+        n_count, t_count = s["n_count"], s["t_count"]
+        n_slot_of, t_slot, t_slot_of = s["n_slot_of"], s["t_slot"], s["t_slot_of"]
+        nxt = n_count
+        with m.If(ctrl[0]):
+            for g, e in zip(grown, slots):
+                m.d.sync += e["slot"].eq(nxt)
+                nxt = nxt + g
+            m.d.sync += n_count.eq(nxt)
+        assert len(slots) <= schedule.CONTROL_CYCLES - 1
         for i, e in enumerate(slots):
             with m.If(ctrl[1 + i] & e["valid"]):
-                m.d.comb += [wr["n_in"].addr.eq(e["n"]),
-                             wr["n_in"].data.eq(Cat(e["in0"], e["in1"])), wr["n_in"].en.eq(1)]
+                for b in range(P):
+                    with m.If(e["slot"][:lg] == b if lg else 1):
+                        m.d.comb += [wr[f"nw_{b}"].addr.eq(e["slot"] >> lg),
+                                     wr[f"nw_{b}"].data.eq(Cat(e["in0"], e["in1"], e["n"])),
+                                     wr[f"nw_{b}"].en.eq(1)]
+                m.d.sync += n_slot_of[e["n"]].eq(e["slot"])
+        tq = [dict(valid=Signal(name=f"grow_t{i}_valid"), k=Signal(TERM_BITS, name=f"grow_t{i}_k"),
+                   slot=Signal(TERM_BITS, name=f"grow_t{i}_slot")) for i in range(len(t_grown))]
+        nxt = t_count
+        with m.If(ctrl[0]):
+            for (g, k), e in zip(t_grown, tq):
+                m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(nxt)]
+                nxt = nxt + g
+            m.d.sync += t_count.eq(nxt)
+        assert len(tq) <= schedule.CONTROL_CYCLES - 2     # CTRL6: connect_layer5
+        for i, e in enumerate(tq):
+            with m.If(ctrl[1 + i] & e["valid"]):
+                m.d.sync += [t_slot[e["slot"]].eq(e["k"]), t_slot_of[e["k"]].eq(e["slot"])]
 
         # TD operands (learning.step, first half)
         q_t = Signal(epoch_bits + 1, name="td_t")            # epoch[j, m] + 1
@@ -818,15 +951,16 @@ class Controller(wiring.Component):
                          q_end.eq(ep_run & (ep_t + 1 == fx.epoch_ticks)), q_r.eq(reward(ep_m))]
 
         # -- CTRL1: V(St) (14) ------------------------------------------------------------------
-        ase_w, rp_w, vp_w = rd["ase"].data, rd["r_prev"].data, rd["v_prev"].data
+        ase_at = s["ase_at"]
+        rp_w, vp_w = rd["r_prev"].data, rd["v_prev"].data
         q_v = Signal(signed(v_bits), name="td_v")
         q_vp = Signal(signed(v_bits), name="td_v_prev")
         q_ase = [Signal(ASE_BITS, name=f"td_ase_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
         rp_m = Signal(r_bits, name="td_r_prev")
-        m.d.comb += rp_m.eq(_pick(_lanes(rp_w, r_bits, N_MOVES), ep_m))
+        m.d.comb += rp_m.eq(_pick(_fields(rp_w, r_bits, N_MOVES), ep_m))
         with m.If(ctrl[1]):
-            m.d.sync += q_vp.eq(_pick(_lanes(vp_w, v_bits, N_MOVES), ep_m).as_signed())
-            m.d.sync += [q_ase[k].eq(ase_w.word_select(k, ASE_BITS)) for k in range(N_MOVES)]
+            m.d.sync += q_vp.eq(_pick(_fields(vp_w, v_bits, N_MOVES), ep_m).as_signed())
+            m.d.sync += [q_ase[k].eq(ase_at[ep_j][k]) for k in range(N_MOVES)]
             with m.Switch(q_t):
                 for t, (c0, c1) in enumerate(np.asarray(fx.v_coef), start=1):
                     with m.Case(t):
@@ -852,13 +986,12 @@ class Controller(wiring.Component):
         with m.If(ctrl[4] & ep_run):
             m.d.sync += [ep_t.eq(q_tick), ep_chg.eq(q_chg)]
             with m.If(q_end):
-                m.d.comb += [wr["ase"].addr.eq(ep_j), wr["r_prev"].addr.eq(ep_j),
-                             wr["v_prev"].addr.eq(ep_j),
-                             wr["ase"].data.eq(Cat(*[q_a] * N_MOVES)),
+                m.d.comb += [wr["r_prev"].addr.eq(ep_j), wr["v_prev"].addr.eq(ep_j),
                              wr["r_prev"].data.eq(Cat(*[q_r] * N_MOVES)),
                              wr["v_prev"].data.eq(Cat(*[q_v] * N_MOVES))]
-                for name in ("ase", "r_prev", "v_prev"):
+                for name in ("r_prev", "v_prev"):
                     m.d.comb += wr[name].en.eq(1 << ep_m)
+                m.d.sync += ase_at[ep_j][ep_m].eq(q_a)
                 # epoch[j, m] = t and the finish of a movement
                 e_new = [Mux(ep_m == k, q_t, epoch_at[ep_j][k]) for k in range(N_MOVES)]
                 a_new = [Mux(ep_m == k, q_a, q_ase[k]) for k in range(N_MOVES)]
@@ -948,46 +1081,76 @@ class Controller(wiring.Component):
             m.d.comb += ok.eq((n >= 0) & spk_out.bit_select(n[:NEURON_BITS], 1)
                               & ~l5_conn.bit_select(j, 1))
             conn.append((ok, j))
+        # connect_layer5: the new connections (both sides at once) take the next connection and
+        # terminal slots, their ASE words ase_init
+        c_count, c_slot = s["c_count"], s["c_slot"]
         with m.If(ctrl[6]):
             m.d.sync += [motor_win.eq(w2), motor_fired.eq(f1), motor_latch.eq(l2_),
                          self.motor.eq(Mux(ep_run, 1 << ep_m, l2_)), clock.eq(clock + 1)]
+            t_nxt, c_nxt = t_count, c_count
             for ok, j in conn:
                 with m.If(ok):
                     m.d.sync += [l5_conn.bit_select(j, 1).eq(1),
                                  t_live.bit_select(T.T_L5 + j, 1).eq(1),
-                                 epoch_row[j].eq(0), cut_row[j].eq(0)]
-        # the ASE words of the new connections: left in CTRL6, right in CTRL7 (ctrl[7])
-        for side, (ok, j) in enumerate(conn):
-            # ok is re-evaluated in CTRL7 against the updated l5_conn: latch it in CTRL6
-            ok_q = Signal(name=f"connect_pending_{side}")
-            j_q = Signal(J_BITS, name=f"connect_pending_j_{side}")
-            with m.If(ctrl[6]):
-                m.d.sync += [ok_q.eq(ok), j_q.eq(j)]
-            step = ctrl[6] if side == 0 else ctrl[7]
-            ok_use, j_use = (ok, j) if side == 0 else (ok_q, j_q)
-            with m.If(step & ok_use):
-                m.d.comb += [wr["ase"].addr.eq(j_use),
-                             wr["ase"].data.eq(Cat(*[Const(fx.ase_init, ASE_BITS)] * N_MOVES)),
-                             wr["ase"].en.eq((1 << N_MOVES) - 1)]
+                                 epoch_row[j].eq(0), cut_row[j].eq(0),
+                                 t_slot[t_nxt].eq(T.T_L5 + j), t_slot_of[T.T_L5 + j].eq(t_nxt),
+                                 c_slot[c_nxt].eq(j)]
+                    m.d.sync += [ase_at[j][k].eq(fx.ase_init) for k in range(N_MOVES)]
+                t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
+            m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
 
     def _readback(self, m: Module, s: dict):
+        """``rb_data`` two cycles after ``rb_addr``: cycle 1 the registered address selects a
+        register (into ``rb_register_q``) or addresses the memories (the terminal and neuron
+        regions through the slot maps), cycle 2 the memory data or the register."""
         rb_index, rb_region = s["rb_index"], s["rb_region"]
-        rd, bank = s["rd"], s["bank"]
+        rd, idle, ctrl = s["rd"], s["idle"], s["ctrl"]
+        P, lg = self._lanes, self._lanes.bit_length() - 1
         w = self._rb_width
         tb = self._tables
         region_q = Signal(REGION_BITS, name="rb_region_q")
         index_q = Signal(INDEX_BITS, name="rb_index_q")
         reg_q = Signal(w, name="rb_register_q")
+        mem_q = Signal(name="rb_from_memory_q")
         m.d.sync += [region_q.eq(rb_region), index_q.eq(rb_index)]
         j = rb_index >> 2
         mv = rb_index[:2]
 
+        # slots of the addressed terminal / neuron
+        k = rb_index[:TERM_BITS]
+        n = Signal(NEURON_BITS, name="rb_neuron")
+        m.d.comb += n.eq(Mux(rb_region == REGION["n_in"].number, rb_index >> 1, rb_index))
+        t_slot_at = Array(s["t_slot_of"][i] for i in range(T.N_TERMINALS))
+        n_slot_at = Array(s["n_slot_of"][i] for i in range(N_SLOTS))
+        ts = Signal(TERM_BITS, name="rb_t_slot")
+        ns = Signal(NEURON_BITS, name="rb_n_slot")
+        m.d.comb += [ts.eq(t_slot_at[k]), ns.eq(n_slot_at[n])]
+        t_bank_q = Signal(max(lg, 1), name="rb_t_bank_q")
+        n_bank_q = Signal(max(lg, 1), name="rb_n_bank_q")
+        m.d.sync += [t_bank_q.eq(ts[:lg] if lg else 0), n_bank_q.eq(ns[:lg] if lg else 0)]
+        with m.If(idle):
+            for b in range(P):
+                m.d.comb += [rd[f"{name}_{b}"].addr.eq(ts >> lg) for name in ("tx", "ty", "tu")]
+                m.d.comb += [rd[f"{name}_{b}"].addr.eq(ns >> lg)
+                             for name in ("nv", "nref", "act", "nw")]
+        for name in ("r_prev", "v_prev"):
+            m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), s["ep_j"], rb_index >> 2))
+        t_live_k = s["t_live"].bit_select(k, 1)
+        n_mem = s["n_live"].bit_select(n, 1) & (n < T.L5_BASE)
+        n5 = (n - T.L5_BASE)[:M_BITS]
+
         reg_sources = {
             "rec_phase": _pick([s["bank"].phase[i] for i in range(len(T.RECEPTORS))], rb_index),
-            "t_live": s["t_live"].bit_select(rb_index, 1),
+            "tx": Const(ONE, X_BITS), "tu": Const(0, U_BITS),
+            "ty": Array(s["y"][i] for i in range(T.N_TERMINALS))[k],
+            "t_live": t_live_k,
             "t_src": rom(m, rb_index, [int(v) & 0xFF for v in tb["t_src"]], name="rb_t_src",
                          width=TID.width).as_signed(),
             "t_cls": rom(m, rb_index, [int(v) for v in tb["t_cls"]], name="rb_t_cls"),
+            "nv": Mux(n >= T.L5_BASE, Array(s["l5_v"])[n5], 0),
+            "nref": Mux(n >= T.L5_BASE, Array(s["l5_ref"])[n5], 0),
+            "act": Mux(n >= T.L5_BASE, Array(s["l5_act"])[n5], 0),
+            "n_in": Const(-1, TID),
             "n_live": s["n_live"].bit_select(rb_index, 1),
             "n_cls": rom(m, rb_index, [int(v) for v in tb["n_cls"]], name="rb_n_cls"),
             "spk_out": s["spk_out"].bit_select(rb_index, 1),
@@ -999,16 +1162,23 @@ class Controller(wiring.Component):
             "l5_conn": s["l5_conn"].bit_select(rb_index, 1),
             "complete": s["complete"].bit_select(rb_index, 1),
             "order": rom(m, rb_index, list(self._orders), name="rb_order"),
+            "ase": s["ase_at"][j][mv],
             "epoch": s["epoch_at"][j][mv], "cut": s["cut_at"][j][mv],
             "clock": s["clock"],
         }
+        from_mem = {"tx": t_live_k, "tu": t_live_k, "nv": n_mem, "nref": n_mem, "act": n_mem,
+                    "n_in": n_mem, "r_prev": 1, "v_prev": 1}
         ep_vals = [s["ep_run"], s["ep_j"], s["ep_m"], s["ep_t"], s["ep_chg"]] + [
             s["ep_l1"][i] for i in range(N_L1_CLUSTERS)]
         motor_vals = [s["motor_latch"], s["motor_win"], s["motor_fired"]]
+        m.d.sync += mem_q.eq(0)
         with m.Switch(rb_region):
-            for name, src in reg_sources.items():
+            for name in set(reg_sources) | set(from_mem):
                 with m.Case(REGION[name].number):
-                    m.d.sync += reg_q.eq(src)
+                    if name in reg_sources:
+                        m.d.sync += reg_q.eq(reg_sources[name])
+                    if name in from_mem:
+                        m.d.sync += mem_q.eq(from_mem[name])
             with m.Case(REGION["ep"].number):
                 with m.Switch(rb_index):
                     for i, v in enumerate(ep_vals):
@@ -1019,18 +1189,22 @@ class Controller(wiring.Component):
                     for i, v in enumerate(motor_vals):
                         with m.Case(i):
                             m.d.sync += reg_q.eq(v)
+
+        def banked(name, bank_q):
+            return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]
+        nw = banked("nw", n_bank_q)
         mem_sources = {
-            "tx": rd["tx"].data, "ty": rd["ty"].data, "tu": rd["tu"].data,
-            "nv": rd["nv"].data, "nref": rd["nref"].data, "act": rd["act"].data,
-            "n_in": rd["n_in"].data.word_select(index_q[0], TID.width).as_signed(),
-            "ase": _pick(_lanes(rd["ase"].data, ASE_BITS, N_MOVES), index_q[:2]),
-            "r_prev": _pick(_lanes(rd["r_prev"].data, self._td.r_bits, N_MOVES), index_q[:2]),
-            "v_prev": _pick(_lanes(rd["v_prev"].data, self._td.v_bits, N_MOVES),
+            "tx": banked("tx", t_bank_q), "tu": banked("tu", t_bank_q),
+            "nv": banked("nv", n_bank_q), "nref": banked("nref", n_bank_q),
+            "act": banked("act", n_bank_q),
+            "n_in": nw.word_select(index_q[0], TID.width).as_signed(),
+            "r_prev": _pick(_fields(rd["r_prev"].data, self._td.r_bits, N_MOVES), index_q[:2]),
+            "v_prev": _pick(_fields(rd["v_prev"].data, self._td.v_bits, N_MOVES),
                             index_q[:2]).as_signed(),
         }
-        with m.Switch(region_q):
-            for name, src in mem_sources.items():
-                with m.Case(REGION[name].number):
-                    m.d.comb += self.rb_data.eq(src)
-            with m.Default():
-                m.d.comb += self.rb_data.eq(reg_q)
+        m.d.comb += self.rb_data.eq(reg_q)
+        with m.If(mem_q):
+            with m.Switch(region_q):
+                for name, src in mem_sources.items():
+                    with m.Case(REGION[name].number):
+                        m.d.comb += self.rb_data.eq(src)
