@@ -9,7 +9,7 @@ BACKEND ?= golden
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test cocotb curves bench-model sim bench-sim experiments clean
+.PHONY: test cocotb curves bench-model sim bench-sim experiments clean bench-hdl fit
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -24,6 +24,14 @@ test: $(STAMP)
 # WAVES=1 records waveforms there, SEED=n changes the stimulus, OPT_FAST=-O.. the C++ flags.
 cocotb: $(STAMP)
 	$(PY) -m pytest cocotb_tests
+
+# cycles/tick, ceil(updates / P), efficiency and Verilator ticks/s at P = 1, 2, 4, 8 (fully grown)
+bench-hdl: $(STAMP)
+	$(PY) -m hdl.bench
+
+# Yosys fit checks: iCE40UP5K at P=1, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
+fit: $(STAMP)
+	$(PY) -m hdl.fit $(FIT)
 
 curves: $(STAMP)
 	$(PY) -m model.curves --out out/curves

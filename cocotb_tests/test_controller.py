@@ -2,9 +2,10 @@
 """The whole controller (`hdl.controller.Controller`) against `model.controller.GoldenController`,
 tick by tick.
 
-Two Verilator builds (controller seed 0): the controller's parameters (first three cocotb tests)
-and a learning stress configuration (``learning_stress``); every cocotb test starts from a reset
-(which also checks the INIT sweep):
+Four Verilator builds (controller seed 0; `BUILDS`): the controller's parameters (first three
+cocotb tests) and a learning stress configuration (``learning_stress``), each at P = 1 and P = 4
+lanes (SNN_CTRL_LANES); every cocotb test starts from a reset (which also checks the INIT
+sweep):
 
 * ``closed_loop``: the sensor frames of a closed-loop golden run on arena exp1 (`sim.loop`,
   one frame per 10 ticks), SNN_CTRL_LOOP_TICKS ticks;
@@ -16,8 +17,9 @@ and a learning stress configuration (``learning_stress``); every cocotb test sta
 * ``learning_stress``: 40-ms epochs and eta = 120 nA (`CONFIGS`), random frames: completions,
   every cut rule, ASE saturation at both ends, SNN_CTRL_STRESS_TICKS ticks.
 
-For every tick: the motor output, ``done`` arriving exactly `hdl.schedule.cycles_per_tick`
-cycles after the request (live counts of the golden state at the start of the tick) and
+For every tick: the motor output (so every change of it falls on the golden tick; the changes
+are counted), ``done`` arriving exactly `hdl.schedule.cycles_per_tick(..., lanes=P)` cycles after
+the request (live counts of the golden state at the start of the tick) and
 ``overrun`` are checked, and every state variable of ``GoldenController.state`` (except the
 ASE log) is read directly from the simulator's memories and registers and compared; at
 checkpoints the whole state and the static tables (t_src, t_cls, n_cls, order) are also read
@@ -400,6 +402,7 @@ class Run:
         self.errors: list[str] = []
         self.mismatch_ticks = self.full_compares = self.readbacks = 0
         self.cycle_errors = self.motor_errors = self.ticks = 0
+        self.motor_changes = self.prev_rtl = self.prev_gold = 0
         self.cycles: list[int] = []
         self.overrun_expected = 0
         self.h = {k: getattr(dut, k) for k in ("tick", "d_left", "d_front", "d_right",
@@ -435,6 +438,7 @@ class Run:
         self.direct = self.direct or Direct(dut, lanes())
         self.overrun_expected = 0
         self.ticks = 0
+        self.prev_rtl = self.prev_gold = 0          # motor after reset
 
     async def tick(self, header, state, hold_cycles: int = 1):
         """Request one tick with the header's frame (tick held high for hold_cycles cycles: the
@@ -459,7 +463,11 @@ class Run:
             if self.cycle_errors <= 5:
                 dut._log.error(f"tick {self.ticks}: {cycles} cycles, formula {want} "
                                f"({list(header[6:9])})")
-        if self.get("motor") != header[5]:
+        rtl_motor = self.get("motor")
+        changed = (rtl_motor != self.prev_rtl, int(header[5]) != self.prev_gold)
+        self.motor_changes += changed[1]
+        self.prev_rtl, self.prev_gold = rtl_motor, int(header[5])
+        if rtl_motor != header[5] or changed[0] != changed[1]:
             self.motor_errors += 1
             if self.motor_errors <= 5:
                 dut._log.error(f"tick {self.ticks}: motor {self.get('motor')} golden {header[5]}")
@@ -502,7 +510,8 @@ class Run:
             f"L5 connections {summary[4]}, complete {summary[5]}, cut {summary[6]}, "
             f"epochs {summary[7]}; cycles/tick {min(self.cycles)}-{max(self.cycles)} "
             f"(mean {np.mean(self.cycles):.0f}); mismatching ticks {self.mismatch_ticks}, "
-            f"cycle errors {self.cycle_errors}, motor errors {self.motor_errors}")
+            f"cycle errors {self.cycle_errors}, motor errors {self.motor_errors} "
+            f"(motor changes {self.motor_changes})")
         self.check()
 
     def check(self):
@@ -596,19 +605,26 @@ def test_controller(name, lanes):
 
 
 def test_schedule_formula():
-    """The formula's constants and the fully grown network's counts."""
+    """The formula's terms, the fully grown network's counts and the argument checks."""
     from model.grown import grow_fully
     g = grow_fully(GoldenController())
-    assert schedule.live_counts(g.state) == schedule.FULL_NETWORK
-    assert schedule.cycles_per_tick(*schedule.FULL_NETWORK) == (
-        schedule.TICK_OVERHEAD + schedule.L5_SLOTS * T.N_L4 + T.N_NEURONS + T.N_TERMINALS)
+    assert schedule.live_counts(g.state) == schedule.FULL_NETWORK == (100, 110, 36)
+    tail = schedule.CONTROL_START + schedule.CONTROL_CYCLES
+    assert (schedule.CONTROL_START, tail, schedule.TERMINAL_DRAIN) == (8, 15, 5)
+    for lanes, want in ((1, 108 + 100 + 110 + 6), (2, 54 + 50 + 55 + 6), (4, 27 + 25 + 28 + 6),
+                        (8, 14 + 13 + 14 + 6)):
+        assert schedule.cycles_per_tick(*schedule.FULL_NETWORK, lanes=lanes) == want
+        assert schedule.lower_bound(*schedule.FULL_NETWORK, lanes=lanes) == -(-318 // lanes)
     g0 = GoldenController()
-    assert schedule.cycles_per_tick(*schedule.live_counts(g0.state)) == (
-        schedule.TICK_OVERHEAD + 16 + 26)            # layer 1, L/M, layer 5; base terminals
+    assert schedule.live_counts(g0.state) == (16, 26, 0)
+    assert schedule.cycles_per_tick(16, 26, 0, lanes=1) == 16 + 26 + 6
+    assert schedule.cycles_per_tick(16, 26, 0, lanes=8) == 2 + tail     # control-bound
     for bad in ((0, 1, 0), (1, 0, 0), (T.N_NEURONS + 1, 1, 0), (1, 1, -1)):
-        try:
+        with pytest.raises(ValueError):
             schedule.cycles_per_tick(*bad)
-        except ValueError:
-            continue
-        raise AssertionError(f"cycles_per_tick accepted {bad}")
+    for lanes in (0, 3, 32, True, 2.0):
+        with pytest.raises(ValueError, match="lanes"):
+            schedule.cycles_per_tick(16, 26, 0, lanes=lanes)
+        with pytest.raises(ValueError, match="lanes"):
+            Controller(fixed=derive(DEFAULT), lanes=lanes)
     assert len(EP_FIELDS) == len(g0.state.ep) and set(FIELDS + STATIC) <= set(REGION)

@@ -1173,7 +1173,7 @@ class Controller(wiring.Component):
         motor_vals = [s["motor_latch"], s["motor_win"], s["motor_fired"]]
         m.d.sync += mem_q.eq(0)
         with m.Switch(rb_region):
-            for name in set(reg_sources) | set(from_mem):
+            for name in list(reg_sources) + [k for k in from_mem if k not in reg_sources]:
                 with m.Case(REGION[name].number):
                     if name in reg_sources:
                         m.d.sync += reg_q.eq(reg_sources[name])

@@ -1,0 +1,192 @@
+"""`make bench-hdl`: pipeline efficiency and Verilator speed of the controller at P = 1, 2, 4, 8.
+
+For each P the controller (`hdl.controller.Controller(lanes=P)`, default parameters, seed 0) is
+built under Verilator (cocotb, `cocotb_tests.runner`) and, after the INIT sweep, the fully grown
+network of `model.grown.grow_fully` is written into the simulator's registers and memories
+(live masks, slot maps, grown wiring, maps and counts, layer-5 connections and their ASE; every
+other variable is at its initial value, as in the grown golden state). Then TICKS ticks of
+random frames run, and for each P it prints
+
+    cycles/tick   measured: request cycle to ``done`` (every tick; they must all be equal)
+    bound         ceil(updates / P), updates = neurons + terminals + 3 x L5 connections
+                  (`hdl.schedule.updates`: every item that occupies a lane for one cycle)
+    efficiency    bound / cycles
+    ticks/s       simulated ticks per wall-clock second (Verilator under cocotb, one core)
+
+and checks the run against the golden model (grown the same way, same frames): the motor output
+of every tick and the whole state at the end. A mismatch fails the benchmark.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+
+from model import topology as T
+
+from . import schedule
+
+LANES = (1, 2, 4, 8)
+TICKS = int(os.environ.get("SNN_BENCH_TICKS", "2000"))
+SEED = 0
+
+
+def _pack(values, width: int) -> int:
+    out = 0
+    for i, v in enumerate(values):
+        out |= (int(v) & ((1 << width) - 1)) << (i * width)
+    return out
+
+
+def grown_layout(S, lanes: int) -> dict:
+    """Slot maps of a grown golden state, as the controller's growth would have filled them
+    (fixed items first, then the grown ones in index order), and the banked slot words."""
+    t_fixed = [k for k in range(T.N_TERMINALS) if k < T.T_L3_L2 or T.T_GATE <= k < T.T_GATE + 2]
+    t_slots = t_fixed + [k for k in range(T.N_TERMINALS) if S.t_live[k] and k not in t_fixed]
+    n_fixed = list(range(T.L2_BASE[0]))
+    n_slots = n_fixed + [n for n in range(T.L2_BASE[0], T.L5_BASE) if S.n_live[n]]
+    c_slots = [j for j in range(T.N_L4) if S.l5_conn[j]]
+    words = [(int(S.n_in[n, 0]) & 0xFF) | ((int(S.n_in[n, 1]) & 0xFF) << 8) | (n << 16)
+             for n in n_slots]
+    return dict(t_slots=t_slots, n_slots=n_slots, c_slots=c_slots, words=words)
+
+
+def deposit(dut, S, lanes: int):
+    """Write a grown golden state's structure into the RTL (idle, after the INIT sweep)."""
+    from hdl.controller import J_BITS, NEURON_BITS, TERM_BITS
+    core = dut.core
+    lay = grown_layout(S, lanes)
+    t_slot_of = [0] * T.N_TERMINALS
+    for s, k in enumerate(lay["t_slots"]):
+        t_slot_of[k] = s
+    n_slot_of = [0] * T.L5_BASE
+    for s, n in enumerate(lay["n_slots"]):
+        n_slot_of[n] = s
+    regs = {
+        "n_live": _pack(S.n_live, 1), "t_live": _pack(S.t_live, 1),
+        "l5_conn": _pack(S.l5_conn, 1),
+        "t_slot": _pack(lay["t_slots"] + [0] * (T.N_TERMINALS - len(lay["t_slots"])), TERM_BITS),
+        "t_slot_of": _pack(t_slot_of, TERM_BITS), "n_slot_of": _pack(n_slot_of, NEURON_BITS),
+        "c_slot": _pack(lay["c_slots"] + [0] * (T.N_L4 - len(lay["c_slots"])), J_BITS),
+        "t_count": len(lay["t_slots"]), "n_count": len(lay["n_slots"]),
+        "c_count": len(lay["c_slots"]),
+    }
+    for name, width in (("map2", len(core.map2) // (2 * T.N_L2)),
+                        ("map3", len(core.map3) // (2 * T.N_L3)),
+                        ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2),
+                        ("ase", len(core.ase) // (3 * T.N_L4))):
+        regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
+    for name, v in regs.items():
+        getattr(core, name).value = v
+    for s, w in enumerate(lay["words"]):
+        getattr(core, f"nw_{s % lanes}")[s // lanes].value = w
+
+
+def random_frames(rng: random.Random, n: int, d_max: int):
+    frames = []
+    while len(frames) < n:
+        hold = rng.randrange(10, 400)
+        mm = [rng.randrange(0, d_max + 1) for _ in range(3)]
+        sonar, follow = rng.randrange(16), rng.randrange(2)
+        frames += [(tuple(mm), sonar, follow)] * hold
+    return frames[:n]
+
+
+try:
+    import cocotb
+except ImportError:          # the build side needs only the runner
+    cocotb = None
+
+if cocotb is not None:
+    from cocotb.triggers import RisingEdge
+    from cocotb.utils import get_sim_time
+
+    @cocotb.test()
+    async def bench(dut):
+        from cocotb_tests.runner import CLOCK_PERIOD_NS, Tb
+        from cocotb_tests.test_controller import FIELDS, Direct, compare, encode, golden_state
+        from model.controller import GoldenController
+        from model.grown import grow_fully
+        lanes = int(os.environ["SNN_BENCH_LANES"])
+        n = int(os.environ["SNN_BENCH_TICKS"])
+        tb = Tb(dut)
+        g = grow_fully(GoldenController(seed=SEED))
+        for k in ("tick", "d_left", "d_front", "d_right", "closest_sonar", "follow", "rb_addr"):
+            getattr(dut, k).value = 0
+        await tb.start()
+        while tb.get("rst_q") or tb.get("busy"):
+            await RisingEdge(dut.clk)
+        deposit(dut, g.state, lanes)
+        await RisingEdge(dut.clk)
+        await RisingEdge(dut.clk)
+        frames = random_frames(random.Random(SEED), n, g.fixed.d_max_mm)
+        h = {k: getattr(dut, k) for k in ("tick", "d_left", "d_front", "d_right",
+                                          "closest_sonar", "follow")}
+        motor = dut.motor._handle
+        cycles, moves = [], []
+        t_wall = time.perf_counter()
+        for mm, sonar, follow in frames:
+            h["d_left"].value, h["d_front"].value, h["d_right"].value = mm
+            h["closest_sonar"].value, h["follow"].value = sonar, follow
+            h["tick"].value = 1
+            await RisingEdge(dut.clk)
+            t0 = get_sim_time("ns")
+            h["tick"].value = 0
+            await RisingEdge(dut.done)
+            cycles.append(round((get_sim_time("ns") - t0) / CLOCK_PERIOD_NS) + 1)
+            moves.append(motor.get_signal_val_long())
+        wall = time.perf_counter() - t_wall
+        # the golden model, same frames: motor every tick, the whole state at the end
+        counts = schedule.live_counts(g.state)
+        gold_moves = [int(g.run(encode(g, mm, sonar, follow), 1)) for mm, sonar, follow in frames]
+        errors: list[str] = []
+        bad = compare(Direct(dut, lanes).read(), golden_state(g), FIELDS, n, dut._log, errors)
+        motor_errors = sum(a != b for a, b in zip(moves, gold_moves))
+        out = dict(lanes=lanes, ticks=n, counts=counts, cycles=sorted(set(cycles)),
+                   wall_s=wall, mismatching_fields=bad, motor_errors=motor_errors,
+                   motor_changes=sum(a != b for a, b in zip(gold_moves, gold_moves[1:])),
+                   l5_fired=int(np.asarray(g.state.motor[2]).sum()))
+        Path(os.environ["SNN_BENCH_OUT"]).write_text(json.dumps(out))
+        assert bad == 0 and motor_errors == 0, errors
+
+
+def measure(lanes: int, ticks: int = TICKS) -> dict:
+    from cocotb_tests.runner import BUILD_ROOT, _environ, run_cocotb
+    from hdl.controller import Controller
+    from model.fixed import derive
+    from model.params import DEFAULT
+    # the same build as the cocotb regression's (cocotb_tests/test_controller.py) where it exists
+    name = f"controller_default_p{lanes}"
+    out = BUILD_ROOT / name / "bench.json"
+    with _environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} CFG_CXXFLAGS_PCH_I=-include"):
+        run_cocotb(Controller(fixed=derive(DEFAULT), seed=SEED, lanes=lanes),
+                   name=name, test_module="hdl.bench",
+                   extra_env={"SNN_BENCH_LANES": str(lanes), "SNN_BENCH_TICKS": str(ticks),
+                              "SNN_BENCH_OUT": str(out)})
+    return json.loads(out.read_text())
+
+
+def main() -> None:
+    n, t, c = schedule.FULL_NETWORK
+    print(f"fully grown network: {n} neurons, {t} synapse terminals, {c} L4 -> L5 connections; "
+          f"updates per tick = {n} + {t} + 3 x {c} = {schedule.updates(n, t, c)}")
+    print(f"{'P':>2} {'cycles/tick':>11} {'formula':>7} {'bound':>5} {'efficiency':>10} "
+          f"{'ticks/s':>8}  check ({TICKS} ticks vs golden)")
+    for lanes in LANES:
+        r = measure(lanes)
+        assert len(r["cycles"]) == 1, f"P={lanes}: cycles per tick varied: {r['cycles']}"
+        cyc = r["cycles"][0]
+        bound = schedule.lower_bound(n, t, c, lanes=lanes)
+        print(f"{lanes:>2} {cyc:>11} {schedule.cycles_per_tick(n, t, c, lanes=lanes):>7} "
+              f"{bound:>5} {bound / cyc:>9.1%} {r['ticks'] / r['wall_s']:>8.0f}  "
+              f"{r['mismatching_fields']} state mismatches, {r['motor_errors']} motor errors, "
+              f"{r['motor_changes']} motor changes", flush=True)
+
+
+if __name__ == "__main__":
+    main()
