@@ -1,26 +1,30 @@
-"""The whole controller in one lane (P = 1), bit-exact `model.kernel` tick by tick.
+"""The whole controller on P parallel lanes, bit-exact `model.kernel` tick by tick.
 
-`Controller(fixed=, seed=)` holds every state variable of `model.controller.State` (except the
-ASE log) and runs one kernel tick per ``tick`` request as a sequence of pipelined passes over
-the live part of the network (`hdl.schedule` gives the cycle count):
+`Controller(fixed=, seed=, lanes=P)` holds every state variable of `model.controller.State`
+(except the ASE log) and runs one kernel tick per ``tick`` request as a sequence of passes over
+the live part of the network, each issuing one group of P items per cycle into the P lanes'
+pipelined units (`hdl.schedule` gives the cycle count):
 
-    IDLE     frame latched (distances clamped to d_max_mm), ReceptorBank advanced
-    L5       for each L4 neuron connected to layer 5 and each movement m: y of its layer-5
-             terminal x ASE (Layer5Input), summed into I_m if the connection transmits (the
-             transmit mask from the episode state at the start of the tick)
-    NEURON   for each live neuron in index order: n_in -> two y reads -> input current (own class
-             y << 4, GateInput, or I_m) -> MembraneUnit -> v, refractory, trace written back; the
-             raw spike into ``spk``; a running per-cluster argmax of the new traces -> ``active``
+    IDLE     frame latched (distances clamped to d_max_mm), ReceptorBank advanced, live counts
+             and last tick's gated spikes (``spk_prev``) latched
+    L5       for each layer-5 connection (in connection-slot order) and each movement m: y of its
+             layer-5 terminal x ASE (Layer5Input), summed into I_m if the connection transmits
+             (the transmit mask from the episode state at the start of the tick)
+    NEURON   for each live neuron (slot order, then the three layer-5 neurons): slot word (the
+             two input terminals) -> two y reads -> input current (own class y << 4, GateInput,
+             or I_m) -> MembraneUnit -> v, refractory, trace written back; the raw spike into
+             ``spk``; a per-cluster argmax of the new traces -> ``active``
     TERMINAL for each live terminal: x, y, U and last tick's gated spike -> SynapseUnit -> back
-    CTRL0-7  layer-4 winner-take-all (``spk_out``), growth of layers 2-4, the TD protocol (epoch
-             count, interruption, V, delta, ASE, cut rules, movement start), connect_layer5,
-             the motor latch; ``done`` strobes in the cycle after CTRL7
+    CTRL0-6  (started after the last neuron write-back, in parallel with the terminal pass)
+             layer-4 winner-take-all (``spk_out``), growth of layers 2-4, the TD protocol
+             (epoch count, interruption, V, delta, ASE, cut rules, movement start),
+             connect_layer5, the motor latch; ``done`` strobes after both have finished
 
+Live items sit in *slots* in growth order; slot s is address s // P of bank s % P, so every
+group of P items is spread over the P banks and a pass over n items takes ceil(n / P) cycles.
 All y reads of the L5 and NEURON passes happen before the TERMINAL pass writes y, and the
-TERMINAL pass reads ``spk_out`` before CTRL0 overwrites it: the kernel's "state at the start of
-the tick" by construction. Live items are found with a find-first-set over the live masks
-(``n_live``, ``t_live``, ``l5_conn``), one per cycle. After reset an INIT sweep rewrites every
-memory word with its initial value (``busy`` high).
+TERMINAL pass reads ``spk_prev``: the kernel's "state at the start of the tick" by construction.
+After reset an INIT sweep rewrites every memory word with its initial value (``busy`` high).
 
 Every width and constant comes from `model.fixed.FixedParams`, `model.topology` and the golden
 functions themselves (the turn-reward ROM is filled by evaluating `model.golden.td.reward` with
@@ -192,20 +196,6 @@ REGION_BITS = bits_for(len(REGIONS) - 1)
 RB_LATENCY = 2
 
 
-def _ffs(m: Module, mask: Signal, name: str):
-    """Lowest set bit of mask: (index, mask with that bit cleared), combinational."""
-    w = len(mask)
-    low = Signal(w, name=f"{name}_low")
-    m.d.comb += low.eq(mask & (~mask + 1))                 # isolate the lowest one
-    idx = Signal(bits_for(w - 1), name=f"{name}_idx")
-    for b in range(len(idx)):
-        bits = [low[i] for i in range(w) if (i >> b) & 1]
-        m.d.comb += idx[b].eq(Cat(*bits).any() if bits else 0)
-    rest = Signal(w, name=f"{name}_rest")
-    m.d.comb += rest.eq(mask & ~low)
-    return idx, rest
-
-
 def _pick(items, index):
     """items[index] for a Value index, as a multiplexer. (A variable ``word_select`` with a
     stride that is not a power of two is a multiplication by the stride, which synthesis maps to
@@ -242,7 +232,7 @@ def _bits(values) -> int:
 
 class Controller(wiring.Component):
     """The SNN controller: receptors, 110 terminals, 100 LIF neurons, growth, TD learning and the
-    motor latch, one kernel tick (`model.kernel`) per ``tick`` request, bit-exact.
+    motor latch, one kernel tick (`model.kernel`) per ``tick`` request, bit-exact, on P lanes.
 
     Parameters
     ----------
@@ -253,6 +243,9 @@ class Controller(wiring.Component):
         `model.controller.GoldenController(seed=seed)`.
     clock_bits : int
         Width of the tick counter (``clock``), which wraps.
+    lanes : int
+        P, the number of parallel lanes (`hdl.schedule.LANES`: 1, 2, 4, 8, 16). The ports and
+        the readback address map do not depend on it.
 
     Members
     -------
@@ -295,11 +288,6 @@ class Controller(wiring.Component):
         self._td = td_ranges(fixed)
         self._orders = tuple(movement_orders(seed, T.N_L4))
         self._tables = T.static_tables()
-        # the streaming argmax needs every cluster to be one ascending run of neuron indices
-        bases = [b for _, b, _ in T.CLUSTERS]
-        assert bases == sorted(bases) and all(
-            T.CLUSTERS[i][1] + T.CLUSTERS[i][2] <= T.CLUSTERS[i + 1][1]
-            for i in range(len(T.CLUSTERS) - 1))
         self._rb_width = max(MEM_BITS, X_BITS, clock_bits, self._td.v_bits, ASE_BITS,
                              bits_for(fixed.epoch_ticks) + 1, NID.width, TID.width)
         self._distance_bits = bits_for(fixed.d_max_mm)          # as ReceptorBank's ports

@@ -33,7 +33,8 @@ from .neuron import GateInput, Layer5Input, MembraneUnit
 from .synapse import SynapseUnit
 
 __all__ = ["L5_SLOTS", "L5_DRAIN", "NEURON_DRAIN", "TERMINAL_DRAIN", "CONTROL_START",
-           "CONTROL_CYCLES", "LANES", "check_lanes", "init_cycles", "cycles_per_tick",
+           "CONTROL_CYCLES", "LANES", "check_lanes", "init_cycles", "INIT_CYCLES",
+           "cycles_per_tick",
            "lower_bound", "updates", "live_counts", "FULL_NETWORK"]
 
 L5_SLOTS = len(T.L5_NAMES)      # one (connection, movement) item: 3 per connected L4 neuron
@@ -71,6 +72,9 @@ def init_cycles(lanes: int = 1) -> int:
     in every bank at once: the deepest bank."""
     check_lanes(lanes)
     return max(_groups(T.N_TERMINALS, lanes), _groups(T.N_NEURONS - L5_SLOTS, lanes), T.N_L4)
+
+
+INIT_CYCLES = init_cycles(1)      # the one-lane controller's INIT sweep
 
 
 def _check_counts(n_neurons, n_terminals, n_l5):
