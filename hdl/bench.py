@@ -1,5 +1,8 @@
 """`make bench-hdl`: pipeline efficiency and Verilator speed of the controller at P = 1, 2, 4, 8.
 
+    python -m hdl.bench [P ...]     # default 1 2 4 8; SNN_BENCH_TICKS ticks each (2000),
+                                    # OPT_FAST the C++ flags of the model (-O2)
+
 For each P the controller (`hdl.controller.Controller(lanes=P)`, default parameters, seed 0) is
 built under Verilator (cocotb, `cocotb_tests.runner`) and, after the INIT sweep, the fully grown
 network of `model.grown.grow_fully` is written into the simulator's registers and memories
@@ -22,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import random
+import sys
 import time
 from pathlib import Path
 
@@ -171,13 +175,14 @@ def measure(lanes: int, ticks: int = TICKS) -> dict:
     return json.loads(out.read_text())
 
 
-def main() -> None:
+def main(argv: list[str]) -> None:
+    chosen = [schedule.check_lanes(int(a)) for a in argv] or list(LANES)
     n, t, c = schedule.FULL_NETWORK
     print(f"fully grown network: {n} neurons, {t} synapse terminals, {c} L4 -> L5 connections; "
           f"updates per tick = {n} + {t} + 3 x {c} = {schedule.updates(n, t, c)}")
     print(f"{'P':>2} {'cycles/tick':>11} {'formula':>7} {'bound':>5} {'efficiency':>10} "
           f"{'ticks/s':>8}  check ({TICKS} ticks vs golden)")
-    for lanes in LANES:
+    for lanes in chosen:
         r = measure(lanes)
         assert len(r["cycles"]) == 1, f"P={lanes}: cycles per tick varied: {r['cycles']}"
         cyc = r["cycles"][0]
@@ -189,4 +194,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(sys.argv[1:])

@@ -726,10 +726,13 @@ class Controller(wiring.Component):
         any_cand = Cat(*[ok for ok, _, _, _ in cand]).any()
         for c in range(T.N_CLUSTERS):
             b_a, b_n = best_a[c], active[c]
-            for ok, c7, a, n in cand:
+            for i, (ok, c7, a, n) in enumerate(cand):
                 better = ok & (c7 == c) & ((a > b_a) | ((a == b_a) & (a != 0) & (n < b_n)))
-                b_a = Mux(better, a, b_a)
-                b_n = Mux(better, n, b_n)
+                # one signal per step: the expression would otherwise grow 3^P
+                nb_a = Signal(act_bits, name=f"argmax_{c}_{i}_trace")
+                nb_n = Signal(NID, name=f"argmax_{c}_{i}_neuron")
+                m.d.comb += [nb_a.eq(Mux(better, a, b_a)), nb_n.eq(Mux(better, n, b_n))]
+                b_a, b_n = nb_a, nb_n
             with m.If(any_cand):
                 m.d.sync += [best_a[c].eq(b_a), active[c].eq(b_n)]
 
