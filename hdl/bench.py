@@ -164,8 +164,9 @@ def measure(lanes: int, ticks: int = TICKS) -> dict:
     from hdl.controller import Controller
     from model.fixed import derive
     from model.params import DEFAULT
-    # the same build as the cocotb regression's (cocotb_tests/test_controller.py) where it exists
-    name = f"controller_default_p{lanes}"
+    # its own build directory: sharing the regression's would let a concurrent run of both
+    # overwrite each other's logs and results
+    name = f"bench_p{lanes}"
     out = BUILD_ROOT / name / "bench.json"
     with _environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} CFG_CXXFLAGS_PCH_I=-include"):
         run_cocotb(Controller(fixed=derive(DEFAULT), seed=SEED, lanes=lanes),
