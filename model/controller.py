@@ -191,13 +191,6 @@ class Controller:
                                 "cut": [bool(c) for c in S.cut[j]],
                                 "epochs": [int(e) for e in S.epoch[j]],
                                 "complete": bool(S.complete[j])})
-        ase_scale = 1.0 if self.backend == "float" else 2.0 ** -F_ASE
-        log = []
-        for row in S.log[:int(S.log_n[0])]:
-            j = int(row[1])
-            log.append({"tick": int(row[0]), "cluster": "left" if j < T.N_L3 else "right",
-                        "index": j % T.N_L3, "movement": T.L5_NAMES[int(row[2])],
-                        "epoch": int(row[3]), "ase": float(row[4]) * ase_scale})
         network = {"l2": [], "l3": []}
         for side, name in enumerate(("left", "right")):
             for pair, i in enumerate(S.map2[side]):
@@ -212,7 +205,27 @@ class Controller:
                                           "l2": int(code % T.N_L2)})
         network["l2"].sort(key=lambda e: (e["cluster"], e["index"]))
         network["l3"].sort(key=lambda e: (e["cluster"], e["index"]))
+        situation = _situations(network)
+        ase_scale = 1.0 if self.backend == "float" else 2.0 ** -F_ASE
+        r_scale = 1.0 if self.backend == "float" else 2.0 ** -F_TD
+        log = []
+        for row in S.log[:int(S.log_n[0])]:
+            j = int(row[1])
+            cluster = "left" if j < T.N_L3 else "right"
+            log.append({"tick": int(row[0]), "cluster": cluster, "index": j % T.N_L3,
+                        "situation": situation.get((cluster, j % T.N_L3), "?"),
+                        "movement": T.L5_NAMES[int(row[2])], "epoch": int(row[3]),
+                        "ase": float(row[4]) * ase_scale, "reward": float(row[5]) * r_scale})
         return {"layer_counts": counts, "learned": learned, "ase_log": log, "network": network}
+
+
+def _situations(network: dict) -> dict[tuple[str, int], str]:
+    """(cluster, layer-4 index) -> the situation it stands for, in the paper's letters: the
+    orientation (I, J, K), the front distance (D, E) and the side distance (A-C or F-H) of the
+    layer-3 neuron that grew it (layer 4 neuron i is fed by layer-3 neuron i)."""
+    l2 = {(e["cluster"], e["index"]): e["front"] + e["side"] for e in network["l2"]}
+    return {(e["cluster"], e["index"]): e["orient"] + l2.get((e["cluster"], e["l2"]), "??")
+            for e in network["l3"]}
 
 
 class GoldenController(Controller):

@@ -82,7 +82,9 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
                          + f"; plots in `out/experiments/{name}-{backend}/`.")
         lines.append("")
     lines += ["Paper (Sec. V): exp1 learned 2 forward, 4 left, 3 forward-left, 3 forward-right; "
-              "exp2 2 forward, 4 right, 3 forward-left, 3 forward-right.", ""]
+              "exp2 2 forward, 4 right, 3 forward-left, 3 forward-right.", "",
+              "Why the band targets are not met yet, from the learning log: "
+              "[learning.md](learning.md).", ""]
     return "\n".join(lines)
 
 

@@ -2,7 +2,11 @@
 
 ``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
 [-180, 180)), ``move`` (``Move.label``), the three laser region minima ``d_left_m, d_front_m,
-d_right_m`` and ``closest_sonar``. The controller plots are drawn when the controller's stats hold
+d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row per TD update of a layer-4 ->
+layer-5 efficacy (Sec. III-F, one per learning epoch): when, which layer-4 neuron and the
+situation it stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
+the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
+distance to the wall, the front distance, heading). The controller plots are drawn when the controller's stats hold
 what they need ("learned", "ase_log", "network").
 """
 
@@ -28,6 +32,8 @@ def write_run(result: RunResult, out: str | Path) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
     _write_trajectory(result, run_dir / "trajectory.csv")
+    if "reward" in (result.stats.get("ase_log") or [{}])[0]:
+        _write_episodes(result, run_dir / "episodes.csv")
     plots.plot_proximity(result.time_s, result.d_follow, follow=result.arena.follow,
                          path=run_dir / "proximity.png")
     plots.plot_path(result.arena, result.x, result.y, path=run_dir / "path.png")
@@ -45,6 +51,19 @@ def _write_trajectory(result: RunResult, path: Path) -> None:
         for row in zip(*(c.tolist() for c in columns)):
             f.write(f"{row[0]:.3f},{row[1]:.4f},{row[2]:.4f},{row[3]:.2f},{labels[row[4]]},"
                     f"{row[5]:.4f},{row[6]:.4f},{row[7]:.4f},{row[8]}\n")
+
+
+def _write_episodes(result: RunResult, path: Path) -> None:
+    heading = (np.degrees(result.heading_rad) + 180.0) % 360.0 - 180.0
+    with path.open("w") as f:
+        f.write("time_s,cluster,index,situation,movement,epoch,reward,ase_na,"
+                "closest_sonar,d_wall_m,d_front_m,heading_deg\n")
+        for e in result.stats["ase_log"]:
+            k = min(e["tick"] // result.period_ms, result.steps - 1)
+            f.write(f"{e['tick'] / 1000:.3f},{e['cluster']},{e['index']},{e['situation']},"
+                    f"{e['movement']},{e['epoch']},{e['reward']:.4f},{e['ase']:.4f},"
+                    f"{result.closest_sonar[k]},{result.d_follow[k]:.4f},{result.d_front[k]:.4f},"
+                    f"{heading[k]:.2f}\n")
 
 
 def _controller_plots(stats: dict, follow: str, run_dir: Path) -> None:

@@ -1,6 +1,7 @@
 """The closed loop with test-only scripted controllers: determinism, collisions, outputs, CLI."""
 
 import csv
+import re
 import json
 
 import numpy as np
@@ -135,3 +136,22 @@ def test_stats_must_carry_layer_counts_and_learned():
 
     with pytest.raises(ValueError, match=r"lacks \['learned'\]"):
         run_experiment("exp1", NoStats(), duration_s=0.1, seed=0)
+
+
+def test_episodes_log_matches_the_sensed_rewards(tmp_path):
+    """episodes.csv: one row per TD update, each forward reward equal to (12) of the front
+    distance the simulator sensed at that tick (r = 1 at >= 0.9 m, else 0.1 + d_front)."""
+    from model.controller import make_controller
+    r = run_experiment("exp1", make_controller("golden", seed=0), duration_s=40.0, seed=0)
+    with (write_run(r, tmp_path) / "episodes.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(r.stats["ase_log"]) > 3
+    forward = [e for e in rows if e["movement"] == "forward"]
+    assert forward
+    for e in rows:
+        assert re.fullmatch(r"[IJK][DE][A-CF-H]", e["situation"]), e
+        assert 1 <= int(e["epoch"]) <= 3 and 0.0 <= float(e["reward"]) <= 1.0
+    for e in forward:
+        d = float(e["d_front_m"])
+        expected = 1.0 if d >= 0.9 else 0.1 + d
+        assert abs(float(e["reward"]) - expected) < 2e-3, e
