@@ -44,7 +44,12 @@ class Controller(Protocol):
 
 
 def controller_for(backend: str, *, seed: int) -> Controller:
-    """The project's controller for ``backend`` ("float" or "golden"), from ``model.controller``."""
+    """The project's controller for ``backend``: "float" or "golden" from ``model.controller``,
+    "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into build/rtl/ on first
+    use)."""
+    if backend == "rtl":
+        from hdl.verilated.rtl import RtlController
+        return RtlController(seed=seed)
     try:
         from model.controller import make_controller
     except ImportError as err:
@@ -142,7 +147,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
                    progress: bool = False) -> RunResult:
     """Run the robot in ``arena`` (an ``Arena``, a name or a path) for ``duration_s`` model seconds.
 
-    ``controller`` is a backend name ("float", "golden": made by ``model.controller`` with
+    ``controller`` is a backend name ("float", "golden", "rtl": made by ``controller_for`` with
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
     stats must hold "layer_counts" and "learned". ``seed`` also seeds the sensor noise."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)

@@ -1,0 +1,1 @@
+"""The Verilated controller as a simulator backend (`hdl.verilated.rtl.RtlController`)."""

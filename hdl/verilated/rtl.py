@@ -1,0 +1,218 @@
+"""The Verilated controller behind the simulator's controller interface (backend "rtl").
+
+`RtlController(params=, seed=)` loads the library of `hdl.verilated.build` (built or reused) and
+drives the controller's ports through `harness.cpp`: one C call per ``run(frame, n_ticks)``, which
+clocks the model through all n ticks (request, clock until ``done``, motor) without waking
+Python. Everything else is read through the controller's readback port (``rb_addr`` /
+``rb_data``), never from simulator internals:
+
+* ``state``: every field of `model.controller.State` read back (shapes and dtypes as the golden
+  model's), and the ASE log, which the hardware does not keep: after every tick the harness reads
+  the episode fields (running, L4 neuron, movement, tick in epoch); a tick that ends an epoch
+  (running, tick + 1 = epoch_ticks at its start) is followed by reading ASE and epoch of that
+  (j, m), giving the golden log's tick, neuron, movement, epoch and ASE (its r and delta are not
+  observable: NaN);
+* ``stats()``: `model.controller.Controller.stats` itself, on that state.
+
+The seed is the controller seed (movement orders ROM), as `GoldenController(seed=)`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from hdl import schedule
+from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS
+from model import controller as golden_controller
+from model.controller import LOG_CAPACITY, GoldenController, State, _new_state
+from model.fixed import F_ASE, ONE, derive
+from model.frame import Move, SensorFrame
+from model.kernel import N_LOG_FIELDS
+from model.params import ControllerParams, DEFAULT
+
+from .build import build_library
+
+__all__ = ["RtlController", "HARNESS_RB_LATENCY"]
+
+HARNESS_RB_LATENCY = 2            # harness.cpp's RB_LATENCY
+_EP_WATCH = ("running", "l4", "movement", "tick")   # episode fields read after every tick
+_P_U8 = ctypes.POINTER(ctypes.c_uint8)
+_P_U32 = ctypes.POINTER(ctypes.c_uint32)
+_P_U64 = ctypes.POINTER(ctypes.c_uint64)
+
+
+def _ptr(a: np.ndarray, kind):
+    return a.ctypes.data_as(kind)
+
+
+def _load(path) -> ctypes.CDLL:
+    lib = ctypes.CDLL(str(path))
+    lib.snn_new.restype = ctypes.c_void_p
+    lib.snn_new.argtypes = []
+    lib.snn_free.argtypes = [ctypes.c_void_p]
+    lib.snn_cycles.restype = ctypes.c_uint64
+    lib.snn_cycles.argtypes = [ctypes.c_void_p]
+    lib.snn_reset.restype = ctypes.c_int64
+    lib.snn_reset.argtypes = [ctypes.c_void_p, ctypes.c_int64]
+    lib.snn_read.restype = None
+    lib.snn_read.argtypes = [ctypes.c_void_p, _P_U32, ctypes.c_int64, _P_U64]
+    lib.snn_run.restype = ctypes.c_int64
+    lib.snn_run.argtypes = [ctypes.c_void_p] + [ctypes.c_int32] * 5 + [
+        ctypes.c_int64, _P_U8, _P_U32, _P_U32, ctypes.c_int64, _P_U64, ctypes.c_int64]
+    return lib
+
+
+class RtlController:
+    """The controller RTL under Verilator: ``run(frame, n_ticks) -> Move``, ``state``,
+    ``stats()``, ``readback(names)``; ``backend`` = "rtl"."""
+
+    backend = "rtl"
+    stats = golden_controller.Controller.stats          # the golden summary, on read-back state
+
+    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0, lanes: int = 1):
+        if not isinstance(params, ControllerParams):
+            raise TypeError(f"params must be a ControllerParams, not {params!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
+        if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
+            raise ValueError(f"lanes must be a positive integer, not {lanes!r}")
+        if RB_LATENCY != HARNESS_RB_LATENCY:
+            raise RuntimeError(f"harness.cpp assumes a readback latency of {HARNESS_RB_LATENCY}, "
+                               f"the controller has {RB_LATENCY}")
+        self.params, self.seed, self.lanes = params, seed, lanes
+        self.fixed = derive(params)
+        self.library = build_library(params=params, seed=seed, lanes=lanes)
+        self._lib = _load(self.library.path)
+        self._h = ctypes.c_void_p(self._lib.snn_new())
+        self._template = _new_state(np.int64, ONE, seed)    # shapes of the golden state
+        self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
+                                   for f in _EP_WATCH], np.uint32)
+        self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK) + 64
+        self.reset()
+
+    def __del__(self):
+        h, self._h = getattr(self, "_h", None), None
+        if h:
+            self._lib.snn_free(h)
+
+    # -- driving ---------------------------------------------------------------------------------
+    def reset(self) -> int:
+        """Reset the RTL (and the log); returns the cycles ``busy`` stayed high: the INIT sweep
+        and the one cycle the core is held in reset by the registered rst (rst_q)."""
+        n = self._lib.snn_reset(self._h, 10 * schedule.INIT_CYCLES)
+        if n != schedule.INIT_CYCLES + 1:
+            raise RuntimeError(f"busy high for {n} cycles after reset, expected "
+                               f"INIT_CYCLES + 1 = {schedule.INIT_CYCLES + 1}")
+        self._ticks = 0
+        self._ep = np.zeros(len(_EP_WATCH), np.int64)   # episode fields after the last tick
+        self._log: list[tuple] = []
+        self._cached: tuple[int, State] | None = None
+        self.last_cycles = np.zeros(0, np.uint32)
+        return n
+
+    encode = GoldenController.encode        # the hardware's frame: whole mm, clamped, sonar, side
+
+    def run_trace(self, frame: SensorFrame, n_ticks: int) -> np.ndarray:
+        """Advance n_ticks with the same frame; the motor command after every tick. The cycle
+        count of every tick (request to ``done``) is left in ``last_cycles``."""
+        if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
+            raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
+        if not isinstance(frame, SensorFrame):
+            raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
+        n = int(n_ticks)
+        # an epoch's ASE is read once per call: two epoch ends of one (j, m) in a call need
+        # shorter calls
+        step = n if self.fixed.epoch_ticks > n else 1
+        motors = np.zeros(n, np.uint8)
+        cycles = np.zeros(n, np.uint32)
+        for k0 in range(0, n, step):
+            self._run(self.encode(frame), motors[k0:k0 + step], cycles[k0:k0 + step])
+        self.last_cycles = cycles
+        return motors.astype(np.int64)
+
+    def _run(self, enc: np.ndarray, motors: np.ndarray, cycles: np.ndarray) -> None:
+        n = motors.size
+        ep = np.zeros((n, len(_EP_WATCH)), np.uint64)
+        rc = self._lib.snn_run(self._h, *(int(v) for v in enc), n, _ptr(motors, _P_U8),
+                               _ptr(cycles, _P_U32), _ptr(self._ep_addrs, _P_U32),
+                               len(_EP_WATCH), _ptr(ep, _P_U64), self._max_cycles)
+        if rc == -1:
+            raise RuntimeError(f"RTL tick {self._ticks}: no done within {self._max_cycles} cycles")
+        if rc == -2:
+            raise RuntimeError(f"RTL tick {self._ticks}: overrun set")
+        ep = ep.astype(np.int64)
+        before = np.vstack([self._ep[None], ep[:-1]])
+        ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self.fixed.epoch_ticks))
+        if ended.size:
+            jm = [(int(before[k, 1]), int(before[k, 2])) for k in ended]
+            vals = self.readback([("ase", j << 2 | m) for j, m in jm]
+                                 + [("epoch", j << 2 | m) for j, m in jm])
+            for i, (k, (j, m)) in enumerate(zip(ended, jm)):
+                if len(self._log) < LOG_CAPACITY:
+                    self._log.append((self._ticks + int(k), j, m, int(vals[len(jm) + i]),
+                                      int(vals[i])))
+        self._ep = ep[-1]
+        self._ticks += n
+        self._cached = None
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        return Move(int(self.run_trace(frame, n_ticks)[-1]))
+
+    def tick(self, frame: SensorFrame) -> Move:
+        return self.run(frame, 1)
+
+    # -- reading ---------------------------------------------------------------------------------
+    @property
+    def ticks(self) -> int:
+        return self._ticks
+
+    @property
+    def cycles(self) -> int:
+        """Clock cycles since construction (ticks, readbacks, resets)."""
+        return int(self._lib.snn_cycles(self._h))
+
+    def readback(self, items) -> np.ndarray:
+        """rb_data of (region name, index) pairs, signed regions sign-extended, as int64."""
+        regions = [REGION[name] for name, _ in items]
+        addrs = np.array([(r.number << INDEX_BITS) | i for r, (_, i) in zip(regions, items)],
+                         np.uint32)
+        out = np.zeros(len(addrs), np.uint64)
+        self._lib.snn_read(self._h, _ptr(addrs, _P_U32), len(addrs), _ptr(out, _P_U64))
+        w = self.library.rb_width
+        vals = out.astype(np.int64)
+        sign = np.array([r.signed for r in regions], bool) & (vals >> (w - 1) & 1).astype(bool)
+        vals[sign] -= 1 << w
+        return vals
+
+    def read_region(self, name: str) -> np.ndarray:
+        """One state array through the readback port, in the golden array's shape."""
+        r = REGION[name]
+        idx = [row * r.stride + col for row in range(r.depth // r.stride)
+               for col in range(r.columns)]
+        flat = self.readback([(name, i) for i in idx])
+        return flat.reshape(np.shape(getattr(self._template, name)))
+
+    @property
+    def state(self) -> State:
+        """Every state variable read back (fresh after each run); the log as described above."""
+        if self._cached is not None and self._cached[0] == self._ticks:
+            return self._cached[1]
+        fields = {r.name: self.read_region(r.name) for r in REGIONS}
+        log = np.full((LOG_CAPACITY, N_LOG_FIELDS), np.nan)
+        for i, row in enumerate(self._log):
+            log[i, :5] = row
+        fields.update(log=log, log_n=np.array([len(self._log)], np.int64))
+        missing = set(State._fields) - set(fields)
+        if missing:
+            raise RuntimeError(f"readback regions lack state fields {sorted(missing)}")
+        S = State(**{k: fields[k] for k in State._fields})
+        self._cached = (self._ticks, S)
+        return S
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        return {k: np.array(v) for k, v in self.state._asdict().items() if k != "log"}
+
+    def ase_na(self) -> np.ndarray:
+        return self.state.ase / 2.0 ** F_ASE
