@@ -20,6 +20,7 @@ The seed is the controller seed (movement orders ROM), as `GoldenController(seed
 from __future__ import annotations
 
 import ctypes
+import time
 
 import numpy as np
 
@@ -90,6 +91,7 @@ class RtlController:
         self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
                                    for f in _EP_WATCH], np.uint32)
         self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK) + 64
+        self.harness_seconds = 0.0      # wall time inside the C harness (the Verilated model)
         self.reset()
 
     def __del__(self):
@@ -135,9 +137,11 @@ class RtlController:
     def _run(self, enc: np.ndarray, motors: np.ndarray, cycles: np.ndarray) -> None:
         n = motors.size
         ep = np.zeros((n, len(_EP_WATCH)), np.uint64)
+        t0 = time.perf_counter()
         rc = self._lib.snn_run(self._h, *(int(v) for v in enc), n, _ptr(motors, _P_U8),
                                _ptr(cycles, _P_U32), _ptr(self._ep_addrs, _P_U32),
                                len(_EP_WATCH), _ptr(ep, _P_U64), self._max_cycles)
+        self.harness_seconds += time.perf_counter() - t0
         if rc == -1:
             raise RuntimeError(f"RTL tick {self._ticks}: no done within {self._max_cycles} cycles")
         if rc == -2:

@@ -1,0 +1,110 @@
+"""The Verilated controller in the closed loop (backend "rtl") against the golden model.
+
+The library is built into build/rtl/ on first use (about 35 s) and reused while the Verilog is
+unchanged. The main test runs 60 model seconds of exp1 with `sim.cosim.Lockstep` (per-tick motor
+and cycle count, the full state through the readback port every 100 ticks), then the plain
+"rtl" and "golden" backends, and compares their run files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from model.frame import SensorFrame
+
+DURATION_S = 60.0
+
+
+@pytest.fixture(scope="module")
+def rtl_library():
+    from hdl.verilated.build import build_library
+    return build_library()
+
+
+def test_verilog_is_the_regressions(rtl_library):
+    """The loop's Verilog is the cocotb regression's (its default build: seed 0) but for the
+    module name."""
+    from cocotb_tests.runner import TIMESCALE
+    from cocotb_tests.test_controller import make_controller
+    from amaranth.back import verilog
+    theirs = f"`timescale {TIMESCALE[0]} / {TIMESCALE[1]}\n" + verilog.convert(
+        make_controller("default"), name="controller", emit_src=False)
+    assert rtl_library.verilog.read_text() == theirs
+
+
+def test_closed_loop_equals_golden(rtl_library, tmp_path):
+    from sim.cosim import Lockstep, compare_runs
+    from sim.loop import run_experiment
+    from sim.output import write_run
+    lock = Lockstep(seed=0, state_every=100)
+    r = run_experiment("exp1", lock, duration_s=DURATION_S, seed=0)
+    t = lock.tally
+    assert t.ticks == int(DURATION_S * 1000)
+    assert t.state_compares >= t.ticks // 100
+    assert t.mismatches == 0, t.errors
+    # the run must have exercised growth and learning for the comparison to mean something
+    counts = r.stats["layer_counts"]
+    assert counts["l3_left"] + counts["l3_right"] > 0 and r.stats["ase_log"], counts
+
+    runs = {}
+    for backend in ("rtl", "golden"):
+        res = run_experiment("exp1", backend, duration_s=DURATION_S, seed=0)
+        runs[backend] = write_run(res, tmp_path)
+    assert runs["rtl"].name == "exp1-rtl"
+    assert compare_runs(runs["rtl"], runs["golden"]) == []
+    assert compare_runs(write_run(r, tmp_path / "lockstep"), runs["golden"]) == []
+
+
+def test_compare_runs_sees_differences(tmp_path):
+    from sim.cosim import compare_runs
+    a, b = tmp_path / "a", tmp_path / "b"
+    for d in (a, b):
+        d.mkdir()
+        (d / "trajectory.csv").write_text("t\n0\n")
+        (d / "summary.json").write_text(json.dumps({"collisions": 0, "wall_seconds": 1.0}))
+    (b / "summary.json").write_text(json.dumps({"collisions": 0, "wall_seconds": 2.0}))
+    assert compare_runs(a, b) == []
+    (b / "summary.json").write_text(json.dumps({"collisions": 1, "wall_seconds": 2.0}))
+    (b / "trajectory.csv").write_text("t\n1\n")
+    assert compare_runs(a, b) == ["trajectory.csv differs", "summary.json differs in 'collisions'"]
+
+
+def test_readback_and_reset(rtl_library):
+    """State after reset and after ticks equals the golden state; reset restores it."""
+    from hdl.verilated.rtl import RtlController
+    from model.controller import GoldenController
+    r, g = RtlController(seed=3), GoldenController(seed=3)
+    fresh = g.snapshot()
+    assert all(np.array_equal(r.snapshot()[k], v) for k, v in fresh.items())
+    frame = SensorFrame(0.5, 1.2, 2.4, 3, 0)
+    assert list(r.run_trace(frame, 500)) == list(g.run_trace(frame, 500))
+    after = g.snapshot()
+    assert all(np.array_equal(r.snapshot()[k], v) for k, v in after.items())
+    assert not np.array_equal(after["nv"], fresh["nv"])
+    r.reset()
+    assert r.ticks == 0
+    assert all(np.array_equal(r.snapshot()[k], v) for k, v in fresh.items())
+
+
+def test_bad_arguments():
+    from hdl.verilated.rtl import RtlController
+    from sim.cosim import Lockstep
+    with pytest.raises(ValueError, match="-1"):
+        RtlController(seed=-1)
+    with pytest.raises(TypeError, match="params"):
+        RtlController(params={})
+    with pytest.raises(ValueError, match="lanes"):
+        RtlController(lanes=0)
+    with pytest.raises(ValueError, match="state_every"):
+        Lockstep(state_every=0)
+
+
+def test_bad_run_arguments(rtl_library):
+    from hdl.verilated.rtl import RtlController
+    r = RtlController(seed=0)
+    with pytest.raises(ValueError, match="n_ticks"):
+        r.run_trace(SensorFrame(1.0, 1.0, 1.0, 0, 0), 0)
+    with pytest.raises(TypeError, match="frame"):
+        r.run((1.0, 1.0, 1.0, 0, 0), 1)
