@@ -9,7 +9,7 @@ BACKEND ?= golden
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test cocotb curves bench-model sim bench-sim experiments clean
+.PHONY: test cocotb curves bench-model sim bench-sim experiments clean cosim compare bench-rtl
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -39,6 +39,21 @@ experiments: $(STAMP)
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED)
+
+# The Verilated RTL in the loop against the golden model, tick by tick (zero mismatches, exit 1
+# otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between
+# full-state comparisons through the readback port.
+STATE_EVERY ?= 100
+cosim: $(STAMP)
+	$(PY) -m sim.cosim --arena $(ARENA) --duration $(DURATION) --seed $(SEED) \
+		--state-every $(STATE_EVERY) --no-progress
+
+bench-rtl: $(STAMP)
+	$(PY) -m hdl.verilated.bench --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
+
+# out/compare/: golden vs RTL traces, golden vs float error, paper figures, index.html
+compare: $(STAMP)
+	$(PY) -m sim.compare --out out/compare --seed $(SEED)
 
 clean:
 	rm -rf build out fpga/build sim_build
