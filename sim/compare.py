@@ -247,7 +247,8 @@ def plot_float_error(err: dict[str, np.ndarray], out: Path) -> dict[str, str]:
         {k: (float(np.nanmax(v)) if np.isfinite(v).any() else None)
          for k, v in err.items() if k != "t"}, indent=1) + "\n")
     return {"float_error.png": "largest |golden - float| of every state variable over time "
-                               "(NaN gaps: the two networks grew differently)"}
+                               "(gaps: nothing comparable, i.e. the networks grew differently "
+                               "or no layer-5 connection exists yet)"}
 
 
 def paper_figures(out: Path, run_dir: Path | None, curves_dir: Path, duration: float,

@@ -4,7 +4,7 @@
 `model.controller.GoldenController` with the same seed. Both see every frame; the robot drives
 with the RTL's command. Per tick it compares
 
-* the motor command (the RTL's ``motor`` port against the golden ``run(frame, 1)``),
+* the motor command (the RTL's ``motor`` port against the golden `run_trace`),
 * the RTL's cycle count (request to ``done``) against `hdl.schedule.cycles_per_tick` of the
   golden live counts at the start of the tick (so the live neuron, terminal and layer-5
   connection counts every tick),
@@ -48,6 +48,7 @@ class Tally:
     cycle_mismatches: int = 0
     state_compares: int = 0
     state_mismatches: int = 0
+    replayed_steps: int = 0       # steps in which the network grew (golden replayed per tick)
     errors: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=lambda: dict.fromkeys(
         ("rtl", "golden", "compare"), 0.0))
@@ -90,10 +91,7 @@ class Lockstep:
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         t, g = self.tally, self.golden
         c0 = time.perf_counter()
-        want_moves, want_cycles = [], []
-        for _ in range(n_ticks):
-            want_cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state)))
-            want_moves.append(int(g.run(frame, 1)))
+        want_moves, want_cycles = self._golden(frame, n_ticks)
         c1 = time.perf_counter()
         moves = self.rtl.run_trace(frame, n_ticks)
         cycles = self.rtl.last_cycles
@@ -114,6 +112,27 @@ class Lockstep:
         t.seconds["rtl"] += c2 - c1
         t.seconds["compare"] += time.perf_counter() - c2
         return Move(int(moves[-1]))
+
+    def _golden(self, frame: SensorFrame, n_ticks: int) -> tuple[list[int], list[int]]:
+        """The golden motor command and cycles_per_tick (of the live counts at the start of the
+        tick) of each of n_ticks ticks. The live counts never decrease (growth only adds), so
+        when they are the same after the step as before it they were so in every tick, and one
+        `run_trace` call serves; otherwise the step is replayed tick by tick from a copy of the
+        state (numba dispatch per call costs more than the tick itself)."""
+        g = self.golden
+        before = schedule.live_counts(g.state)
+        saved = {k: np.array(v) for k, v in g.state._asdict().items() if k != "log"}
+        moves = [int(m) for m in g.run_trace(frame, n_ticks)]
+        if schedule.live_counts(g.state) == before:
+            return moves, [schedule.cycles_per_tick(*before)] * n_ticks
+        self.tally.replayed_steps += 1
+        for k, v in saved.items():        # rows past log_n are rewritten identically
+            getattr(g.state, k)[...] = v
+        moves, cycles = [], []
+        for _ in range(n_ticks):
+            cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state)))
+            moves.append(int(g.run(frame, 1)))
+        return moves, cycles
 
     def compare_state(self) -> None:
         t = self.tally
@@ -175,10 +194,11 @@ def main(argv: list[str] | None = None) -> int:
     t = lock.tally
     diffs = compare_runs(rtl_dir, gold_dir)
     print(f"cosim {args.arena}, {r.model_seconds:.0f} model s, seed {args.seed}: "
-          f"{t.ticks} ticks compared (motor, cycles/tick), {t.state_compares} full-state "
-          f"comparisons; mismatches: motor {t.motor_mismatches}, cycles {t.cycle_mismatches}, "
+          f"{t.ticks} ticks compared (motor, cycles/tick; {t.replayed_steps} steps with "
+          f"growth replayed per tick), {t.state_compares} full-state comparisons; "
+          f"mismatches: motor {t.motor_mismatches}, cycles {t.cycle_mismatches}, "
           f"state {t.state_mismatches}; run files {'identical' if not diffs else diffs}")
-    print(f"  wall {r.wall_seconds:.1f} s: RTL {t.seconds['rtl']:.1f} s, golden per tick "
+    print(f"  wall {r.wall_seconds:.1f} s: RTL {t.seconds['rtl']:.1f} s, golden "
           f"{t.seconds['golden']:.1f} s, compare {t.seconds['compare']:.1f} s, sensing "
           f"{r.timing_s['sensing']:.1f} s, physics {r.timing_s['physics']:.1f} s; "
           f"{lock.rtl.cycles:,} RTL clock cycles")

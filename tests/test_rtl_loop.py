@@ -44,6 +44,7 @@ def test_closed_loop_equals_golden(rtl_library, tmp_path):
     assert t.ticks == int(DURATION_S * 1000)
     assert t.state_compares >= t.ticks // 100
     assert t.mismatches == 0, t.errors
+    assert t.replayed_steps > 0            # growth steps were checked tick by tick
     # the run must have exercised growth and learning for the comparison to mean something
     counts = r.stats["layer_counts"]
     assert counts["l3_left"] + counts["l3_right"] > 0 and r.stats["ase_log"], counts
