@@ -8,7 +8,8 @@ links ``libsnn.so``, in ``build/rtl/<hash>/``: the hash covers the Verilog, the 
 the build flags, so a re-run with an unchanged design reuses the library (the Verilog is still
 generated, about 3 s, to compute the hash).
 
-Environment: RTL_OPT (C++ optimisation of the model, default -O2), RTL_JOBS (make -j, default 2).
+Environment: RTL_OPT (C++ optimisation of the model, default -O3: measured 1.7x faster per
+cycle than -O2 on this design), RTL_JOBS (make -j, default 2).
 """
 
 from __future__ import annotations
@@ -69,7 +70,7 @@ def build_library(*, params: ControllerParams = DEFAULT, seed: int = 0, lanes: i
                   quiet: bool = False) -> Library:
     """Generate, verilate and link (or reuse) the controller library for (params, seed)."""
     t0 = time.perf_counter()
-    opt = os.environ.get("RTL_OPT", "-O2")
+    opt = os.environ.get("RTL_OPT", "-O3")
     jobs = os.environ.get("RTL_JOBS", "2")
     stage = BUILD_ROOT / "verilog"
     rtl = make_rtl(params, seed, lanes)
