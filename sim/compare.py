@@ -122,7 +122,7 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
     for ax, who, color in zip(axes, ("golden", "rtl"), ("k", "tab:red")):
         spk = tr.array(who, "spk")
         tick, neuron = np.nonzero(spk)
-        ax.scatter(t[tick], neuron, s=1, c=color, marker="|")
+        ax.scatter(t[tick], neuron, s=20, c=color, marker="|", linewidths=0.8)
         for _, base, _ in T.CLUSTERS:
             ax.axhline(base - 0.5, color="0.85", lw=0.5)
         ax.axhline(T.L5_BASE - 0.5, color="0.85", lw=0.5)
