@@ -9,9 +9,9 @@ Python. Everything else is read through the controller's readback port (``rb_add
 * ``state``: every field of `model.controller.State` read back (shapes and dtypes as the golden
   model's), and the ASE log, which the hardware does not keep: after every tick the harness reads
   the episode fields (running, L4 neuron, movement, tick in epoch); a tick that ends an epoch
-  (running, tick + 1 = epoch_ticks at its start) is followed by reading ASE and epoch of that
-  (j, m), giving the golden log's tick, neuron, movement, epoch and ASE (its r and delta are not
-  observable: NaN);
+  (running, tick + 1 = epoch_ticks at its start) is followed by reading ASE, epoch and r_prev
+  (the reward of (12)/(13) that epoch used) of that (j, m), giving the golden log's tick, neuron,
+  movement, epoch, ASE and r (its delta is not observable: NaN);
 * ``stats()``: `model.controller.Controller.stats` itself, on that state.
 
 The seed is the controller seed (movement orders ROM), as `GoldenController(seed=)`.
@@ -151,12 +151,14 @@ class RtlController:
         ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self.fixed.epoch_ticks))
         if ended.size:
             jm = [(int(before[k, 1]), int(before[k, 2])) for k in ended]
+            q = len(jm)
             vals = self.readback([("ase", j << 2 | m) for j, m in jm]
-                                 + [("epoch", j << 2 | m) for j, m in jm])
+                                 + [("epoch", j << 2 | m) for j, m in jm]
+                                 + [("r_prev", j << 2 | m) for j, m in jm])
             for i, (k, (j, m)) in enumerate(zip(ended, jm)):
                 if len(self._log) < LOG_CAPACITY:
-                    self._log.append((self._ticks + int(k), j, m, int(vals[len(jm) + i]),
-                                      int(vals[i])))
+                    self._log.append((self._ticks + int(k), j, m, int(vals[q + i]),
+                                      int(vals[i]), int(vals[2 * q + i])))
         self._ep = ep[-1]
         self._ticks += n
         self._cached = None
@@ -206,7 +208,7 @@ class RtlController:
         fields = {r.name: self.read_region(r.name) for r in REGIONS}
         log = np.full((LOG_CAPACITY, N_LOG_FIELDS), np.nan)
         for i, row in enumerate(self._log):
-            log[i, :5] = row
+            log[i, :6] = row
         fields.update(log=log, log_n=np.array([len(self._log)], np.int64))
         missing = set(State._fields) - set(fields)
         if missing:
