@@ -45,6 +45,9 @@ class Controller(Protocol):
 
 def controller_for(backend: str, *, seed: int) -> Controller:
     """The project's controller for ``backend`` ("float" or "golden"), from ``model.controller``."""
+    if backend == "board":     # an FPGA board on $SNN_BOARD_PORT (sim.board_backend)
+        from sim.board_backend import BoardController
+        return BoardController.from_env()
     try:
         from model.controller import make_controller
     except ImportError as err:

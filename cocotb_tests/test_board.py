@@ -1,0 +1,278 @@
+# amaranth: UnusedElaboratable=no
+"""The board top (`hdl.link.BoardLink`: UART, parser, tick runner, controller, responder) under
+cocotb + Verilator, driven through its UART pins at the real baud rate and clock (ULX3S:
+25 MHz, 115200 baud), against the golden model.
+
+The schedule is built here, outside the simulator (`build_schedule`): the sensor frames of a
+closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 200 ms), sent as
+requests of 200 ticks (some of 1 and 255 ticks, the first few in real-time mode: 10 ticks of 1 ms
+each), and, for every request, the response a fresh `GoldenController` gives after running the
+same frames for the same ticks: motor, clock, active neurons, growth counts, layer-5
+connections, completions, TD epochs, episode flag. Between the requests come injections that the
+board must reject or drop without touching the controller: bit-flipped frames (CRC), frames
+with a good CRC but a bad field (n_ticks 0, a reserved flag bit, a distance above 2000 mm),
+truncated frames (then the line idles past the 2-ms timeout), a frame whose stop bit is low, a
+good frame sent while the previous one is still running, garbage bytes with and without a sync
+byte. The expected rejected / dropped counters come from that list (each injection's
+documented effect, docs/protocol.md), the expected telemetry from the golden run that never saw
+the injections: equal responses prove that no injection reached the controller's state.
+
+The UART model wakes Python once per bit (Timer to the exact bit edge), never per clock cycle.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import random
+from pathlib import Path
+
+import cocotb
+from cocotb.clock import Clock
+from cocotb.triggers import Event, FallingEdge, Timer, with_timeout
+from cocotb.utils import get_sim_time
+
+from cocotb_tests.runner import BUILD_ROOT, _environ, run_cocotb, stimulus_seed
+from hdl.link import protocol as P
+
+CLK_HZ = 25_000_000          # the ULX3S oscillator
+BAUD = 115_200
+TIMEOUT_MS = 2
+SEED = 0                      # controller seed
+N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "300"))
+PERIOD_MS = 200               # ticks per recorded frame
+REALTIME_FRAMES = 3           # the first requests run one tick per real millisecond
+REALTIME_TICKS = 10
+NAME = "board"
+
+_PS_PER_BIT = 1e12 / BAUD
+
+
+# ---- schedule (pytest side) --------------------------------------------------------------------
+
+def _expected(ctrl) -> dict:
+    S = ctrl.state
+    n = P._L4_PER_SIDE
+    ex = {"clock": int(S.clock[0]),
+          **{f"active_{c}": int(S.active[c]) for c in range(P._CLUSTERS)},
+          "l2_left": int(S.cnt2[0]), "l2_right": int(S.cnt2[1]),
+          "l3_left": int(S.cnt3[0]), "l3_right": int(S.cnt3[1]),
+          "l5_left": int(S.l5_conn[:n].sum()), "l5_right": int(S.l5_conn[n:].sum()),
+          "complete_left": int(S.complete[:n].sum()), "complete_right": int(S.complete[n:].sum()),
+          "td_epochs": int(S.epoch.sum()), "episode": bool(S.ep[0])}
+    assert ex["td_epochs"] == int(S.log_n[0])          # one log row per TD update
+    return ex
+
+
+def _flip(data: bytes, rng: random.Random) -> bytes:
+    b = bytearray(data)
+    pos = rng.randrange(1, len(b))                    # the sync byte stays: a full-length frame
+    b[pos] ^= 1 << rng.randrange(8)
+    return bytes(b)
+
+
+def build_schedule(seed: int) -> dict:
+    """Actions for the simulator and the expected responses (see the module docstring)."""
+    from model.controller import GoldenController
+    from model.fixed import derive
+    from model.frame import SensorFrame
+    from model.params import DEFAULT
+    from sim.loop import run_experiment
+
+    d_max = derive(DEFAULT).d_max_mm
+    rec = run_experiment("exp1", "golden", duration_s=N_FRAMES * PERIOD_MS / 1000, seed=SEED,
+                         period_ms=PERIOD_MS)
+    frames = [SensorFrame(float(rec.d_left[k]), float(rec.d_front[k]), float(rec.d_right[k]),
+                          int(rec.closest_sonar[k]), rec.arena.follow) for k in range(rec.steps)]
+    rng = random.Random(seed)
+    golden = GoldenController(seed=SEED)
+    actions, rejected, dropped = [], 0, 0
+    kinds = ["flip", "n_ticks_0", "reserved_flag", "too_far", "truncated", "garbage",
+             "garbage_sync", "break_outside", "break_inside", "flip", "truncated"]
+    injections = {}
+    for k, frame in enumerate(frames):
+        realtime = k < REALTIME_FRAMES
+        n_ticks = REALTIME_TICKS if realtime else {7: 1, 13: 255}.get(k % 50, PERIOD_MS)
+        req = P.Request.from_frame(frame, seq=k % 256, n_ticks=n_ticks, burst=not realtime,
+                                   d_max_mm=d_max)
+        good = req.encode()
+        # injections before this frame
+        if k >= 5 and k % 9 == 0:
+            kind = kinds[(k // 9) % len(kinds)]
+            injections[kind] = injections.get(kind, 0) + 1
+            idle_us = 0
+            if kind == "flip":
+                data, rejected = _flip(good, rng), rejected + 1
+            elif kind == "n_ticks_0":
+                data, rejected = P.pack_request(req.seq, 0, req.flags, req.d_left, req.d_front,
+                                                req.d_right), rejected + 1
+            elif kind == "reserved_flag":
+                data, rejected = P.pack_request(req.seq, req.n_ticks, req.flags | 0x40,
+                                                req.d_left, req.d_front, req.d_right), rejected + 1
+            elif kind == "too_far":
+                data, rejected = P.pack_request(req.seq, req.n_ticks, req.flags, req.d_left,
+                                                d_max + 1, 0xFFFF), rejected + 1
+            elif kind == "truncated":
+                data, rejected = good[:rng.randrange(1, len(good))], rejected + 1
+                idle_us = TIMEOUT_MS * 1000 + 500
+            elif kind == "garbage":
+                data = bytes(rng.choice([b for b in range(256) if b != P.SYNC_REQUEST])
+                             for _ in range(rng.randrange(1, 40)))
+                dropped += len(data)
+            elif kind == "garbage_sync":
+                pre = bytes(rng.choice([b for b in range(256) if b != P.SYNC_REQUEST])
+                            for _ in range(3))
+                data = pre + bytes([P.SYNC_REQUEST]) + bytes(rng.randrange(256) for _ in range(4))
+                dropped, rejected = dropped + len(pre), rejected + 1
+                idle_us = TIMEOUT_MS * 1000 + 500
+            elif kind == "break_outside":
+                data, dropped = None, dropped + 1
+            elif kind == "break_inside":
+                data, rejected = good[:4], rejected + 1
+            actions.append({"kind": "inject", "what": kind, "bytes": data.hex() if data else "",
+                            "break": kind.startswith("break"), "idle_us": idle_us})
+        after = []
+        if k == 1:           # a second request while this (real-time) one runs: rejected
+            after = [good.hex()]
+            rejected += 1
+            injections["while_busy"] = 1
+        move = golden.run(frame, n_ticks)
+        expect = _expected(golden)
+        expect.update(motor=int(move), overrun=False, rejected=rejected % 65536,
+                      dropped=dropped % 65536)
+        actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": n_ticks,
+                        "realtime": realtime, "after": after, "expect": expect})
+    return {"actions": actions, "injections": injections, "frames": len(frames),
+            "ticks": int(golden.ticks)}
+
+
+# ---- simulation side ---------------------------------------------------------------------------
+
+class Uart:
+    """Host end of the line: a transmitter on ``rx`` and a receiver on ``tx``, bit-timed."""
+
+    def __init__(self, dut):
+        self.rx, self.tx = dut.rx, dut.tx
+        self.rx.value = 1
+        self.received: list[tuple[int, int]] = []      # (byte, start-bit time in ps)
+        self.framing_errors = 0
+        self.got = Event()
+        self.sent_end_ps = 0
+
+    async def _bit_edges(self, levels):
+        start = get_sim_time("ps")
+        for i, level in enumerate(levels):
+            self.rx.value = level
+            target = start + round((i + 1) * _PS_PER_BIT)
+            await Timer(target - get_sim_time("ps"), unit="ps")
+
+    async def send(self, data: bytes):
+        levels = []
+        for byte in data:
+            levels += [0] + [(byte >> b) & 1 for b in range(8)] + [1]
+        await self._bit_edges(levels)
+        self.sent_end_ps = get_sim_time("ps")
+
+    async def send_break_byte(self):
+        """A byte whose stop bit is low (ten low bits), then two idle bits."""
+        await self._bit_edges([0] * 10 + [1, 1])
+
+    async def idle(self, us: float):
+        if us > 0:
+            await Timer(round(us * 1e6), unit="ps")
+
+    async def monitor(self):
+        while True:
+            await FallingEdge(self.tx)
+            t0 = get_sim_time("ps")
+            await Timer(round(1.5 * _PS_PER_BIT), unit="ps")
+            byte = 0
+            for b in range(8):
+                byte |= int(self.tx.value) << b
+                await Timer(round(_PS_PER_BIT), unit="ps")
+            if not int(self.tx.value):
+                self.framing_errors += 1
+            self.received.append((byte, t0))
+            self.got.set()
+
+    async def response(self, start: int, timeout_us: float):
+        """The RESPONSE_LENGTH bytes from received[start]; raises on timeout."""
+        async def wait():
+            while len(self.received) < start + P.RESPONSE_LENGTH:
+                self.got.clear()
+                await self.got.wait()
+        await with_timeout(wait(), round(timeout_us * 1e6), "ps")
+        return self.received[start:start + P.RESPONSE_LENGTH]
+
+
+@cocotb.test()
+async def board_link(dut):
+    schedule = json.loads(Path(os.environ["SNN_BOARD_SCHEDULE"]).read_text())
+    uart = Uart(dut)
+    Clock(dut.clk, 1e9 / CLK_HZ, unit="ns").start()
+    dut.rst.value = 1
+    await Timer(200, unit="ns")
+    dut.rst.value = 0
+    cocotb.start_soon(uart.monitor())
+    await uart.idle(100)
+    mismatches, frames, byte_ms = [], 0, 10 / BAUD * 1e3
+    latencies = []
+    for act in schedule["actions"]:
+        if act["kind"] == "inject":
+            if act["bytes"]:
+                await uart.send(bytes.fromhex(act["bytes"]))
+            if act["break"]:
+                await uart.send_break_byte()
+            await uart.idle(act["idle_us"] + 200)
+            continue
+        start = len(uart.received)
+        await uart.send(bytes.fromhex(act["bytes"]))
+        end_ps = uart.sent_end_ps
+        for extra in act["after"]:
+            await uart.send(bytes.fromhex(extra))
+        run_ms = act["n_ticks"] * (1.0 if act["realtime"] else 0.02)
+        got = await uart.response(start, (run_ms + P.RESPONSE_LENGTH * byte_ms + 5) * 1e3)
+        resp = P.decode_response(bytes(b for b, _ in got), seq=act["seq"])
+        if act["realtime"]:
+            latencies.append((got[0][1] - end_ps) / 1e9)        # ms
+        seen = dict(resp.fields, motor=int(resp.motor), overrun=resp.overrun,
+                    episode=resp.episode)
+        bad = {k: (seen[k], v) for k, v in act["expect"].items() if seen[k] != v}
+        if bad:
+            mismatches.append((act["seq"], frames, bad))
+            if len(mismatches) <= 5:
+                dut._log.error(f"frame {frames} (seq {act['seq']}): (board, golden) {bad}")
+        frames += 1
+    await uart.idle(3000)
+    extra = len(uart.received) - frames * P.RESPONSE_LENGTH
+    last = schedule["actions"][-1]["expect"]
+    dut._log.info(f"{frames} frames, {schedule['ticks']} ticks, injections "
+                  f"{schedule['injections']}, rejected {last['rejected']}, dropped "
+                  f"{last['dropped']}, real-time latencies (ms) "
+                  f"{[round(x, 3) for x in latencies]}, sim time "
+                  f"{get_sim_time('ms'):.1f} ms")
+    assert uart.framing_errors == 0, f"{uart.framing_errors} response bytes without a stop bit"
+    assert extra == 0, f"{extra} response bytes beyond one response per good frame"
+    assert not mismatches, f"{len(mismatches)} of {frames} responses differ from golden"
+    # the real-time frames: n ticks, one per millisecond strobe, the first within 1 ms
+    for lat in latencies:
+        assert REALTIME_TICKS - 1 <= lat <= REALTIME_TICKS + 0.2, f"latency {lat} ms"
+
+
+def test_board():
+    from hdl.link import BoardLink
+    from model.fixed import derive
+    from model.params import DEFAULT
+
+    build_dir = BUILD_ROOT / NAME
+    build_dir.mkdir(parents=True, exist_ok=True)
+    schedule = build_schedule(stimulus_seed())
+    path = build_dir / "schedule.json"
+    path.write_text(json.dumps(schedule))
+    top = BoardLink(fixed=derive(DEFAULT), seed=SEED, clk_hz=CLK_HZ, baud=BAUD,
+                    timeout_ms=TIMEOUT_MS)
+    # see test_controller.test_controller: the PyPI verilated.mk's missing PCH flag
+    opt = os.environ.get("OPT_FAST", "-O2")
+    with _environ(OPT_FAST=f"{opt} CFG_CXXFLAGS_PCH_I=-include"):
+        run_cocotb(top, name=NAME, test_module="cocotb_tests.test_board",
+                   extra_env={"SNN_BOARD_SCHEDULE": str(path)})
