@@ -10,7 +10,9 @@ class Board:
     """A supported board: its amaranth-boards platform, toolchain options and resource names.
 
     cells: the nextpnr utilisation entries counted as logic cells, flip-flops, DSPs and block
-    RAM (the keys of report.json's "resources")."""
+    RAM (the keys of report.json's "resources"); synth_cells: the yosys cell names of the same
+    (prefixes, summed), reported with the device's totals (datasheet) when place and route
+    produced no utilisation (the design did not fit)."""
     name: str
     platform_module: str
     platform_class: str
@@ -18,6 +20,8 @@ class Board:
     leds: int
     build_options: tuple[tuple[str, str], ...]
     cells: tuple[tuple[str, str], ...]
+    synth_cells: tuple[tuple[str, str], ...]
+    totals: tuple[tuple[str, int], ...]
 
     def platform(self):
         import importlib
@@ -30,13 +34,22 @@ BOARDS = {
         platform_class="ULX3S_85F_Platform", family="ecp5", leds=8,
         build_options=(),
         cells=(("logic_cells", "TRELLIS_COMB"), ("flip_flops", "TRELLIS_FF"),
-               ("dsp", "MULT18X18D"), ("block_ram", "DP16KD"))),
+               ("dsp", "MULT18X18D"), ("block_ram", "DP16KD")),
+        synth_cells=(("logic_cells", "LUT4"), ("flip_flops", "TRELLIS_FF"),
+                     ("dsp", "MULT18X18D"), ("block_ram", "DP16KD")),
+        # LFE5U-85F: 83 640 LUT4 (41 820 slices x 2), 156 18x18 multipliers, 208 EBR
+        totals=(("logic_cells", 83640), ("flip_flops", 83640), ("dsp", 156),
+                ("block_ram", 208))),
     "icebreaker": Board(
         name="icebreaker", platform_module="amaranth_boards.icebreaker",
         platform_class="ICEBreakerPlatform", family="ice40", leds=2,
         build_options=(("synth_opts", "-dsp"),),
         cells=(("logic_cells", "ICESTORM_LC"), ("flip_flops", "ICESTORM_LC"),
-               ("dsp", "ICESTORM_DSP"), ("block_ram", "ICESTORM_RAM"))),
+               ("dsp", "ICESTORM_DSP"), ("block_ram", "ICESTORM_RAM")),
+        synth_cells=(("logic_cells", "SB_LUT4"), ("flip_flops", "SB_DFF"),
+                     ("dsp", "SB_MAC16"), ("block_ram", "SB_RAM40_4K")),
+        # iCE40UP5K: 5 280 logic cells (LUT4 + FF), 8 SB_MAC16, 30 SB_RAM40_4K (+ 4 SPRAM)
+        totals=(("logic_cells", 5280), ("flip_flops", 5280), ("dsp", 8), ("block_ram", 30))),
 }
 
 

@@ -58,16 +58,25 @@ def _yosys_cells(rpt: Path) -> dict[str, int]:
 
 
 def _resources(spec, nextpnr: dict | None, cells: dict[str, int]) -> dict:
+    """used / total per resource: nextpnr's utilisation after placement, else (the design did
+    not fit) the synthesised cell counts against the device's datasheet totals."""
     util = (nextpnr or {}).get("utilization", {})
+    totals = dict(spec.totals)
+    synth = {key: sum(n for name, n in cells.items() if name.startswith(prefix))
+             for key, prefix in spec.synth_cells}
     out = {}
     for key, cell in spec.cells:
-        entry = util.get(cell, {})
-        out[key] = {"used": entry.get("used"), "total": entry.get("available"), "cell": cell}
-    if spec.family == "ice40":
+        entry = util.get(cell)
+        if entry is not None:
+            out[key] = {"used": entry["used"], "total": entry["available"],
+                        "source": f"nextpnr {cell}"}
+        else:
+            out[key] = {"used": synth[key], "total": totals[key],
+                        "source": f"yosys {dict(spec.synth_cells)[key]}*, not placed"}
+    if spec.family == "ice40" and "flip_flops" in out and util:
         # an iCE40 logic cell holds a LUT4 and a flip-flop: count the flip-flops from synthesis
-        ff = sum(n for name, n in cells.items() if name.startswith("SB_DFF"))
-        out["flip_flops"] = {"used": ff, "total": out["logic_cells"]["total"],
-                             "cell": "SB_DFF* (yosys)"}
+        out["flip_flops"] = {"used": synth["flip_flops"], "total": out["logic_cells"]["total"],
+                             "source": "yosys SB_DFF* (each in a logic cell)"}
     return out
 
 
