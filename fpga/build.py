@@ -81,11 +81,11 @@ def _resources(spec, nextpnr: dict | None, cells: dict[str, int]) -> dict:
 
 
 def build(board_name: str, *, seed: int = 0) -> dict:
+    """Run the whole flow for ``board_name`` and write report.json (also when a tool fails)."""
     spec = get_board(board_name)
     out_dir = BUILD_ROOT / spec.name
     out_dir.mkdir(parents=True, exist_ok=True)
     platform = spec.platform()
-    clock_hz = float(platform.default_clk_frequency)
     report_path = out_dir / f"{NAME}.nextpnr.json"
     report_path.unlink(missing_ok=True)
     options = dict(spec.build_options)
@@ -98,34 +98,38 @@ def build(board_name: str, *, seed: int = 0) -> dict:
                        do_program=False, **options)
     except Exception as e:          # a failed tool run: report it, do not pretend
         error = f"{type(e).__name__}: {e}"
-    seconds = time.perf_counter() - start
+    return write_report(spec, error=error, seconds=time.perf_counter() - start, seed=seed)
+
+
+def write_report(spec, *, error: str | None, seconds: float, seed: int) -> dict:
+    """report.json from the files of the last build in fpga/build/<board>/."""
+    out_dir = BUILD_ROOT / spec.name
+    platform = spec.platform()
+    clock_hz = float(platform.default_clk_frequency)
+    report_path = out_dir / f"{NAME}.nextpnr.json"
     nextpnr = json.loads(report_path.read_text()) if report_path.exists() else None
     cells = _yosys_cells(out_dir / f"{NAME}.rpt")
     log_tail = ""
-    if error is not None:
-        tim = out_dir / f"{NAME}.tim"
-        if tim.exists():
-            lines = tim.read_text(errors="replace").splitlines()
-            log_tail = "\n".join(l for l in lines if "ERROR" in l or "Info: " in l and
-                                 ("cells" in l or "uses" in l))[-3000:]
+    tim = out_dir / f"{NAME}.tim"
+    if error is not None and tim.exists():
+        lines = tim.read_text(errors="replace").splitlines()
+        log_tail = "\n".join(line for line in lines if "ERROR" in line)[-3000:]
     fmax = None
     if nextpnr:
         fmax = min((v["achieved"] for v in nextpnr.get("fmax", {}).values()), default=None)
     timing_met = error is None and fmax is not None and fmax * 1e6 >= clock_hz
     cpt = cycles_per_tick(*FULL_NETWORK, lanes=LANES)
-    bit = out_dir / f"{NAME}.bit" if spec.family == "ecp5" else out_dir / f"{NAME}.bin"
+    bit = out_dir / (f"{NAME}.bit" if spec.family == "ecp5" else f"{NAME}.bin")
     report = {
         "board": spec.name, "device": platform.device, "package": platform.package,
-        "lanes": LANES, "clock_mhz": clock_hz / 1e6,
+        "lanes": LANES, "seed": seed, "clock_mhz": clock_hz / 1e6,
         "fmax_mhz": round(fmax, 2) if fmax is not None else None, "timing_met": timing_met,
         "placed": nextpnr is not None and error is None,
         "bitstream": bit.name if bit.exists() and error is None else None,
         "resources": _resources(spec, nextpnr, cells),
-        "synthesis_cells": {k: v for k, v in cells.items()
-                            if re.match(r"(SB_|TRELLIS|MULT|DP16|LUT4|CCU2|ALU54|PDPW|DPR|"
-                                        r"ICESTORM)", k)},
+        "synthesis_cells": cells,
         "cycles_per_tick_full_network": cpt,
-        "ticks_per_s": clock_hz / cpt if timing_met else None,
+        "ticks_per_s": round(clock_hz / cpt, 1) if timing_met else None,
         "real_time_factor": round(clock_hz / cpt / 1000, 1) if timing_met else None,
         "build_seconds": round(seconds, 1),
         "error": error, "nextpnr_errors": log_tail or None,
@@ -138,8 +142,15 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--board", required=True, choices=sorted(BOARDS))
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--report-only", action="store_true",
+                    help="rewrite report.json from the last build's files (keeps its build time)")
     args = ap.parse_args(argv)
-    report = build(args.board, seed=args.seed)
+    if args.report_only:
+        old = json.loads((BUILD_ROOT / args.board / "report.json").read_text())
+        report = write_report(get_board(args.board), error=old["error"],
+                              seconds=old["build_seconds"], seed=old.get("seed", args.seed))
+    else:
+        report = build(args.board, seed=args.seed)
     print(json.dumps(report, indent=2))
     return 0 if report["timing_met"] else 1
 
