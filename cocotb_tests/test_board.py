@@ -243,6 +243,8 @@ async def board_link(dut):
             if len(mismatches) <= 5:
                 dut._log.error(f"frame {frames} (seq {act['seq']}): (board, golden) {bad}")
         frames += 1
+        if frames % 25 == 0:
+            dut._log.info(f"{frames} frames, clock {resp.clock}, {len(mismatches)} mismatches")
     await uart.idle(3000)
     extra = len(uart.received) - frames * P.RESPONSE_LENGTH
     last = schedule["actions"][-1]["expect"]

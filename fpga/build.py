@@ -57,10 +57,20 @@ def _yosys_cells(rpt: Path) -> dict[str, int]:
     return cells
 
 
-def _resources(spec, nextpnr: dict | None, cells: dict[str, int]) -> dict:
-    """used / total per resource: nextpnr's utilisation after placement, else (the design did
-    not fit) the synthesised cell counts against the device's datasheet totals."""
-    util = (nextpnr or {}).get("utilization", {})
+def _log_utilisation(tim: Path) -> dict:
+    """nextpnr's "Device utilisation" table from its log (printed after packing, before
+    placement: present even when placement fails)."""
+    text = tim.read_text(errors="replace") if tim.exists() else ""
+    block = text[text.find("Device utilisation"):][:4000]
+    return {cell: {"used": int(u), "available": int(a)}
+            for cell, u, a in re.findall(r"Info:\s+(\w+):\s+(\d+)/\s*(\d+)", block)}
+
+
+def _resources(spec, nextpnr: dict | None, packed: dict, cells: dict[str, int]) -> dict:
+    """used / total per resource: nextpnr's utilisation (its report after routing, else the
+    table it logs after packing), else the synthesised cell counts against the device's
+    datasheet totals."""
+    util = (nextpnr or {}).get("utilization") or packed
     totals = dict(spec.totals)
     synth = {key: sum(n for name, n in cells.items() if name.startswith(prefix))
              for key, prefix in spec.synth_cells}
@@ -69,10 +79,10 @@ def _resources(spec, nextpnr: dict | None, cells: dict[str, int]) -> dict:
         entry = util.get(cell)
         if entry is not None:
             out[key] = {"used": entry["used"], "total": entry["available"],
-                        "source": f"nextpnr {cell}"}
+                        "source": f"nextpnr {cell}" + ("" if nextpnr else " (packed, not placed)")}
         else:
             out[key] = {"used": synth[key], "total": totals[key],
-                        "source": f"yosys {dict(spec.synth_cells)[key]}*, not placed"}
+                        "source": f"yosys {dict(spec.synth_cells)[key]}*, not packed"}
     if spec.family == "ice40" and "flip_flops" in out and util:
         # an iCE40 logic cell holds a LUT4 and a flip-flop: count the flip-flops from synthesis
         out["flip_flops"] = {"used": synth["flip_flops"], "total": out["logic_cells"]["total"],
@@ -126,7 +136,7 @@ def write_report(spec, *, error: str | None, seconds: float, seed: int) -> dict:
         "fmax_mhz": round(fmax, 2) if fmax is not None else None, "timing_met": timing_met,
         "placed": nextpnr is not None and error is None,
         "bitstream": bit.name if bit.exists() and error is None else None,
-        "resources": _resources(spec, nextpnr, cells),
+        "resources": _resources(spec, nextpnr, _log_utilisation(tim), cells),
         "synthesis_cells": cells,
         "cycles_per_tick_full_network": cpt,
         "ticks_per_s": round(clock_hz / cpt, 1) if timing_met else None,
