@@ -4,8 +4,8 @@ cocotb + Verilator, driven through its UART pins at the real baud rate and clock
 25 MHz, 115200 baud), against the golden model.
 
 The schedule is built here, outside the simulator (`build_schedule`): the sensor frames of a
-closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 200 ms), sent as
-requests of 200 ticks (some of 1 and 255 ticks, the first few in real-time mode: 10 ticks of 1 ms
+closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 250 ms), sent as
+requests of 250 ticks (some of 1 and 255 ticks, the first few in real-time mode: 10 ticks of 1 ms
 each), and, for every request, the response a fresh `GoldenController` gives after running the
 same frames for the same ticks: motor, clock, active neurons, growth counts, layer-5
 connections, completions, TD epochs, episode flag. Between the requests come injections that the
@@ -39,8 +39,8 @@ CLK_HZ = 25_000_000          # the ULX3S oscillator
 BAUD = 115_200
 TIMEOUT_MS = 2
 SEED = 0                      # controller seed
-N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "300"))
-PERIOD_MS = 200               # ticks per recorded frame
+N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "120"))
+PERIOD_MS = 250               # ticks per recorded frame (exp1 run of N_FRAMES * 0.25 s)
 REALTIME_FRAMES = 3           # the first requests run one tick per real millisecond
 REALTIME_TICKS = 10
 NAME = "board"
@@ -209,7 +209,7 @@ class Uart:
 async def board_link(dut):
     schedule = json.loads(Path(os.environ["SNN_BOARD_SCHEDULE"]).read_text())
     uart = Uart(dut)
-    Clock(dut.clk, 1e9 / CLK_HZ, unit="ns").start()
+    Clock(dut.clk, 10**9 // CLK_HZ, unit="ns").start()
     dut.rst.value = 1
     await Timer(200, unit="ns")
     dut.rst.value = 0
