@@ -39,10 +39,11 @@ CLK_HZ = 25_000_000          # the ULX3S oscillator
 BAUD = 115_200
 TIMEOUT_MS = 2
 SEED = 0                      # controller seed
-N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "120"))
+N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "60"))    # ~4 ms of UART per frame
 PERIOD_MS = 250               # ticks per recorded frame (exp1 run of N_FRAMES * 0.25 s)
 REALTIME_FRAMES = 3           # the first requests run one tick per real millisecond
 REALTIME_TICKS = 10
+INJECT_EVERY = 4             # an injection before every 4th frame
 NAME = "board"
 
 _PS_PER_BIT = 1e12 / BAUD
@@ -97,8 +98,8 @@ def build_schedule(seed: int) -> dict:
                                    d_max_mm=d_max)
         good = req.encode()
         # injections before this frame
-        if k >= 5 and k % 9 == 0:
-            kind = kinds[(k // 9) % len(kinds)]
+        if k >= INJECT_EVERY and k % INJECT_EVERY == 0:     # every kind within 48 frames
+            kind = kinds[(k // INJECT_EVERY) % len(kinds)]
             injections[kind] = injections.get(kind, 0) + 1
             idle_us = 0
             if kind == "flip":
