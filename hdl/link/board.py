@@ -1,7 +1,7 @@
 """`BoardLink`: the controller behind the UART link, everything a board needs but its pins."""
 
 
-from amaranth import ClockDomain, ClockSignal, DomainRenamer, Module, ResetSignal, Signal
+from amaranth import Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -94,18 +94,6 @@ class BoardLink(wiring.Component):
         return self._controller
 
     def elaborate(self, platform):
-        # Everything runs in a local domain on the same clock whose reset is ``rst`` registered
-        # (as inside `Controller`): then only two flip-flops depend directly on top-level inputs
-        # (Verilator re-evaluates all logic fed by inputs on every clock edge).
-        m = Module()
-        m.domains.link = link = ClockDomain("link", local=True)
-        rst_q = Signal(init=1)
-        m.d.sync += rst_q.eq(ResetSignal("sync"))
-        m.d.comb += [link.clk.eq(ClockSignal("sync")), link.rst.eq(rst_q)]
-        m.submodules.core = DomainRenamer("link")(self._core())
-        return m
-
-    def _core(self):
         m = Module()
         ctl = self._controller
         m.submodules.controller = ctl
@@ -117,8 +105,7 @@ class BoardLink(wiring.Component):
             rb_address=ctl.rb_address, rb_addr_bits=len(ctl.rb_addr),
             rb_data_bits=len(ctl.rb_data), rb_latency=RB_LATENCY)
 
-        rx_q = Signal(init=1)                   # the line, registered (as above)
-        m.d.comb += [urx.rx.eq(rx_q), self.tx.eq(utx.tx),
+        m.d.comb += [urx.rx.eq(self.rx), self.tx.eq(utx.tx),
                      parser.byte.eq(urx.data), parser.byte_valid.eq(urx.valid),
                      parser.byte_error.eq(urx.error),
                      utx.data.eq(resp.tx_data), utx.valid.eq(resp.tx_valid),
@@ -128,9 +115,6 @@ class BoardLink(wiring.Component):
                      resp.rejected.eq(parser.rejected), resp.dropped.eq(parser.dropped),
                      self.motor.eq(ctl.motor), self.overrun.eq(ctl.overrun),
                      self.rejected.eq(parser.rejected)]
-
-        # (rx_q belongs to the core's domain but its reset value is the idle line anyway)
-        m.d.sync += rx_q.eq(self.rx)
 
         # the millisecond timer: free-running, a strobe every clk_hz / 1000 cycles
         ms = Signal(range(self.cycles_per_ms))
