@@ -46,10 +46,13 @@ class Controller(Protocol):
 def controller_for(backend: str, *, seed: int) -> Controller:
     """The project's controller for ``backend``: "float" or "golden" from ``model.controller``,
     "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into build/rtl/ on first
-    use)."""
+    use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.board_backend``)."""
     if backend == "rtl":
         from hdl.verilated.rtl import RtlController
         return RtlController(seed=seed)
+    if backend == "board":
+        from sim.board_backend import BoardController
+        return BoardController.from_env()
     try:
         from model.controller import make_controller
     except ImportError as err:
