@@ -5,7 +5,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
 ARENA ?= exp1
-BACKEND ?= golden
+# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden
+BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
 
@@ -32,13 +33,13 @@ bench-model: $(STAMP)
 	$(PY) -m model.bench
 
 sim: $(STAMP)
-	$(PY) -m sim --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED) --out out/sim
+	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) --out out/sim
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
 
 bench-sim: $(STAMP)
-	$(PY) -m sim.bench --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)
 
 # The Verilated RTL in the loop against the golden model, tick by tick (zero mismatches, exit 1
 # otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between
