@@ -16,7 +16,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim", description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1",
                    help=f"a shipped arena ({', '.join(known_arenas())}) or an arena JSON file")
-    p.add_argument("--backend", default="golden", help="controller backend: float, golden or rtl")
+    p.add_argument("--backend", default="golden", help="controller backend: float, golden, rtl or board")
     p.add_argument("--duration", type=float, default=1500.0, help="model seconds (default 1500)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/sim", help="output folder (default out/sim)")
