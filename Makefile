@@ -5,11 +5,12 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
 ARENA ?= exp1
-BACKEND ?= golden
+# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden
+BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
 
-.PHONY: test cocotb curves bench-model sim bench-sim experiments clean bench-hdl fit
+.PHONY: test cocotb curves bench-model sim bench-sim experiments clean cosim compare bench-rtl bench-hdl fit bitstream
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -40,13 +41,38 @@ bench-model: $(STAMP)
 	$(PY) -m model.bench
 
 sim: $(STAMP)
-	$(PY) -m sim --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED) --out out/sim
+	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) --out out/sim
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
 
 bench-sim: $(STAMP)
-	$(PY) -m sim.bench --arena $(ARENA) --backend $(BACKEND) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)
+
+# The Verilated RTL in the loop against the golden model, tick by tick (zero mismatches, exit 1
+# otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between
+# full-state comparisons through the readback port.
+STATE_EVERY ?= 100
+cosim: $(STAMP)
+	$(PY) -m sim.cosim --arena $(ARENA) --duration $(DURATION) --seed $(SEED) \
+		--state-every $(STATE_EVERY) --no-progress
+
+bench-rtl: $(STAMP)
+	$(PY) -m hdl.verilated.bench --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
+
+# out/compare/: golden vs RTL traces, golden vs float error, paper figures, index.html
+compare: $(STAMP)
+	$(PY) -m sim.compare --out out/compare --seed $(SEED)
 
 clean:
 	rm -rf build out fpga/build sim_build
+
+# FPGA boards (fpga/, docs/protocol.md). `make bitstream BOARD=ulx3s|icebreaker` writes
+# fpga/build/<board>/ (bitstream, report.json); `make sim BACKEND=board PORT=/dev/ttyUSB1` drives
+# the simulated robot with the controller on a board over its UART.
+BOARD ?= ulx3s
+PORT ?=
+export SNN_BOARD_PORT = $(PORT)
+.PHONY: bitstream
+bitstream: $(STAMP)
+	$(PY) -m fpga.build --board $(BOARD)
