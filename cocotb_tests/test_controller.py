@@ -55,7 +55,7 @@ from cocotb.utils import get_sim_time
 
 from cocotb_tests.runner import CLOCK_PERIOD_NS, REPO, Tb, _environ, run_cocotb, stimulus_seed
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, Controller
+from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller
 from model import topology as T
 from model.controller import GoldenController
 from model.fixed import ONE, derive
@@ -269,14 +269,20 @@ class Direct:
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
                  "ep_chg", "ep_l1", "motor_latch", "motor_win", "motor_fired", "clock",
-                 "t_slot", "t_count", "n_count", "y", "ase", "l5_v", "l5_ref", "l5_act")
+                 "t_slot", "t_count", "n_count", "connection_slot_of", "l5_v", "l5_ref",
+                 "l5_act")
 
     def __init__(self, dut, lanes: int):
         core = dut.core
         self.lanes = P = lanes
-        depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.L5_BASE // P)}
+        depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.L5_BASE // P),
+                 "a": -(-3 * T.N_L4 // P)}
         self.banks = {f"{k}_{b}": depth["t" if k[0] == "t" else "n"]
                       for k in ("tx", "ty", "tu", "nv", "nref", "act", "nw") for b in range(P)}
+        self.banks.update({f"ase_{b}": depth["a"] for b in range(P)})
+        # the neuron and layer-5 passes' copies of y: copy (r, b) must equal ty_b
+        self.copies = {f"y{r}_{b}": f"ty_{b}" for r in range(2 * P) for b in range(P)}
+        self.banks.update({k: depth["t"] for k in self.copies})
         self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4)
         self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
@@ -295,45 +301,50 @@ class Direct:
         v = int(self.reg[k].get_signal_val_binstr(), 2)
         return _unpack(v, self.reg_width[k], count, signed)
 
-    def _reg_w(self, k, count, width):
-        v = int(self.reg[k].get_signal_val_binstr(), 2)
-        return _unpack(v, width * count, count, False)
-
     def _slots(self, name: str) -> list[int]:
         """A banked memory in slot order (slot s = address s // P in bank s % P)."""
         P = self.lanes
         banks = [self._mem(f"{name}_{b}") for b in range(P)]
         return [banks[s % P][s // P] for s in range(len(banks[0]) * P)]
 
+    def stale_copies(self) -> list[str]:
+        """The y copies whose contents differ from their bank (ty_b)."""
+        return [k for k, bank in self.copies.items() if self._mem(k) != self._mem(bank)]
+
     def read(self) -> dict[str, np.ndarray]:
         a = lambda v: np.array(v, np.int64)  # noqa: E731
         out = {}
-        # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot);
-        # y is the register file the neuron pass reads
+        # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot)
         t_count = self._reg("t_count")[0]
-        t_of = self._reg("t_slot", T.N_TERMINALS)[:t_count]
-        for k, rest in (("tx", int(ONE)), ("tu", 0)):
+        t_slot = self._reg("t_slot", T.N_TERMINALS)
+        for k, rest in (("tx", int(ONE)), ("ty", 0), ("tu", 0)):
             v = [rest] * T.N_TERMINALS
-            for s, w in zip(t_of, self._slots(k)):
+            for s, w in zip(t_slot[:t_count], self._slots(k)):
                 v[s] = w
             out[k] = a(v)
-        y_w = len(self.reg["y"].get_signal_val_binstr()) // T.N_TERMINALS
-        out["ty"] = a(self._reg_w("y", T.N_TERMINALS, y_w))
-        # neurons: slots 0..n_count-1 (slot word: in0, in1, neuron), layer 5 in registers
+        # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron),
+        # layer 5 in registers
         n_count = self._reg("n_count")[0]
         nv = [0] * T.N_NEURONS
         nref, act = list(nv), list(nv)
         n_in = [[-1, -1] for _ in range(T.N_NEURONS)]
         cols = {k: self._slots(k) for k in ("nv", "nref", "act", "nw")}
+        w = TID.width
         for s in range(n_count):
             word = cols["nw"][s]
-            n = word >> 16
+            n = word >> 2 * w
             nv[n], nref[n], act[n] = cols["nv"][s], cols["nref"][s], cols["act"][s]
-            n_in[n] = _unpack(word & 0xFFFF, 16, 2, True)
+            n_in[n] = [t_slot[i] if i >= 0 else -1
+                       for i in _unpack(word & ((1 << 2 * w) - 1), 2 * w, 2, True)]
         for k, dst in (("l5_v", nv), ("l5_ref", nref), ("l5_act", act)):
             dst[T.L5_BASE:] = self._reg(k, 3)
         out.update(nv=a(nv), nref=a(nref), act=a(act), n_in=a([x for p in n_in for x in p]))
-        out["ase"] = a(self._reg("ase", 3 * T.N_L4))
+        # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
+        items = self._slots("ase")
+        l_of = self._reg("connection_slot_of", T.N_L4)
+        l5_conn = self._reg("l5_conn", T.N_L4)
+        out["ase"] = a([items[3 * l_of[j] + k] if l5_conn[j] else 0
+                        for j in range(T.N_L4) for k in range(3)])
         for k, sg in (("r_prev", False), ("v_prev", True)):
             out[k] = a([x for w in self._mem(k) for x in _unpack(w, self.width[k], 3, sg)])
         for k, n in (("spk_out", T.N_NEURONS), ("n_live", T.N_NEURONS),
@@ -480,6 +491,11 @@ class Run:
     async def checkpoint(self, state):
         """The whole state and the static tables through the readback port (DUT idle)."""
         self.readbacks += 1
+        stale = self.direct.stale_copies()
+        if stale:
+            self.mismatch_ticks += 1
+            self.errors.append(f"tick {self.ticks}: y copies differ from their bank: {stale}")
+            self.dut._log.error(self.errors[-1])
         rb = await readback_all(self.tb, self.rb_width)
         if compare(rb, {**state, **self.static}, FIELDS + STATIC, self.ticks, self.dut._log,
                    self.errors):

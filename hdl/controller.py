@@ -370,8 +370,9 @@ class Controller(wiring.Component):
         m.submodules.receptors = bank = ReceptorBank(fixed=fx)
         assert bank.distance_bits == self._distance_bits
         t_depth, n_depth = -(-T.N_TERMINALS // P), -(-N_SLOTS // P)
+        a_depth = -(-N_MOVES * T.N_L4 // P)
         t_abits, n_abits = bits_for(t_depth - 1), bits_for(n_depth - 1)
-        syn = [SynapseUnit(fixed=fx, tag_width=TERM_BITS + t_abits) for _ in range(P)]
+        syn = [SynapseUnit(fixed=fx, tag_width=t_abits) for _ in range(P)]
         mem = [MembraneUnit(fixed=fx, current_width=cur_bits,
                             tag_width=NEURON_BITS + act_bits + 3 + n_abits) for _ in range(P)]
         gate = [GateInput(fixed=fx) for _ in range(P)]
@@ -383,11 +384,24 @@ class Controller(wiring.Component):
             m.submodules[f"l5in_{i}"] = l5in[i]
 
         # ---- memories: terminal and neuron state by slot, bank = slot mod P -------------------
-        # neuron slot word: Cat(in0, in1, neuron); the first slots hold layer 1 and L, M
+        n_live0 = np.zeros(T.N_NEURONS, np.int64)
+        n_live0[:T.L2_BASE[0]] = 1
+        n_live0[T.L5_BASE:] = 1
+        t_live0 = np.zeros(T.N_TERMINALS, np.int64)
+        t_live0[:T.T_L3_L2] = 1
+        t_live0[T.T_GATE:T.T_GATE + 2] = 1
+        t_fixed = [k for k in range(T.N_TERMINALS) if t_live0[k]]
+        # the always-live terminals take the first slots, in index order
+        # neuron slot word: Cat(in0, in1, neuron), the inputs as terminal slots (-1: none); the
+        # first slots hold layer 1 and L, M, whose inputs are always-live terminals
         nw_bits = 2 * TID.width + NEURON_BITS
-        slot_words = [(int(a) & 0xFF) | ((int(b) & 0xFF) << 8) | (n << 16)
+
+        def fixed_input(k):
+            return (t_fixed.index(int(k)) if k >= 0 else -1) & ((1 << TID.width) - 1)
+        none = (1 << 2 * TID.width) - 1                     # in0 = in1 = -1
+        slot_words = [fixed_input(a) | (fixed_input(b) << TID.width) | (n << 2 * TID.width)
                       for n, (a, b) in enumerate(tb["n_in"][:N_FIXED])]
-        slot_words += [0xFFFF] * (N_SLOTS - N_FIXED)
+        slot_words += [none] * (N_SLOTS - N_FIXED)
         mems = {}
         for i in range(P):
             mems[f"tx_{i}"] = Memory(shape=X_BITS, depth=t_depth, init=[ONE] * t_depth)
@@ -398,7 +412,18 @@ class Controller(wiring.Component):
             mems[f"act_{i}"] = Memory(shape=act_bits, depth=n_depth, init=[])
             words = slot_words[i::P]
             mems[f"nw_{i}"] = Memory(shape=nw_bits, depth=n_depth,
-                                     init=words + [0xFFFF] * (n_depth - len(words)))
+                                     init=words + [none] * (n_depth - len(words)))
+        # y of the terminal slots, replicated: copy (r, b) of bank b serves reader r (lane r // 2:
+        # its first neuron input or its layer-5 terminal, r even; its second input, r odd), so
+        # the 2 P reads of a cycle may hit any banks; every copy of bank b is written by lane b
+        for r in range(2 * P):
+            for b in range(P):
+                mems[f"y{r}_{b}"] = Memory(shape=Y_BITS, depth=t_depth, init=[])
+        # layer-4 -> layer-5 efficacy by item 3 l + m (connection slot l, movement m), bank =
+        # item mod P: the L5 pass reads bank i at its group address in lane i. Every word starts
+        # at ase_init (connect_layer5's value: a connection slot is taken once, so no write)
+        for b in range(P):
+            mems[f"ase_{b}"] = Memory(shape=ASE_BITS, depth=a_depth, init=[fx.ase_init] * a_depth)
         mems["r_prev"] = Memory(shape=N_MOVES * r_bits, depth=T.N_L4, init=[])
         mems["v_prev"] = Memory(shape=N_MOVES * v_bits, depth=T.N_L4, init=[])
         for name, mm in mems.items():
@@ -410,13 +435,6 @@ class Controller(wiring.Component):
             wr[name] = mems[name].write_port(granularity=g)
 
         # ---- registers (the golden state arrays not in memories) ------------------------------
-        n_live0 = np.zeros(T.N_NEURONS, np.int64)
-        n_live0[:T.L2_BASE[0]] = 1
-        n_live0[T.L5_BASE:] = 1
-        t_live0 = np.zeros(T.N_TERMINALS, np.int64)
-        t_live0[:T.T_L3_L2] = 1
-        t_live0[T.T_GATE:T.T_GATE + 2] = 1
-        t_fixed = [k for k in range(T.N_TERMINALS) if t_live0[k]]
         spk = Signal(T.N_NEURONS, name="spk")               # this tick's raw spikes
         spk_out = Signal(T.N_NEURONS, name="spk_out")       # gated spikes (terminals' input)
         spk_prev = Signal(T.N_NEURONS, name="spk_prev")     # spk_out at the start of the tick
@@ -434,11 +452,8 @@ class Controller(wiring.Component):
         n_slot_of = Signal(data.ArrayLayout(NEURON_BITS, N_SLOTS), name="n_slot_of",
                            init=list(range(N_FIXED)) + [0] * (N_SLOTS - N_FIXED))
         c_slot = Signal(data.ArrayLayout(J_BITS, T.N_L4), name="c_slot")
-        # y of every terminal, by terminal index: the neuron pass reads 2 P arbitrary words
-        y = Signal(data.ArrayLayout(Y_BITS, T.N_TERMINALS), name="y")
-        # layer-4 -> layer-5 efficacy: the layer-5 pass reads P arbitrary (j, m) words
-        ase = Signal(data.ArrayLayout(data.ArrayLayout(ASE_BITS, N_MOVES), T.N_L4), name="ase")
-        ase_at = Array(Array(ase[j][k] for k in range(N_MOVES)) for j in range(T.N_L4))
+        c_tslot = Signal(data.ArrayLayout(TERM_BITS, T.N_L4), name="c_terminal_slot")
+        l_of = Signal(data.ArrayLayout(J_BITS, T.N_L4), name="connection_slot_of")
         # the three layer-5 neurons (the last items of every neuron pass, in any lane)
         l5_v = Signal(data.ArrayLayout(MEM_BITS, N_MOVES), name="l5_v")
         l5_ref = Signal(data.ArrayLayout(ref_bits, N_MOVES), name="l5_ref")
@@ -468,6 +483,7 @@ class Controller(wiring.Component):
         ep_run = Signal(name="ep_run")
         ep_j = Signal(J_BITS, name="ep_j")
         ep_m = Signal(M_BITS, name="ep_m")
+        ep_l = Signal(J_BITS, name="ep_connection_slot")        # the connection slot of ep_j
         ep_t = Signal(ep_t_bits, name="ep_t")
         ep_chg = Signal(name="ep_chg")
         ep_l1 = Signal(data.ArrayLayout(NID, N_L1_CLUSTERS), name="ep_l1")
@@ -584,13 +600,21 @@ class Controller(wiring.Component):
         rb_index = rb_addr_q[:INDEX_BITS]
         rb_region = rb_addr_q[INDEX_BITS:]
 
-        y_at = Array(y[k] for k in range(T.N_TERMINALS))
-        y_l5 = Array(y[T.T_L5 + j] for j in range(T.N_L4))
+        def y_read(r, slot, en):
+            """Reader r of the replicated y: in a cycle where en, address every bank's copy with
+            slot // P; returns the data of the slot's bank (the next cycle)."""
+            bank_q = Signal(max(lg, 1), name=f"y{r}_bank_q")
+            with m.If(en):
+                m.d.comb += [rd[f"y{r}_{b}"].addr.eq(slot >> lg) for b in range(P)]
+                if lg:
+                    m.d.sync += bank_q.eq(slot[:lg])
+            return Array(rd[f"y{r}_{b}"].data for b in range(P))[bank_q]
 
         # ---- L5 pass: layer-5 input currents ---------------------------------------------------
         # lane i takes item g P + i = 3 (l5_base + d) + mv' of connection slot l5_base + d
         sums = [[] for _ in range(N_MOVES)]
         c_slot_at = Array(c_slot[c] for c in range(T.N_L4))
+        c_tslot_at = Array(c_tslot[c] for c in range(T.N_L4))
         for i in range(P):
             dl = Signal(range(P // N_MOVES + 2), name=f"l5_{i}_offset")
             mv = Signal(M_BITS, name=f"l5_{i}_m")
@@ -609,8 +633,13 @@ class Controller(wiring.Component):
             s1 = dict(valid=Signal(name=f"l5_{i}_s1_valid"), y=Signal(Y_BITS, name=f"l5_{i}_s1_y"),
                       ase=Signal(ASE_BITS, name=f"l5_{i}_s1_ase"),
                       m=Signal(M_BITS, name=f"l5_{i}_s1_m"), mask=Signal(name=f"l5_{i}_s1_mask"))
-            m.d.sync += [s1["valid"].eq(l5_issue & (cs < c_tot)), s1["y"].eq(y_l5[j]),
-                         s1["ase"].eq(ase_at[j][mv]), s1["m"].eq(mv), s1["mask"].eq(tmask)]
+            # y of the connection's layer-5 terminal (reader 2 i), ASE of item g P + i (bank i)
+            m.d.comb += s1["y"].eq(y_read(2 * i, c_tslot_at[cs[:J_BITS]], l5_issue))
+            with m.If(l5_issue):
+                m.d.comb += rd[f"ase_{i}"].addr.eq(grp)
+            m.d.comb += s1["ase"].eq(rd[f"ase_{i}"].data)
+            m.d.sync += [s1["valid"].eq(l5_issue & (cs < c_tot)), s1["m"].eq(mv),
+                         s1["mask"].eq(tmask)]
             tags = [dict(m=s1["m"], mask=s1["mask"])]
             for st in range(Layer5Input.LATENCY):
                 t = dict(m=Signal(M_BITS, name=f"l5_{i}_s{st + 2}_m"),
@@ -663,8 +692,10 @@ class Controller(wiring.Component):
             has1 = Signal(name=f"n_{i}_s2_has1")
             y0 = Signal(Y_BITS, name=f"n_{i}_s2_y0")
             y1 = Signal(Y_BITS, name=f"n_{i}_s2_y1")
-            m.d.sync += [has1.eq(in1 >= 0), y0.eq(y_at[Mux(in0 >= 0, in0, 0)]),
-                         y1.eq(y_at[Mux(in1 >= 0, in1, 0)])]
+            # the inputs are terminal slots (-1: none); y of reader 2 i and 2 i + 1
+            m.d.sync += has1.eq(in1 >= 0)
+            m.d.comb += [y0.eq(y_read(2 * i, Mux(in0 >= 0, in0, 0), ns[1]["valid"])),
+                         y1.eq(y_read(2 * i + 1, Mux(in1 >= 0, in1, 0), ns[1]["valid"]))]
             own3 = Signal(Y_BITS + 5, name=f"n_{i}_s3_own")             # two own-class inputs
             y0s3 = Signal(Y_BITS + 4, name=f"n_{i}_s3_y0")
             m.d.sync += [own3.eq(input_from_y(y0) + Mux(has1, input_from_y(y1), 0)),
@@ -754,26 +785,25 @@ class Controller(wiring.Component):
             sp0 = Signal(name=f"t_{i}_s0_spike")
             m.d.comb += sp0.eq(Mux(src_is_rec, bank.spikes.bit_select(src_idx, 1),
                                    spk_prev.bit_select(src_idx, 1)))
-            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), k=Signal(TERM_BITS, name=f"t_{i}_s1_k"),
-                       g=Signal(t_abits, name=f"t_{i}_s1_g"), sp=Signal(name=f"t_{i}_s1_spike"),
+            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"), sp=Signal(name=f"t_{i}_s1_spike"),
                        cls=Signal(cls_bits, name=f"t_{i}_s1_cls"))
-            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["k"].eq(k0),
-                         ts1["g"].eq(grp), ts1["sp"].eq(sp0),
+            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp), ts1["sp"].eq(sp0),
                          ts1["cls"].eq(rom(m, k0, t_cls, name=f"t_{i}_s0_cls", width=cls_bits))]
             m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(rd[f"tx_{i}"].data),
                          syn[i].i_y.eq(rd[f"ty_{i}"].data), syn[i].i_u.eq(rd[f"tu_{i}"].data),
                          syn[i].i_sp.eq(ts1["sp"]), syn[i].i_cls.eq(ts1["cls"]),
-                         syn[i].i_tag.eq(Cat(ts1["k"], ts1["g"]))]
+                         syn[i].i_tag.eq(ts1["g"])]
             with m.If(t_issue):
                 m.d.comb += [rd[f"{name}_{i}"].addr.eq(grp) for name in ("tx", "ty", "tu")]
             m.d.comb += [wr[f"tx_{i}"].data.eq(syn[i].o_x), wr[f"ty_{i}"].data.eq(syn[i].o_y),
                          wr[f"tu_{i}"].data.eq(syn[i].o_u)]
-            k5_ = syn[i].o_tag[:TERM_BITS]
             for name in ("tx", "ty", "tu"):
-                m.d.comb += [wr[f"{name}_{i}"].addr.eq(syn[i].o_tag[TERM_BITS:]),
+                m.d.comb += [wr[f"{name}_{i}"].addr.eq(syn[i].o_tag),
                              wr[f"{name}_{i}"].en.eq(syn[i].o_valid)]
-            with m.If(syn[i].o_valid):
-                m.d.sync += y_at[k5_].eq(syn[i].o_y)
+            for r in range(2 * P):
+                m.d.comb += [wr[f"y{r}_{i}"].addr.eq(syn[i].o_tag),
+                             wr[f"y{r}_{i}"].data.eq(syn[i].o_y),
+                             wr[f"y{r}_{i}"].en.eq(syn[i].o_valid)]
 
         # ---- CONTROL ------------------------------------------------------------------------
         self._control(m, locals())
@@ -840,6 +870,11 @@ class Controller(wiring.Component):
         slots, grown, t_grown = [], [], []
         front, orient = active[T.C_FRONT], active[T.C_ORIENT]
         l1_sources = T.FRONT_NEURONS + T.SIDE_NEURONS[0] + T.SIDE_NEURONS[1]
+        # a neuron's inputs are terminal slots: fixed terminals have fixed slots, a grown one the
+        # slot it took (t_slot_of); the grown terminals take the next free slots, in queue order
+        t_count, t_slot_of = s["t_count"], s["t_slot_of"]
+        fixed_slot = {k: i for i, k in enumerate(s["t_fixed"])}
+        t_next = t_count
         for side in range(2):
             q = [dict(valid=Signal(name=f"grow_s{side}_{lay}_valid"),
                       n=Signal(NEURON_BITS, name=f"grow_s{side}_{lay}_n"),
@@ -858,8 +893,9 @@ class Controller(wiring.Component):
             slot2 = _pick([map2[side * T.N_L2 + p] for p in range(T.N_L2)], pair)
             grow2 = Signal(name=f"grow_s{side}_l2")
             m.d.comb += grow2.eq((front >= 0) & (sd >= 0) & (slot2 < 0) & (c2 < T.N_L2))
-            # the layer-2-class terminals of the two L1 neurons (topology.l2_terminal_of)
-            term_of = [T.l2_terminal_of(n) if n in l1_sources else 0 for n in range(T.N_L1)]
+            # the slots of the layer-2-class terminals of the L1 neurons (topology.l2_terminal_of)
+            term_of = [fixed_slot[T.l2_terminal_of(n)] if n in l1_sources else 0
+                       for n in range(T.N_L1)]
             # layer 3 (and its layer-4 neighbour): orientation + L2 neuron, first time
             l2 = active[T.C_L2[side]]
             c3 = cnt3[side]
@@ -872,8 +908,17 @@ class Controller(wiring.Component):
             grow3 = Signal(name=f"grow_s{side}_l3")
             m.d.comb += grow3.eq((orient >= 0) & (l2 >= 0) & (slot3 < 0) & (c3 < T.N_L3))
             grown += [grow2, grow3, grow3]
-            t_grown += [(grow2, T.T_L3_L2 + side * T.N_L2 + c2),
-                        (grow3, T.T_L4 + side * T.N_L3 + c3)]
+            t2_slot = Signal(TERM_BITS, name=f"grow_s{side}_t_l2_slot")
+            t3_slot = Signal(TERM_BITS, name=f"grow_s{side}_t_l3_slot")
+            m.d.comb += [t2_slot.eq(t_next), t3_slot.eq(t_next + grow2)]
+            t_next = t3_slot + grow3
+            t_grown += [(grow2, T.T_L3_L2 + side * T.N_L2 + c2, t2_slot),
+                        (grow3, T.T_L4 + side * T.N_L3 + c3, t3_slot)]
+            orient_slot = rom(m, o_i, [fixed_slot[T.T_L3_ORIENT + o]
+                                       for o in range(len(T.ORIENT_NEURONS))],
+                              name=f"grow_s{side}_orient_slot", width=TERM_BITS)
+            l2_slot = _pick([t_slot_of[T.T_L3_L2 + side * T.N_L2 + x] for x in range(T.N_L2)],
+                            l2_i)
             with m.If(ctrl[0]):
                 m.d.sync += [q[0]["valid"].eq(grow2), q[1]["valid"].eq(grow3),
                              q[2]["valid"].eq(grow3)]
@@ -892,15 +937,14 @@ class Controller(wiring.Component):
                                  n_live.bit_select(T.L4_BASE[side] + c3, 1).eq(1),
                                  t_live.bit_select(T.T_L4 + side * T.N_L3 + c3, 1).eq(1),
                                  q[1]["n"].eq(T.L3_BASE[side] + c3),
-                                 q[1]["in0"].eq(T.T_L3_ORIENT + o_i),
-                                 q[1]["in1"].eq(T.T_L3_L2 + side * T.N_L2 + l2_i),
+                                 q[1]["in0"].eq(orient_slot), q[1]["in1"].eq(l2_slot),
                                  q[2]["n"].eq(T.L4_BASE[side] + c3),
-                                 q[2]["in0"].eq(T.T_L4 + side * T.N_L3 + c3),
-                                 q[2]["in1"].eq(T.T_GATE + side)]
-        # the grown neurons and terminals take the next free slots, in queue order
+                                 q[2]["in0"].eq(t3_slot),
+                                 q[2]["in1"].eq(fixed_slot[T.T_GATE + side])]
+        # the grown neurons take the next free slots, in queue order
         P, lg = self._lanes, self._lanes.bit_length() - 1
-        n_count, t_count = s["n_count"], s["t_count"]
-        n_slot_of, t_slot, t_slot_of = s["n_slot_of"], s["t_slot"], s["t_slot_of"]
+        n_count = s["n_count"]
+        n_slot_of, t_slot = s["n_slot_of"], s["t_slot"]
         nxt = n_count
         with m.If(ctrl[0]):
             for g, e in zip(grown, slots):
@@ -918,12 +962,10 @@ class Controller(wiring.Component):
                 m.d.sync += n_slot_of[e["n"]].eq(e["slot"])
         tq = [dict(valid=Signal(name=f"grow_t{i}_valid"), k=Signal(TERM_BITS, name=f"grow_t{i}_k"),
                    slot=Signal(TERM_BITS, name=f"grow_t{i}_slot")) for i in range(len(t_grown))]
-        nxt = t_count
         with m.If(ctrl[0]):
-            for (g, k), e in zip(t_grown, tq):
-                m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(nxt)]
-                nxt = nxt + g
-            m.d.sync += t_count.eq(nxt)
+            for (g, k, slot), e in zip(t_grown, tq):
+                m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(slot)]
+            m.d.sync += t_count.eq(t_next)
         assert len(tq) <= schedule.CONTROL_CYCLES - 2     # CTRL6: connect_layer5
         for i, e in enumerate(tq):
             with m.If(ctrl[1 + i] & e["valid"]):
@@ -942,16 +984,34 @@ class Controller(wiring.Component):
                          q_end.eq(ep_run & (ep_t + 1 == fx.epoch_ticks)), q_r.eq(reward(ep_m))]
 
         # -- CTRL1: V(St) (14) ------------------------------------------------------------------
-        ase_at = s["ase_at"]
         rp_w, vp_w = rd["r_prev"].data, rd["v_prev"].data
         q_v = Signal(signed(v_bits), name="td_v")
         q_vp = Signal(signed(v_bits), name="td_v_prev")
         q_ase = [Signal(ASE_BITS, name=f"td_ase_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
         rp_m = Signal(r_bits, name="td_r_prev")
         m.d.comb += rp_m.eq(_pick(_fields(rp_w, r_bits, N_MOVES), ep_m))
+        # the episode's three ASE words (items 3 ep_l + k), one read per step in CTRL0-2 (at
+        # P < 3 they can share a bank), each captured a step later: q_ase[k] from CTRL k + 2
+        ep_l = s["ep_l"]
+        item0 = Signal(range(N_MOVES * T.N_L4), name="td_item")
+        m.d.comb += item0.eq(_mul_const(ep_l, N_MOVES))
+        a_bank_q = Signal(max(lg, 1), name="td_ase_bank_q")
+        a_data = Array(rd[f"ase_{b}"].data for b in range(P))[a_bank_q]
+
+        def ase_bank(item, b):
+            return (item[:lg] == b) if lg else Const(1)
+        for k in range(N_MOVES):
+            item = item0 + k
+            with m.If(ctrl[k]):
+                for b in range(P):
+                    with m.If(ase_bank(item, b)):
+                        m.d.comb += rd[f"ase_{b}"].addr.eq(item >> lg)
+                if lg:
+                    m.d.sync += a_bank_q.eq(item[:lg])
+            with m.If(ctrl[k + 1]):
+                m.d.sync += q_ase[k].eq(a_data)
         with m.If(ctrl[1]):
             m.d.sync += q_vp.eq(_pick(_fields(vp_w, v_bits, N_MOVES), ep_m).as_signed())
-            m.d.sync += [q_ase[k].eq(ase_at[ep_j][k]) for k in range(N_MOVES)]
             with m.Switch(q_t):
                 for t, (c0, c1) in enumerate(np.asarray(fx.v_coef), start=1):
                     with m.Case(t):
@@ -965,8 +1025,8 @@ class Controller(wiring.Component):
         # -- CTRL3: ASE (11), saturating -------------------------------------------------------
         ase_m = Signal(ASE_BITS, name="td_ase_m")
         for k in range(N_MOVES):
-            with m.If(ep_m == k):
-                m.d.comb += ase_m.eq(q_ase[k])
+            with m.If(ep_m == k):          # in CTRL3 the last word is still on the read port
+                m.d.comb += ase_m.eq(q_ase[k] if k < N_MOVES - 1 else a_data)
         a_raw = Signal(signed(signed_bits(*td.ase_raw)), name="td_ase_raw")
         m.d.comb += a_raw.eq(ase_m + _mulc(q_delta, fx.k_eta, fx.s_eta))
         q_a = Signal(ASE_BITS, name="td_ase_new")
@@ -982,7 +1042,11 @@ class Controller(wiring.Component):
                              wr["v_prev"].data.eq(Cat(*[q_v] * N_MOVES))]
                 for name in ("r_prev", "v_prev"):
                     m.d.comb += wr[name].en.eq(1 << ep_m)
-                m.d.sync += ase_at[ep_j][ep_m].eq(q_a)
+                item_m = item0 + ep_m
+                for b in range(P):
+                    with m.If(ase_bank(item_m, b)):
+                        m.d.comb += [wr[f"ase_{b}"].addr.eq(item_m >> lg),
+                                     wr[f"ase_{b}"].data.eq(q_a), wr[f"ase_{b}"].en.eq(1)]
                 # epoch[j, m] = t and the finish of a movement
                 e_new = [Mux(ep_m == k, q_t, epoch_at[ep_j][k]) for k in range(N_MOVES)]
                 a_new = [Mux(ep_m == k, q_a, q_ase[k]) for k in range(N_MOVES)]
@@ -1043,6 +1107,7 @@ class Controller(wiring.Component):
                              wr["v_prev"].data.eq(Cat(*[Const(fx.v0, signed(v_bits))] * N_MOVES)),
                              wr["r_prev"].en.eq(1 << s_m), wr["v_prev"].en.eq(1 << s_m)]
             m.d.sync += [ep_run.eq(1), ep_j.eq(s_j), ep_m.eq(s_m), ep_t.eq(0), ep_chg.eq(0),
+                         ep_l.eq(Array(s["l_of"][c] for c in range(T.N_L4))[s_j]),
                          motor_latch.eq(1 << s_m), motor_win.eq(0)]
             m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
 
@@ -1073,8 +1138,8 @@ class Controller(wiring.Component):
                               & ~l5_conn.bit_select(j, 1))
             conn.append((ok, j))
         # connect_layer5: the new connections (both sides at once) take the next connection and
-        # terminal slots, their ASE words ase_init
-        c_count, c_slot = s["c_count"], s["c_slot"]
+        # terminal slots (their ASE words hold ase_init since the INIT sweep)
+        c_count, c_slot, c_tslot, l_of = s["c_count"], s["c_slot"], s["c_tslot"], s["l_of"]
         with m.If(ctrl[6]):
             m.d.sync += [motor_win.eq(w2), motor_fired.eq(f1), motor_latch.eq(l2_),
                          self.motor.eq(Mux(ep_run, 1 << ep_m, l2_)), clock.eq(clock + 1)]
@@ -1085,8 +1150,8 @@ class Controller(wiring.Component):
                                  t_live.bit_select(T.T_L5 + j, 1).eq(1),
                                  epoch_row[j].eq(0), cut_row[j].eq(0),
                                  t_slot[t_nxt].eq(T.T_L5 + j), t_slot_of[T.T_L5 + j].eq(t_nxt),
-                                 c_slot[c_nxt].eq(j)]
-                    m.d.sync += [ase_at[j][k].eq(fx.ase_init) for k in range(N_MOVES)]
+                                 c_slot[c_nxt].eq(j), c_tslot[c_nxt].eq(t_nxt),
+                                 l_of[j].eq(c_nxt)]
                 t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
             m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
 
@@ -1119,8 +1184,15 @@ class Controller(wiring.Component):
         t_bank_q = Signal(max(lg, 1), name="rb_t_bank_q")
         n_bank_q = Signal(max(lg, 1), name="rb_n_bank_q")
         m.d.sync += [t_bank_q.eq(ts[:lg] if lg else 0), n_bank_q.eq(ns[:lg] if lg else 0)]
+        # the ASE word of (j, m): item 3 l + m of j's connection slot l
+        l_at = Array(s["l_of"][c] for c in range(T.N_L4))
+        a_item = Signal(range(4 * T.N_L4), name="rb_ase_item")
+        m.d.comb += a_item.eq(_mul_const(l_at[j[:J_BITS]], N_MOVES) + mv)
+        a_bank_q = Signal(max(lg, 1), name="rb_ase_bank_q")
+        m.d.sync += a_bank_q.eq(a_item[:lg] if lg else 0)
         with m.If(idle):
             for b in range(P):
+                m.d.comb += rd[f"ase_{b}"].addr.eq(a_item >> lg)
                 m.d.comb += [rd[f"{name}_{b}"].addr.eq(ts >> lg) for name in ("tx", "ty", "tu")]
                 m.d.comb += [rd[f"{name}_{b}"].addr.eq(ns >> lg)
                              for name in ("nv", "nref", "act", "nw")]
@@ -1133,7 +1205,7 @@ class Controller(wiring.Component):
         reg_sources = {
             "rec_phase": _pick([s["bank"].phase[i] for i in range(len(T.RECEPTORS))], rb_index),
             "tx": Const(ONE, X_BITS), "tu": Const(0, U_BITS),
-            "ty": Array(s["y"][i] for i in range(T.N_TERMINALS))[k],
+            "ty": Const(0, Y_BITS),
             "t_live": t_live_k,
             "t_src": rom(m, rb_index, [int(v) & 0xFF for v in tb["t_src"]], name="rb_t_src",
                          width=TID.width).as_signed(),
@@ -1153,11 +1225,12 @@ class Controller(wiring.Component):
             "l5_conn": s["l5_conn"].bit_select(rb_index, 1),
             "complete": s["complete"].bit_select(rb_index, 1),
             "order": rom(m, rb_index, list(self._orders), name="rb_order"),
-            "ase": s["ase_at"][j][mv],
+            "ase": Const(0, ASE_BITS),
             "epoch": s["epoch_at"][j][mv], "cut": s["cut_at"][j][mv],
             "clock": s["clock"],
         }
-        from_mem = {"tx": t_live_k, "tu": t_live_k, "nv": n_mem, "nref": n_mem, "act": n_mem,
+        from_mem = {"tx": t_live_k, "ty": t_live_k, "tu": t_live_k,
+                    "ase": s["l5_conn"].bit_select(j, 1) & (mv < N_MOVES), "nv": n_mem, "nref": n_mem, "act": n_mem,
                     "n_in": n_mem, "r_prev": 1, "v_prev": 1}
         ep_vals = [s["ep_run"], s["ep_j"], s["ep_m"], s["ep_t"], s["ep_chg"]] + [
             s["ep_l1"][i] for i in range(N_L1_CLUSTERS)]
@@ -1184,11 +1257,14 @@ class Controller(wiring.Component):
         def banked(name, bank_q):
             return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]
         nw = banked("nw", n_bank_q)
+        in_slot = nw.word_select(index_q[0], TID.width).as_signed()     # a terminal slot or -1
+        t_slot_at_slot = Array(s["t_slot"][i] for i in range(T.N_TERMINALS))
         mem_sources = {
-            "tx": banked("tx", t_bank_q), "tu": banked("tu", t_bank_q),
+            "tx": banked("tx", t_bank_q), "ty": banked("ty", t_bank_q),
+            "tu": banked("tu", t_bank_q), "ase": banked("ase", a_bank_q),
             "nv": banked("nv", n_bank_q), "nref": banked("nref", n_bank_q),
             "act": banked("act", n_bank_q),
-            "n_in": nw.word_select(index_q[0], TID.width).as_signed(),
+            "n_in": Mux(in_slot < 0, Const(-1, TID), t_slot_at_slot[in_slot[:TERM_BITS]]),
             "r_prev": _pick(_fields(rd["r_prev"].data, self._td.r_bits, N_MOVES), index_q[:2]),
             "v_prev": _pick(_fields(rd["v_prev"].data, self._td.v_bits, N_MOVES),
                             index_q[:2]).as_signed(),
