@@ -53,9 +53,11 @@ bench-sim: $(STAMP)
 # otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between
 # full-state comparisons through the readback port.
 STATE_EVERY ?= 100
+# lanes of the RTL in the lock-step comparison (1, 2, 4, 8)
+LANES ?= 1
 cosim: $(STAMP)
 	$(PY) -m sim.cosim --arena $(ARENA) --duration $(DURATION) --seed $(SEED) \
-		--state-every $(STATE_EVERY) --no-progress
+		--state-every $(STATE_EVERY) --lanes $(LANES) --no-progress
 
 bench-rtl: $(STAMP)
 	$(PY) -m hdl.verilated.bench --arena $(ARENA) --duration $(DURATION) --seed $(SEED)

@@ -587,7 +587,8 @@ async def overrun_and_reset(dut):
     dut.tick.value = 1
     await RisingEdge(dut.clk)
     dut.tick.value = 0
-    for _ in range(40):
+    shortest = schedule.cycles_per_tick(*schedule.live_counts(golden().state), lanes=lanes())
+    for _ in range(shortest // 2):          # the network only grows: no tick is shorter
         await RisingEdge(dut.clk)
     assert run.get("busy")
     await run.reset(first=False)

@@ -49,14 +49,20 @@ def _pack(values, width: int) -> int:
 
 def grown_layout(S, lanes: int) -> dict:
     """Slot maps of a grown golden state, as the controller's growth would have filled them
-    (fixed items first, then the grown ones in index order), and the banked slot words."""
+    (fixed items first, then the grown ones in index order), and the slot words (inputs as
+    terminal slots)."""
+    from hdl.controller import TID
     t_fixed = [k for k in range(T.N_TERMINALS) if k < T.T_L3_L2 or T.T_GATE <= k < T.T_GATE + 2]
     t_slots = t_fixed + [k for k in range(T.N_TERMINALS) if S.t_live[k] and k not in t_fixed]
     n_fixed = list(range(T.L2_BASE[0]))
     n_slots = n_fixed + [n for n in range(T.L2_BASE[0], T.L5_BASE) if S.n_live[n]]
     c_slots = [j for j in range(T.N_L4) if S.l5_conn[j]]
-    words = [(int(S.n_in[n, 0]) & 0xFF) | ((int(S.n_in[n, 1]) & 0xFF) << 8) | (n << 16)
-             for n in n_slots]
+    slot_of = {k: s for s, k in enumerate(t_slots)}
+    w, mask = TID.width, (1 << TID.width) - 1
+
+    def slot(k):
+        return (slot_of[int(k)] if k >= 0 else -1) & mask
+    words = [slot(S.n_in[n, 0]) | (slot(S.n_in[n, 1]) << w) | (n << 2 * w) for n in n_slots]
     return dict(t_slots=t_slots, n_slots=n_slots, c_slots=c_slots, words=words)
 
 
@@ -77,18 +83,23 @@ def deposit(dut, S, lanes: int):
         "t_slot": _pack(lay["t_slots"] + [0] * (T.N_TERMINALS - len(lay["t_slots"])), TERM_BITS),
         "t_slot_of": _pack(t_slot_of, TERM_BITS), "n_slot_of": _pack(n_slot_of, NEURON_BITS),
         "c_slot": _pack(lay["c_slots"] + [0] * (T.N_L4 - len(lay["c_slots"])), J_BITS),
+        "c_terminal_slot": _pack([t_slot_of[T.T_L5 + j] for j in lay["c_slots"]], TERM_BITS),
+        "connection_slot_of": _pack([lay["c_slots"].index(j) if j in lay["c_slots"] else 0
+                                     for j in range(T.N_L4)], J_BITS),
         "t_count": len(lay["t_slots"]), "n_count": len(lay["n_slots"]),
         "c_count": len(lay["c_slots"]),
     }
     for name, width in (("map2", len(core.map2) // (2 * T.N_L2)),
                         ("map3", len(core.map3) // (2 * T.N_L3)),
-                        ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2),
-                        ("ase", len(core.ase) // (3 * T.N_L4))):
+                        ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2)):
         regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
     for name, v in regs.items():
         getattr(core, name).value = v
     for s, w in enumerate(lay["words"]):
         getattr(core, f"nw_{s % lanes}")[s // lanes].value = w
+    for item in range(3 * len(lay["c_slots"])):           # ASE by item 3 l + m
+        j = lay["c_slots"][item // 3]
+        getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % 3])
 
 
 def random_frames(rng: random.Random, n: int, d_max: int):

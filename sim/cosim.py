@@ -79,12 +79,13 @@ class Lockstep:
 
     backend = "rtl"
 
-    def __init__(self, *, seed: int = 0, state_every: int = 100):
+    def __init__(self, *, seed: int = 0, state_every: int = 100, lanes: int = 1):
         from hdl.verilated.rtl import RtlController
         if isinstance(state_every, bool) or not isinstance(state_every, int) or state_every < 1:
             raise ValueError(f"state_every must be a positive integer, not {state_every!r}")
-        self.rtl = RtlController(seed=seed)
+        self.rtl = RtlController(seed=seed, lanes=lanes)
         self.golden = GoldenController(seed=seed)
+        self.lanes = lanes
         self.state_every = state_every
         self.tally = Tally()
 
@@ -124,13 +125,14 @@ class Lockstep:
         saved = {k: np.array(v) for k, v in g.state._asdict().items() if k != "log"}
         moves = [int(m) for m in g.run_trace(frame, n_ticks)]
         if schedule.live_counts(g.state) == before:
-            return moves, [schedule.cycles_per_tick(*before)] * n_ticks
+            return moves, [schedule.cycles_per_tick(*before, lanes=self.lanes)] * n_ticks
         self.tally.replayed_steps += 1
         for k, v in saved.items():        # rows past log_n are rewritten identically
             getattr(g.state, k)[...] = v
         moves, cycles = [], []
         for _ in range(n_ticks):
-            cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state)))
+            cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state),
+                                                   lanes=self.lanes))
             moves.append(int(g.run(frame, 1)))
         return moves, cycles
 
@@ -178,9 +180,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--state-every", type=int, default=100,
                    help="ticks between full-state comparisons (default 100)")
     p.add_argument("--out", default="out/cosim", help="run directories (default out/cosim)")
+    p.add_argument("--lanes", type=int, default=1, help="P, the RTL's lanes (1, 2, 4, 8)")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    lock = Lockstep(seed=args.seed, state_every=args.state_every)
+    lock = Lockstep(seed=args.seed, state_every=args.state_every, lanes=args.lanes)
     lib = lock.rtl.library
     print(f"RTL library {lib.path} ({'built' if lib.built else 'cached'}: "
           f"{lib.build_seconds:.1f} s)")
@@ -193,7 +196,8 @@ def main(argv: list[str] | None = None) -> int:
     gold_dir = write_run(g, out)
     t = lock.tally
     diffs = compare_runs(rtl_dir, gold_dir)
-    print(f"cosim {args.arena}, {r.model_seconds:.0f} model s, seed {args.seed}: "
+    print(f"cosim {args.arena}, {r.model_seconds:.0f} model s, seed {args.seed}, "
+          f"P = {args.lanes}: "
           f"{t.ticks} ticks compared (motor, cycles/tick; {t.replayed_steps} steps with "
           f"growth replayed per tick), {t.state_compares} full-state comparisons; "
           f"mismatches: motor {t.motor_mismatches}, cycles {t.cycle_mismatches}, "

@@ -50,10 +50,9 @@ class Library:
 
 
 def make_rtl(params: ControllerParams = DEFAULT, seed: int = 0, lanes: int = 1):
-    """The Amaranth controller for these parameters (lanes > 1 only where Controller has it)."""
+    """The Amaranth controller for these parameters, on `lanes` lanes."""
     from hdl.controller import Controller
-    kwargs = {} if lanes == 1 else {"lanes": lanes}
-    return Controller(fixed=derive(params), seed=seed, clock_bits=CLOCK_BITS, **kwargs)
+    return Controller(fixed=derive(params), seed=seed, clock_bits=CLOCK_BITS, lanes=lanes)
 
 
 def _run(cmd: list[str], cwd: Path, log: Path) -> None:

@@ -77,8 +77,7 @@ class RtlController:
             raise TypeError(f"params must be a ControllerParams, not {params!r}")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-        if isinstance(lanes, bool) or not isinstance(lanes, int) or lanes < 1:
-            raise ValueError(f"lanes must be a positive integer, not {lanes!r}")
+        schedule.check_lanes(lanes)
         if RB_LATENCY != HARNESS_RB_LATENCY:
             raise RuntimeError(f"harness.cpp assumes a readback latency of {HARNESS_RB_LATENCY}, "
                                f"the controller has {RB_LATENCY}")
@@ -90,7 +89,7 @@ class RtlController:
         self._template = _new_state(np.int64, ONE, seed)    # shapes of the golden state
         self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
                                    for f in _EP_WATCH], np.uint32)
-        self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK) + 64
+        self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK, lanes=lanes) + 64
         self.harness_seconds = 0.0      # wall time inside the C harness (the Verilated model)
         self.reset()
 
@@ -103,10 +102,11 @@ class RtlController:
     def reset(self) -> int:
         """Reset the RTL (and the log); returns the cycles ``busy`` stayed high: the INIT sweep
         and the one cycle the core is held in reset by the registered rst (rst_q)."""
-        n = self._lib.snn_reset(self._h, 10 * schedule.INIT_CYCLES)
-        if n != schedule.INIT_CYCLES + 1:
+        init = schedule.init_cycles(self.lanes)
+        n = self._lib.snn_reset(self._h, 10 * init)
+        if n != init + 1:
             raise RuntimeError(f"busy high for {n} cycles after reset, expected "
-                               f"INIT_CYCLES + 1 = {schedule.INIT_CYCLES + 1}")
+                               f"init_cycles({self.lanes}) + 1 = {init + 1}")
         self._ticks = 0
         self._ep = np.zeros(len(_EP_WATCH), np.int64)   # episode fields after the last tick
         self._log: list[tuple] = []
