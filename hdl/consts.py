@@ -12,6 +12,9 @@ built in two forms:
   `(p + 2^(s-1)) >> s == ((p >> (s-1)) + 1) >> 1` and `(p >> a) >> b == p >> (a + b)`, so the
   hardware is a fixed shift by base - 1, a small variable shift by sh and a 1-bit round; no
   rounding constant has to be shifted into place.
+
+Variable products go through `dsp_mul`, which keeps one operand of every DSP block's multiply
+at the block's width (ECP5 MULT18X18D: 18 x 18).
 """
 
 from __future__ import annotations
@@ -19,13 +22,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from amaranth.hdl import Module, Signal, Value, unsigned
+from amaranth.hdl import Const, Module, Mux, Signal, Value, unsigned
 
 from model.fixed import FixedParams
 from model.golden import CLASS_COLUMNS
 
 __all__ = ["bits_for", "check_fixed", "class_column", "ShiftColumn", "rom", "round_shift",
-           "mulc_const"]
+           "mulc_const", "DSP_WIDTH", "dsp_mul"]
+
+DSP_WIDTH = 18      # operand width of an ECP5 MULT18X18D (unsigned or signed)
 
 
 def bits_for(max_value: int) -> int:
@@ -101,3 +106,44 @@ def mulc_const(v: Value, k: int, s: int) -> Value:
     if k < 0 or s < 1:
         raise ValueError(f"mulc_const: k >= 0 and s >= 1 needed, not k={k}, s={s}")
     return (v * k + (1 << (s - 1))) >> s
+
+
+def dsp_mul(m: Module, a: Value, b: Value | int, *, name: str, width: int = DSP_WIDTH) -> Value:
+    """a * b exactly (same shape as ``a * b``), b unsigned (a Value or a non-negative int), with
+    b's top `width` bits on DSP blocks and its low bits as shifts and adds.
+
+    Yosys (``mul2dsp``) cuts each operand of a ``*`` into DSP-wide chunks and gives every pair
+    of chunks its own block, even a 2-bit one: a 27 x 20 product takes 2 x 2 blocks. Here
+    ``a * b == ((a * (b >> r)) << r) + sum(b[i] (a << i) for i < r)`` with r = len(b) - width,
+    so the product takes ceil(len(a) / width) blocks plus r multiplexed copies of a, summed in
+    a balanced tree beside the blocks and added once after them. The tree's partial sums are
+    ``keep`` signals (``{name}_r{level}_{j}``, driven in m.d.comb): otherwise Yosys' ``alumacc``
+    merges the tree into one multi-operand sum and maps it into LUT full adders (4x the LUTs)
+    instead of carry chains."""
+    if isinstance(b, int):
+        if b < 0:
+            raise ValueError(f"dsp_mul {name!r}: the constant factor must be non-negative, not {b}")
+        b = Const(b)
+    if b.shape().signed:
+        raise ValueError(f"dsp_mul {name!r}: b must be unsigned, not {b.shape()!r}")
+    shape = (a * b).shape()
+    r = max(0, len(b) - width)
+    terms = [Mux(b[i], a << i, 0) for i in range(r)]
+    level = 0
+    while len(terms) > 1:
+        pairs = [terms[j:j + 2] for j in range(0, len(terms), 2)]
+        terms = []
+        for j, pair in enumerate(pairs):
+            if len(pair) == 1:
+                terms.append(pair[0])
+                continue
+            total = pair[0] + pair[1]
+            partial = Signal(total.shape(), name=f"{name}_r{level}_{j}", attrs={"keep": 1})
+            m.d.comb += partial.eq(total)
+            terms.append(partial)
+        level += 1
+    total = (a * b[r:]) << r
+    if terms:
+        total = total + terms[0]
+    total = total.as_unsigned()[:shape.width]     # the exact product fits its shape
+    return total.as_signed() if shape.signed else total

@@ -3,6 +3,7 @@ place and route.
 
     python -m hdl.fit                      # iCE40UP5K at P=1 and ECP5-85F at P=8
     python -m hdl.fit ecp5:8 ice40:1       # chosen (device, P) pairs
+    python -m hdl.fit --units              # per-unit cells (the four per-lane units), both parts
 
 For each pair the controller (default parameters, seed 0) goes through Amaranth -> RTLIL ->
 ``synth_ice40 -dsp`` or ``synth_ecp5``, then ``stat -json``; the used cells are summed into
@@ -65,10 +66,14 @@ def rtlil_of(lanes: int) -> str:
 
 
 def synthesize(device: Device, lanes: int) -> dict[str, int]:
-    """Cell counts of the synthesized top (Yosys ``stat -json``)."""
-    out = BUILD / f"{device.name}_p{lanes}"
+    """Cell counts of the synthesized controller (Yosys ``stat -json``)."""
+    return synthesize_rtlil(device, rtlil_of(lanes), BUILD / f"{device.name}_p{lanes}")
+
+
+def synthesize_rtlil(device: Device, text: str, out: Path) -> dict[str, int]:
+    """Cell counts of the RTLIL module ``top`` in text, synthesized in out/."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "top.il").write_text(rtlil_of(lanes))
+    (out / "top.il").write_text(text)
     script = (f"read_rtlil top.il; {device.synth} -top top; "
               f"tee -q -o stat.json stat -json")
     with open(out / "yosys.log", "w") as log:
@@ -76,7 +81,7 @@ def synthesize(device: Device, lanes: int) -> dict[str, int]:
                            cwd=out, stdout=log,
                            stderr=subprocess.STDOUT)
     if r.returncode != 0:
-        raise RuntimeError(f"yosys failed for {device.name} P={lanes}: see {out / 'yosys.log'}")
+        raise RuntimeError(f"yosys failed for {device.name}: see {out / 'yosys.log'}")
     stat = json.loads((out / "stat.json").read_text())
     return {k: int(v) for k, v in stat["design"]["num_cells_by_type"].items()}
 
@@ -100,7 +105,36 @@ def check(device: Device, lanes: int) -> bool:
     return fits
 
 
+UNIT_CELLS = {"ecp5": ("MULT18X18D", "LUT4", "CCU2C"), "ice40": ("SB_MAC16", "SB_LUT4", "SB_CARRY")}
+
+
+def unit_table() -> None:
+    """Yosys cells (and FF) of each per-lane arithmetic unit alone, default parameters."""
+    from amaranth.back import rtlil
+
+    from hdl.neuron import GateInput, Layer5Input, MembraneUnit
+    from hdl.synapse import SynapseUnit
+    from model.fixed import derive
+    from model.params import DEFAULT
+    fx = derive(DEFAULT)
+    for dev, cols in UNIT_CELLS.items():
+        device = DEVICES[dev]
+        print(f"{device.name} ({device.synth}):")
+        print(f"  {'unit':14s}" + "".join(f"{c:>12s}" for c in cols + ("FF",)))
+        total = [0] * (len(cols) + 1)
+        for unit in (SynapseUnit, MembraneUnit, GateInput, Layer5Input):
+            cells = synthesize_rtlil(device, rtlil.convert(unit(fixed=fx), name="top"),
+                                     BUILD / "units" / f"{dev}_{unit.__name__}")
+            row = [cells.get(c, 0) for c in cols] + [resources(device, cells)["FF"]]
+            total = [t + n for t, n in zip(total, row)]
+            print(f"  {unit.__name__:14s}" + "".join(f"{n:12d}" for n in row), flush=True)
+        print(f"  {'per lane':14s}" + "".join(f"{n:12d}" for n in total))
+
+
 def main(argv: list[str]) -> int:
+    if argv == ["--units"]:
+        unit_table()
+        return 0
     runs = []
     for a in argv or [f"{d}:{p}" for d, p in DEFAULT_RUNS]:
         dev, _, p = a.partition(":")

@@ -12,7 +12,7 @@ from amaranth.lib.wiring import In, Out
 
 from model.fixed import F_SYN, ONE, FixedParams
 
-from .consts import ShiftColumn, bits_for, check_fixed, class_column, rom, round_shift
+from .consts import ShiftColumn, bits_for, check_fixed, class_column, dsp_mul, rom, round_shift
 
 __all__ = ["SynapseUnit"]
 
@@ -84,6 +84,9 @@ class SynapseUnit(wiring.Component):
         col = lambda name: class_column(fixed, name)  # noqa: E731
         self._facil = tuple(bool(f) for f in col("facil"))
         self._use = col("use")
+        # U_SE as the factor of fac: only a facilitating class's (fac is masked otherwise), so
+        # the product's operand is as wide as the widest facilitating U_SE
+        self._use_fac = tuple(u if f else 0 for u, f in zip(self._use, self._facil))
         self._n_classes = len(self._use)
         for c, u in enumerate(self._use):
             if not 0 <= u < ONE:
@@ -131,10 +134,12 @@ class SynapseUnit(wiring.Component):
         sh_fac = rom(m, self.i_cls, self._fac.sh, name="sh_fac", width=self._fac.sh_bits)
         facil = rom(m, self.i_cls, [int(f) for f in self._facil], name="facil", width=1)
         use = rom(m, self.i_cls, self._use, name="use", width=U_BITS)
+        use_fac = rom(m, self.i_cls, self._use_fac, name="use_fac")
 
         s1 = {n: Signal(unsigned(w), name=f"s1_{n}") for n, w in (
             ("valid", 1), ("x", X_BITS), ("y", Y_BITS), ("u", U_BITS), ("sp", 1), ("tag", n_tag),
-            ("z", X_BITS), ("u_eff", U_BITS), ("one_minus_u", X_BITS), ("use", U_BITS),
+            ("z", X_BITS), ("u_eff", U_BITS), ("one_minus_u", X_BITS),
+            ("use_fac", len(use_fac)),
             ("facil", 1), ("k_rec", self._rec.k_bits), ("sh_rec", self._rec.sh_bits),
             ("k_in", self._in.k_bits), ("sh_in", self._in.sh_bits),
             ("k_fac", self._fac.k_bits), ("sh_fac", self._fac.sh_bits))}
@@ -143,19 +148,20 @@ class SynapseUnit(wiring.Component):
             s1["u"].eq(self.i_u), s1["sp"].eq(self.i_sp),
             s1["z"].eq(ONE - self.i_x - self.i_y),                       # z = 1 - x - y
             s1["u_eff"].eq(Mux(facil, self.i_u, use)),                   # U1 replaces U_SE (7)
-            s1["one_minus_u"].eq(ONE - self.i_u), s1["use"].eq(use), s1["facil"].eq(facil),
+            s1["one_minus_u"].eq(ONE - self.i_u), s1["use_fac"].eq(use_fac),
+            s1["facil"].eq(facil),
             s1["k_rec"].eq(k_rec), s1["sh_rec"].eq(sh_rec), s1["k_in"].eq(k_in),
             s1["sh_in"].eq(sh_in), s1["k_fac"].eq(k_fac), s1["sh_fac"].eq(sh_fac),
         ]
         if n_tag:
             m.d.sync += s1["tag"].eq(self.i_tag)
 
-        # -- stage 2: the five products --------------------------------------------------------
-        p_rec = s1["z"] * s1["k_rec"]             # z k_rec
-        p_in = s1["y"] * s1["k_in"]               # y k_in
-        p_rel = s1["u_eff"] * s1["x"]             # U x
-        p_fac = s1["use"] * s1["one_minus_u"]     # U_SE (ONE - U1)
-        p_dec = s1["u"] * s1["k_fac"]             # U1 k_fac
+        # -- stage 2: the five products, two DSP blocks each (`hdl.consts.dsp_mul`) -----------
+        p_rec = dsp_mul(m, s1["z"], s1["k_rec"], name="p_rec")             # z k_rec
+        p_in = dsp_mul(m, s1["y"], s1["k_in"], name="p_in")                 # y k_in
+        p_rel = dsp_mul(m, s1["x"], s1["u_eff"], name="p_rel")             # U x
+        p_fac = dsp_mul(m, s1["one_minus_u"], s1["use_fac"], name="p_fac")  # U_SE (ONE - U1)
+        p_dec = dsp_mul(m, s1["u"], s1["k_fac"], name="p_dec")             # U1 k_fac
         s2 = {n: Signal(unsigned(w), name=f"s2_{n}") for n, w in (
             ("valid", 1), ("x", X_BITS), ("y", Y_BITS), ("u", U_BITS), ("sp", 1), ("tag", n_tag),
             ("facil", 1), ("sh_rec", self._rec.sh_bits), ("sh_in", self._in.sh_bits),

@@ -1,0 +1,74 @@
+"""`hdl.consts.dsp_mul` against Python's integer product (Amaranth simulator, combinational)."""
+
+import random
+
+import pytest
+from amaranth.hdl import Module, Signal, signed, unsigned
+from amaranth.sim import Simulator
+
+from hdl.consts import dsp_mul
+
+N_RANDOM = 300
+
+
+def products(a_shape, b, pairs):
+    """dsp_mul(a, b) for each (a, b) pair (b a Signal of shape b, or the int b itself)."""
+    m = Module()
+    a = Signal(a_shape)
+    b_sig = Signal(b) if not isinstance(b, int) else None
+    p = dsp_mul(m, a, b if b_sig is None else b_sig, name="p")
+    assert p.shape() == (a * (b if b_sig is None else b_sig)).shape()
+    out = Signal(p.shape())
+    m.d.comb += out.eq(p)
+    got = []
+
+    async def bench(ctx):
+        for va, vb in pairs:
+            ctx.set(a, va)
+            if b_sig is not None:
+                ctx.set(b_sig, vb)
+            got.append(ctx.get(out))
+
+    sim = Simulator(m)
+    sim.add_testbench(bench)
+    sim.run()
+    return got
+
+
+def edges(shape):
+    lo, hi = (-(1 << (shape.width - 1)), (1 << (shape.width - 1)) - 1) if shape.signed else \
+        (0, (1 << shape.width) - 1)
+    return lo, hi, [lo, lo + 1, -1 if shape.signed else 1, 0, 1, hi - 1, hi]
+
+
+@pytest.mark.parametrize("a_shape,b_shape", [
+    (unsigned(27), unsigned(20)),     # z k_rec: 2-bit residual
+    (unsigned(27), unsigned(26)),     # x U: 8-bit residual
+    (unsigned(26), unsigned(24)),     # y ASE: 6-bit residual
+    (unsigned(27), unsigned(18)),     # no residual
+    (signed(45), unsigned(22)),       # signed a
+])
+def test_dsp_mul_is_the_product(a_shape, b_shape):
+    rng = random.Random(0)
+    a_lo, a_hi, a_edges = edges(a_shape)
+    b_lo, b_hi, b_edges = edges(b_shape)
+    pairs = [(a, b) for a in a_edges for b in b_edges]
+    pairs += [(rng.randint(a_lo, a_hi), rng.randint(b_lo, b_hi)) for _ in range(N_RANDOM)]
+    assert products(a_shape, b_shape, pairs) == [a * b for a, b in pairs]
+
+
+def test_dsp_mul_constant_factor():
+    k = 838861                        # a 20-bit constant (k_leak)
+    rng = random.Random(1)
+    a_lo, a_hi, a_edges = edges(signed(45))
+    pairs = [(a, k) for a in a_edges + [rng.randint(a_lo, a_hi) for _ in range(N_RANDOM)]]
+    assert products(signed(45), k, pairs) == [a * k for a, _ in pairs]
+
+
+def test_dsp_mul_rejects_signed_or_negative_factor():
+    m = Module()
+    with pytest.raises(ValueError, match="unsigned"):
+        dsp_mul(m, Signal(8), Signal(signed(20)), name="p")
+    with pytest.raises(ValueError, match="-3"):
+        dsp_mul(m, Signal(8), -3, name="p")
+    Simulator(m)                      # m elaborates (and is not reported as unused)
