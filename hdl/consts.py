@@ -108,27 +108,55 @@ def mulc_const(v: Value, k: int, s: int) -> Value:
     return (v * k + (1 << (s - 1))) >> s
 
 
-def dsp_mul(m: Module, a: Value, b: Value | int, *, name: str, width: int = DSP_WIDTH) -> Value:
+def dsp_mul(m: Module, a: Value, b: Value | int, *, name: str, width: int = DSP_WIDTH,
+            a_bits: int | None = None) -> Value:
     """a * b exactly (same shape as ``a * b``), b unsigned (a Value or a non-negative int), with
-    b's top `width` bits on DSP blocks and its low bits as shifts and adds.
+    only `width`-bit parts of the operands on DSP blocks and the rest as shifts and adds.
 
     Yosys (``mul2dsp``) cuts each operand of a ``*`` into DSP-wide chunks and gives every pair
-    of chunks its own block, even a 2-bit one: a 27 x 20 product takes 2 x 2 blocks. Here
-    ``a * b == ((a * (b >> r)) << r) + sum(b[i] (a << i) for i < r)`` with r = len(b) - width,
-    so the product takes ceil(len(a) / width) blocks plus r multiplexed copies of a, summed in
-    a balanced tree beside the blocks and added once after them. The tree's partial sums are
-    ``keep`` signals (``{name}_r{level}_{j}``, driven in m.d.comb): otherwise Yosys' ``alumacc``
-    merges the tree into one multi-operand sum and maps it into LUT full adders (4x the LUTs)
-    instead of carry chains."""
+    of chunks its own block, even a 2-bit one: a 27 x 20 product takes 2 x 2 blocks. With
+    b = b_hi 2^r + b_lo (r = len(b) - width low bits) and a = a_hi 2^A + a_lo (a_lo the low A =
+    `a_bits` bits, unsigned; a_hi the rest, signed if a is; by default A = len(a), a_lo = a)::
+
+        a b = ((a_lo b_hi) << r)                                 ceil(A / width) blocks
+            + sum(b[i] (a << i) for i < r)                       r multiplexed copies of a
+            + (sum(a_hi[j] (b_hi << j)) << (A + r))              len(a_hi) copies of b_hi
+
+    (a_hi's sign bit with weight -2^j). For a constant b only its set low bits add terms, and a
+    term of a constant b_hi is wiring. Each sum is a balanced tree beside the blocks, added
+    after them; its partial sums are ``keep`` signals (``{name}_r{level}_{j}``, m.d.comb):
+    otherwise Yosys' ``alumacc`` merges a tree into one multi-operand sum of LUT full adders
+    (4x the LUTs) instead of carry chains."""
     if isinstance(b, int):
         if b < 0:
             raise ValueError(f"dsp_mul {name!r}: the constant factor must be non-negative, not {b}")
         b = Const(b)
     if b.shape().signed:
         raise ValueError(f"dsp_mul {name!r}: b must be unsigned, not {b.shape()!r}")
+    if a_bits is None:
+        a_bits = len(a)
+    if not 0 < a_bits <= len(a):
+        raise ValueError(f"dsp_mul {name!r}: a_bits must be in 1..{len(a)}, not {a_bits!r}")
     shape = (a * b).shape()
     r = max(0, len(b) - width)
-    terms = [Mux(b[i], a << i, 0) for i in range(r)]
+    b_hi, a_hi = b[r:], a[a_bits:]
+    a_lo = a.as_unsigned()[:a_bits] if len(a_hi) else a
+    total = (a_lo * b_hi) << r
+    low = [Mux(b[i], a << i, 0) for i in range(r)
+           if not (isinstance(b, Const) and not (b.value >> i) & 1)]
+    if low:
+        total = total + _tree_sum(m, low, f"{name}_b")
+    if len(a_hi):
+        high = [Mux(a_hi[j], b_hi << j, 0) for j in range(len(a_hi))]
+        if shape.signed:
+            high[-1] = -high[-1]
+        total = total + (_tree_sum(m, high, f"{name}_a") << (a_bits + r))
+    total = total.as_unsigned()[:shape.width]     # the exact product fits its shape
+    return total.as_signed() if shape.signed else total
+
+
+def _tree_sum(m: Module, terms: list[Value], name: str) -> Value:
+    """sum(terms) as a balanced tree of two-input adds on ``keep`` signals (see `dsp_mul`)."""
     level = 0
     while len(terms) > 1:
         pairs = [terms[j:j + 2] for j in range(0, len(terms), 2)]
@@ -142,8 +170,4 @@ def dsp_mul(m: Module, a: Value, b: Value | int, *, name: str, width: int = DSP_
             m.d.comb += partial.eq(total)
             terms.append(partial)
         level += 1
-    total = (a * b[r:]) << r
-    if terms:
-        total = total + terms[0]
-    total = total.as_unsigned()[:shape.width]     # the exact product fits its shape
-    return total.as_signed() if shape.signed else total
+    return terms[0]

@@ -16,7 +16,7 @@ from model import topology as T
 from model.fixed import (ASE_BITS, F_SYN, L5_PRODUCT_SHIFT, MEM_BITS, MEM_MAX, ONE, Y_TO_MEM,
                          FixedParams, mulc)
 
-from .consts import bits_for, check_fixed, class_column, dsp_mul, mulc_const, rom
+from .consts import DSP_WIDTH, bits_for, check_fixed, class_column, dsp_mul, mulc_const, rom
 
 __all__ = ["MembraneUnit", "GateInput", "Layer5Input", "input_from_y", "input_bound",
            "gate_input_max", "l5_input_max"]
@@ -176,7 +176,7 @@ class MembraneUnit(wiring.Component):
             m.d.sync += s1_tag.eq(self.i_tag)
 
         # -- stage 2: (I - u) k_leak -----------------------------------------------------------
-        prod = dsp_mul(m, s1_d, fx.k_leak, name="leak")
+        prod = dsp_mul(m, s1_d, fx.k_leak, name="leak", a_bits=2 * DSP_WIDTH)
         s2_valid = Signal(name="s2_valid")
         s2_v = Signal(MEM_BITS, name="s2_v")
         s2_p = Signal(signed(len(prod)), name="s2_p")
@@ -238,7 +238,7 @@ class GateInput(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx = self._fixed
-        prod = input_from_y(self.i_y) * fx.k_gate
+        prod = dsp_mul(m, self.i_y, fx.k_gate, name="y_gate", a_bits=DSP_WIDTH) << Y_TO_MEM
         s1_valid = Signal(name="s1_valid")
         s1_p = Signal(len(prod), name="s1_p")
         m.d.sync += [s1_valid.eq(self.i_valid), s1_p.eq(prod)]

@@ -11,12 +11,12 @@ from hdl.consts import dsp_mul
 N_RANDOM = 300
 
 
-def products(a_shape, b, pairs):
+def products(a_shape, b, pairs, a_bits=None):
     """dsp_mul(a, b) for each (a, b) pair (b a Signal of shape b, or the int b itself)."""
     m = Module()
     a = Signal(a_shape)
     b_sig = Signal(b) if not isinstance(b, int) else None
-    p = dsp_mul(m, a, b if b_sig is None else b_sig, name="p")
+    p = dsp_mul(m, a, b if b_sig is None else b_sig, name="p", a_bits=a_bits)
     assert p.shape() == (a * (b if b_sig is None else b_sig)).shape()
     out = Signal(p.shape())
     m.d.comb += out.eq(p)
@@ -41,34 +41,43 @@ def edges(shape):
     return lo, hi, [lo, lo + 1, -1 if shape.signed else 1, 0, 1, hi - 1, hi]
 
 
-@pytest.mark.parametrize("a_shape,b_shape", [
-    (unsigned(27), unsigned(20)),     # z k_rec: 2-bit residual
-    (unsigned(27), unsigned(26)),     # x U: 8-bit residual
-    (unsigned(26), unsigned(24)),     # y ASE: 6-bit residual
-    (unsigned(27), unsigned(18)),     # no residual
-    (signed(45), unsigned(22)),       # signed a
+@pytest.mark.parametrize("a_shape,b_shape,a_bits", [
+    (unsigned(27), unsigned(20), None),   # z k_rec: 2-bit residual
+    (unsigned(27), unsigned(26), None),   # x U: 8-bit residual
+    (unsigned(26), unsigned(24), None),   # y ASE: 6-bit residual
+    (unsigned(27), unsigned(18), None),   # no residual
+    (signed(45), unsigned(22), None),     # signed a
+    (unsigned(27), unsigned(20), 18),     # a's top 9 bits as shift-adds too
+    (signed(45), unsigned(20), 36),       # ... signed
 ])
-def test_dsp_mul_is_the_product(a_shape, b_shape):
+def test_dsp_mul_is_the_product(a_shape, b_shape, a_bits):
     rng = random.Random(0)
     a_lo, a_hi, a_edges = edges(a_shape)
     b_lo, b_hi, b_edges = edges(b_shape)
     pairs = [(a, b) for a in a_edges for b in b_edges]
     pairs += [(rng.randint(a_lo, a_hi), rng.randint(b_lo, b_hi)) for _ in range(N_RANDOM)]
-    assert products(a_shape, b_shape, pairs) == [a * b for a, b in pairs]
+    assert products(a_shape, b_shape, pairs, a_bits) == [a * b for a, b in pairs]
 
 
-def test_dsp_mul_constant_factor():
-    k = 838861                        # a 20-bit constant (k_leak)
+@pytest.mark.parametrize("a_shape,k,a_bits", [
+    (signed(45), 838861, None),       # 20 bits, low bits 01 (k_leak)
+    (signed(45), 838861, 36),
+    (unsigned(26), 563940, 18),       # 20 bits, low bits 00 (k_gate)
+    (unsigned(26), 2 ** 20 - 1, 18),
+])
+def test_dsp_mul_constant_factor(a_shape, k, a_bits):
     rng = random.Random(1)
-    a_lo, a_hi, a_edges = edges(signed(45))
+    a_lo, a_hi, a_edges = edges(a_shape)
     pairs = [(a, k) for a in a_edges + [rng.randint(a_lo, a_hi) for _ in range(N_RANDOM)]]
-    assert products(signed(45), k, pairs) == [a * k for a, _ in pairs]
+    assert products(a_shape, k, pairs, a_bits) == [a * k for a, _ in pairs]
 
 
-def test_dsp_mul_rejects_signed_or_negative_factor():
+def test_dsp_mul_rejects_bad_arguments():
     m = Module()
     with pytest.raises(ValueError, match="unsigned"):
         dsp_mul(m, Signal(8), Signal(signed(20)), name="p")
     with pytest.raises(ValueError, match="-3"):
         dsp_mul(m, Signal(8), -3, name="p")
+    with pytest.raises(ValueError, match="a_bits must be in 1..8, not 9"):
+        dsp_mul(m, Signal(8), Signal(20), name="p", a_bits=9)
     Simulator(m)                      # m elaborates (and is not reported as unused)
