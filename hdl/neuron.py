@@ -53,7 +53,8 @@ class MembraneUnit(wiring.Component):
     otherwise:            u' = min(u + mulc(I - u, k_leak, s_leak), MEM_MAX)        (1)
                           u' >= theta[c]: spike, u' = reset[c], r' = refractory     (2), (3)
 
-    I - u is signed; its product with k_leak is exact (no truncation). Since
+    I - u is signed; its product with k_leak is exact (no truncation; two DSP blocks for the low
+    36 bits of I - u, its top bits and k_leak's low bits as shift-adds: `hdl.consts.dsp_mul`). Since
     k_leak < 2^s_leak, u' >= 0 for every u >= 0 and I >= 0, so only the upper bound saturates
     (as in the golden model).
 
@@ -212,6 +213,7 @@ class MembraneUnit(wiring.Component):
 class GateInput(wiring.Component):
     """`model.golden.neuron.input_from_gate`: mulc(y << 4, k_gate, s_gate), the decision gate
     into a layer-4 neuron scaled by ASE_gate / ASE_layer4. `LATENCY` = 2 (product, rounding).
+    The product is (y k_gate) << 4 on one DSP block (y's low 18 bits; `hdl.consts.dsp_mul`).
 
     Members
     -------
@@ -250,6 +252,7 @@ class GateInput(wiring.Component):
 class Layer5Input(wiring.Component):
     """`model.golden.neuron.input_l5`: (y ASE + 2^11) >> 12, a layer 4 -> layer 5 connection
     (UQ0.26 x UQ8.16 -> UQ.30 in units of R x 1 nA). `LATENCY` = 2 (product, rounding).
+    The product takes two DSP blocks (ASE's top 18 bits; `hdl.consts.dsp_mul`).
 
     Members
     -------

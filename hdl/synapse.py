@@ -34,6 +34,9 @@ class SynapseUnit(wiring.Component):
     their shifts s differ per class, so each product is followed by a fixed shift and a small
     variable one (`hdl.consts.round_shift`): the result is the exact integer (v k + 2^(s-1)) >> s.
 
+    Each product takes two DSP blocks (18 bits of its narrower operand, the rest as shift-adds:
+    `hdl.consts.dsp_mul`); U_SE (ONE - U1) uses a facilitating class's U_SE only (22 bits here).
+
     Pipeline (`LATENCY` = 4): 1 class look-up, z, ONE - U, U mux; 2 the five products; 3 rounding
     shifts and spike masks; 4 the three sums. A vector presented with ``i_valid`` in cycle t
     appears with ``o_valid`` in cycle t + 4. There is no stall: results cannot be held back.
