@@ -13,8 +13,8 @@ built in two forms:
   hardware is a fixed shift by base - 1, a small variable shift by sh and a 1-bit round; no
   rounding constant has to be shifted into place.
 
-Variable products go through `dsp_mul`, which keeps one operand of every DSP block's multiply
-at the block's width (ECP5 MULT18X18D: 18 x 18).
+Products wider than a DSP block (ECP5 MULT18X18D: 18 x 18) are built by `dsp_mul`, which puts
+only block-wide parts of the operands on the blocks and the few bits left on shift-adds.
 """
 
 from __future__ import annotations
