@@ -16,7 +16,7 @@ from model import topology as T
 from model.fixed import (ASE_BITS, F_SYN, L5_PRODUCT_SHIFT, MEM_BITS, MEM_MAX, ONE, Y_TO_MEM,
                          FixedParams, mulc)
 
-from .consts import bits_for, check_fixed, class_column, mulc_const, rom
+from .consts import DSP_WIDTH, bits_for, check_fixed, class_column, dsp_mul, mulc_const, rom
 
 __all__ = ["MembraneUnit", "GateInput", "Layer5Input", "input_from_y", "input_bound",
            "gate_input_max", "l5_input_max"]
@@ -53,7 +53,8 @@ class MembraneUnit(wiring.Component):
     otherwise:            u' = min(u + mulc(I - u, k_leak, s_leak), MEM_MAX)        (1)
                           u' >= theta[c]: spike, u' = reset[c], r' = refractory     (2), (3)
 
-    I - u is signed; its product with k_leak is exact (no truncation). Since
+    I - u is signed; its product with k_leak is exact (no truncation; two DSP blocks for the low
+    36 bits of I - u, its top bits and k_leak's low bits as shift-adds: `hdl.consts.dsp_mul`). Since
     k_leak < 2^s_leak, u' >= 0 for every u >= 0 and I >= 0, so only the upper bound saturates
     (as in the golden model).
 
@@ -176,7 +177,7 @@ class MembraneUnit(wiring.Component):
             m.d.sync += s1_tag.eq(self.i_tag)
 
         # -- stage 2: (I - u) k_leak -----------------------------------------------------------
-        prod = s1_d * fx.k_leak
+        prod = dsp_mul(m, s1_d, fx.k_leak, name="leak", a_bits=2 * DSP_WIDTH)
         s2_valid = Signal(name="s2_valid")
         s2_v = Signal(MEM_BITS, name="s2_v")
         s2_p = Signal(signed(len(prod)), name="s2_p")
@@ -212,6 +213,7 @@ class MembraneUnit(wiring.Component):
 class GateInput(wiring.Component):
     """`model.golden.neuron.input_from_gate`: mulc(y << 4, k_gate, s_gate), the decision gate
     into a layer-4 neuron scaled by ASE_gate / ASE_layer4. `LATENCY` = 2 (product, rounding).
+    The product is (y k_gate) << 4 on one DSP block (y's low 18 bits; `hdl.consts.dsp_mul`).
 
     Members
     -------
@@ -238,7 +240,7 @@ class GateInput(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx = self._fixed
-        prod = input_from_y(self.i_y) * fx.k_gate
+        prod = dsp_mul(m, self.i_y, fx.k_gate, name="y_gate", a_bits=DSP_WIDTH) << Y_TO_MEM
         s1_valid = Signal(name="s1_valid")
         s1_p = Signal(len(prod), name="s1_p")
         m.d.sync += [s1_valid.eq(self.i_valid), s1_p.eq(prod)]
@@ -250,6 +252,7 @@ class GateInput(wiring.Component):
 class Layer5Input(wiring.Component):
     """`model.golden.neuron.input_l5`: (y ASE + 2^11) >> 12, a layer 4 -> layer 5 connection
     (UQ0.26 x UQ8.16 -> UQ.30 in units of R x 1 nA). `LATENCY` = 2 (product, rounding).
+    The product takes two DSP blocks (ASE's top 18 bits; `hdl.consts.dsp_mul`).
 
     Members
     -------
@@ -277,7 +280,7 @@ class Layer5Input(wiring.Component):
 
     def elaborate(self, platform):
         m = Module()
-        prod = self.i_y * self.i_ase
+        prod = dsp_mul(m, self.i_y, self.i_ase, name="y_ase")
         s1_valid = Signal(name="s1_valid")
         s1_p = Signal(len(prod), name="s1_p")
         m.d.sync += [s1_valid.eq(self.i_valid), s1_p.eq(prod)]
