@@ -12,7 +12,8 @@ class Board:
     cells: the nextpnr utilisation entries counted as logic cells, flip-flops, DSPs and block
     RAM (the keys of report.json's "resources"); synth_cells: the yosys cell names of the same
     (prefixes, summed), reported with the device's totals (datasheet) when place and route
-    produced no utilisation (the design did not fit)."""
+    produced no utilisation (the design did not fit); lanes: the controller's default P on
+    this board."""
     name: str
     platform_module: str
     platform_class: str
@@ -22,6 +23,7 @@ class Board:
     cells: tuple[tuple[str, str], ...]
     synth_cells: tuple[tuple[str, str], ...]
     totals: tuple[tuple[str, int], ...]
+    lanes: int = 1
 
     def platform(self):
         import importlib

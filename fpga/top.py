@@ -22,12 +22,15 @@ class BoardTop(Elaboratable):
     board : fpga.boards.Board
     seed : int
         The controller's seed.
+    lanes : int
+        The controller's lanes P.
     baud : int
     """
 
-    def __init__(self, *, board, seed: int = 0, baud: int = 115200):
+    def __init__(self, *, board, seed: int = 0, lanes: int = 1, baud: int = 115200):
         self.board = board
         self.seed = seed
+        self.lanes = lanes
         self.baud = baud
 
     def elaborate(self, platform):
@@ -40,7 +43,8 @@ class BoardTop(Elaboratable):
         with m.If(por != 0):
             m.d.sync += por.eq(por - 1)
         m.d.comb += [board.clk.eq(ClockSignal("sync")), board.rst.eq(por != 0)]
-        link = BoardLink(fixed=derive(DEFAULT), seed=self.seed, clk_hz=clk_hz, baud=self.baud)
+        link = BoardLink(fixed=derive(DEFAULT), seed=self.seed, lanes=self.lanes, clk_hz=clk_hz,
+                         baud=self.baud)
         m.submodules.link = DomainRenamer("board")(link)
         uart = platform.request("uart", 0)
         m.d.comb += [link.rx.eq(uart.rx.i), uart.tx.o.eq(link.tx)]

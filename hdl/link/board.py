@@ -33,6 +33,8 @@ class BoardLink(wiring.Component):
     fixed : FixedParams
     seed : int
         The controller's seed (`Controller`).
+    lanes : int
+        The controller's lanes P (`Controller`).
     clk_hz : int
         Clock frequency; a multiple of 1000 (the millisecond timer).
     baud : int
@@ -58,8 +60,8 @@ class BoardLink(wiring.Component):
     overrun: Out(1)
     rejected: Out(COUNTER_BITS)
 
-    def __init__(self, *, fixed: FixedParams, seed: int = 0, clk_hz: int, baud: int = 115200,
-                 timeout_ms: int = 2):
+    def __init__(self, *, fixed: FixedParams, seed: int = 0, lanes: int = 1, clk_hz: int,
+                 baud: int = 115200, timeout_ms: int = 2):
         if not isinstance(fixed, FixedParams):
             raise TypeError(f"fixed must be a FixedParams, not {fixed!r}")
         if isinstance(clk_hz, bool) or not isinstance(clk_hz, int) or clk_hz < TICK_HZ \
@@ -70,7 +72,7 @@ class BoardLink(wiring.Component):
         self._divisor = divisor_for(clk_hz, baud)
         self._fixed, self._seed = fixed, seed
         self._clk_hz, self._baud, self._timeout_ms = clk_hz, baud, timeout_ms
-        self._controller = Controller(fixed=fixed, seed=seed)
+        self._controller = Controller(fixed=fixed, seed=seed, lanes=lanes)
         super().__init__()
 
     @property
