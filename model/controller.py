@@ -58,6 +58,14 @@ def _new_state(num, one, seed: int) -> State:
     )
 
 
+def new_hold() -> np.ndarray:
+    """State of the protocol variants of `LearningParams` (model.blocks.learning.HOLD_*),
+    kept out of `State` while the RTL does not implement them: the layer-4 winner of each
+    cluster, how long it has held (saturating), the turn regime latched at the episode's start,
+    how long the follow-side winner has held out of the target distance."""
+    return np.array([-1, -1, 0, 0, 0, 0], np.int64)
+
+
 def _float_constants(p: ControllerParams, fx):
     cls = p.synapses
     arr = lambda vals: np.array(vals, np.float64)  # noqa: E731
@@ -85,8 +93,11 @@ def _float_constants(p: ControllerParams, fx):
 def _shared_constants(fx) -> dict:
     """Constants of the shared discrete blocks: identical in both models."""
     return dict(act_shift=fx.act_shift, act_inc=fx.act_inc, act_max=fx.act_max,
+                act_hysteresis=fx.act_hysteresis,
                 motor_window=fx.motor_window, epoch_ticks=fx.epoch_ticks, epochs=fx.epochs,
-                turn_ideal_offset=fx.turn_ideal_offset)
+                turn_ideal_offset=fx.turn_ideal_offset, winner_interrupt=fx.winner_interrupt,
+                start_hold_ticks=fx.start_hold_ticks, turn_epoch_ticks=fx.turn_epoch_ticks,
+                regime_from_start=fx.regime_from_start, relearn_ticks=fx.relearn_ticks)
 
 
 def _golden_constants(fx):
@@ -122,6 +133,7 @@ class Controller:
         self.fixed = derive(params)
         self._run = _kernel(self.backend)
         self._moves = np.zeros(1, np.int64)
+        self.hold = new_hold()
 
     # -- driving ---------------------------------------------------------------------------------
     def encode(self, frame: SensorFrame) -> np.ndarray:
@@ -142,8 +154,8 @@ class Controller:
             actives = _NO_RECORD
         elif actives.shape != (n_ticks, T.N_CLUSTERS) or actives.dtype != np.int64:
             raise ValueError(f"actives must be int64 of shape ({n_ticks}, {T.N_CLUSTERS})")
-        self._run(self.state, self.consts, self.class_table, self.encode(frame), int(n_ticks),
-                  out, actives)
+        self._run(self.state, self.hold, self.consts, self.class_table, self.encode(frame),
+                  int(n_ticks), out, actives)
         return out
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:

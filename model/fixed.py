@@ -115,10 +115,16 @@ class FixedParams:
     turn_far_mm: int
     turn_ideal_offset: int
     turn_small_difference: int
+    winner_interrupt: int  # protocol variants (LearningParams), 0/1 flags and ticks
+    start_hold_ticks: int
+    turn_epoch_ticks: int
+    regime_from_start: int
+    relearn_ticks: int
     # activity and motor
     act_shift: int
     act_inc: int
     act_max: int
+    act_hysteresis: int
     motor_window: int
 
 
@@ -199,6 +205,10 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         turn_near_mm=round(lp.turn_near_m * 1000), turn_far_mm=round(lp.turn_far_m * 1000),
         turn_ideal_offset=lp.turn_ideal_offset,
         turn_small_difference=round(lp.turn_small_difference_na * 2 ** F_ASE),
+        winner_interrupt=int(lp.interrupt_on_winner_change), start_hold_ticks=lp.start_hold_ms,
+        turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,
+        regime_from_start=int(lp.regime_from_start), relearn_ticks=lp.relearn_after_ms,
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
+        act_hysteresis=act.hysteresis,
         motor_window=p.motor.window_ms,
     )

@@ -37,7 +37,7 @@ def make_kernel(arith):
     receptor_periods = arith.receptor_periods
 
     @njit
-    def run(S, C, K, frame, n_ticks, moves_out, actives_out):
+    def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):
         record = actives_out.shape[0] > 0
         periods = receptor_periods(frame, C)
         sonar = int(frame[3])
@@ -84,7 +84,7 @@ def make_kernel(arith):
                 sp = rsp[-1 - src] if src < 0 else spk_out[src]
                 tx[k], ty[k], tu[k] = syn_step(tx[k], ty[k], tu[k], sp, t_cls[k], K)
             # -- activity detection, winner-take-all layer-4 output
-            activity.find_active(active, n_live, act)
+            activity.find_active(active, n_live, act, C)
             for n in range(T.N_NEURONS):
                 spk_out[n] = spk[n]
             activity.gate_layer4(spk_out, active, spk)
@@ -92,7 +92,7 @@ def make_kernel(arith):
             selforg.grow(S)
             # -- TD learning protocol (Sec. III-F) and layer 4 -> 5 growth (Sec. III-E)
             regime = receptors.turn_regime(frame, C)
-            learning.step(S, C, frame, sonar, follow, regime, td_epoch, td_start,
+            learning.step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start,
                           forward_cut, turn_cut)
             selforg.connect_layer5(S, ase_init_value(C))
             # -- motor output: latch layer-5 spikes, the learning movement overrides

@@ -137,12 +137,16 @@ class ActivityParams:
     decay_shift: int = 9      # time constant 2^9 ms = 512 ms, about three ISIs
     increment: int = 4096     # >> 2^decay_shift, so that the decay is exponential
     bits: int = 20            # saturating counter width
+    hysteresis: int = 0       # CHOICE: a neuron replaces its cluster's active one only when its
+                              # counter exceeds the incumbent's by this or more (0: plain argmax)
 
     def __post_init__(self):
         if not (isinstance(self.decay_shift, int) and 1 <= self.decay_shift <= 16):
             raise ValueError(f"ActivityParams.decay_shift must be 1-16, not {self.decay_shift!r}")
         if not (isinstance(self.increment, int) and 1 <= self.increment < 2 ** self.bits):
             raise ValueError(f"ActivityParams.increment must be 1..2^bits-1, not {self.increment!r}")
+        if not (isinstance(self.hysteresis, int) and 0 <= self.hysteresis < 2 ** self.bits):
+            raise ValueError(f"ActivityParams.hysteresis must be 0..2^bits-1, not {self.hysteresis!r}")
 
 
 @dataclass(frozen=True)
@@ -162,6 +166,17 @@ class LearningParams:
     turn_far_m: float = 1.1         # CHOICE: farther than this -> ideal is facing toward
     turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
+    # CHOICE (docs/learning.md): protocol variants aimed at starting each movement from its
+    # own neuron's situation; the defaults are the protocol of Sec. III-F as first built.
+    interrupt_on_winner_change: bool = False  # an epoch in which the layer-4 winner of the
+                                              # episode's cluster changed interrupts it
+    start_hold_ms: int = 0          # an episode starts/resumes only once the layer-4 winner has
+                                    # held this long (a saturating counter per cluster)
+    turn_epoch_ms: int = 0          # epoch of the turn movements; 0: epoch_ms
+    regime_from_start: bool = False  # turn reward regime (13) latched when the episode starts
+    relearn_after_ms: int = 0       # after this long out of the target distance (turn regime
+                                    # not 0) with no episode running, the completed follow-side
+                                    # layer-4 winner is learned again; 0: never
 
     def __post_init__(self):
         for name in ("eta_na", "v0", "ase_init_na", "ase_max_na", "front_far_m",
@@ -177,6 +192,10 @@ class LearningParams:
             raise ValueError("LearningParams.ase_init_na must be below ase_max_na")
         if self.turn_small_difference_na < 0:
             raise ValueError("LearningParams.turn_small_difference_na must not be negative")
+        for name in ("start_hold_ms", "turn_epoch_ms", "relearn_after_ms"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 65535:
+                raise ValueError(f"LearningParams.{name} must be an integer 0-65535 ms, not {v!r}")
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 Each neuron keeps a leaky spike counter, a <- a - ceil(a / 2^shift) + increment on a spike,
 saturating; the active neuron of a cluster is the one with the largest counter (the highest
-recent output frequency), lowest index on a tie, none while every counter is zero. Layer 4 is a
+recent output frequency), lowest index on a tie, none while every counter is zero; with a
+hysteresis h > 0 the incumbent stays active until another counter exceeds its own by h or more. Layer 4 is a
 winner-take-all cluster: only its active neuron's spikes leave it (toward layer 5)."""
 
 from numba import njit
@@ -22,7 +23,7 @@ def update_trace(act, n, fired, C):
 
 
 @njit(inline="always")
-def find_active(active, n_live, act):
+def find_active(active, n_live, act, C):
     for c in range(T.N_CLUSTERS):
         base = T.CLUSTER_BASE[c]
         size = T.CLUSTER_SIZE[c]
@@ -32,6 +33,9 @@ def find_active(active, n_live, act):
             if n_live[n] and act[n] > best_a:
                 best_a = act[n]
                 best = n
+        inc = active[c]       # C.act_hysteresis: the incumbent stays unless clearly beaten
+        if best != inc and inc >= 0 and act[inc] > 0 and best_a - act[inc] < C.act_hysteresis:
+            best = inc
         active[c] = best
 
 

@@ -11,6 +11,13 @@ while it runs, only its own connection transmits.
 
 Episode state S.ep: [running, l4 index, movement, tick in epoch, changed, front, left, right,
 orient] (the last four: active layer-1 neurons at the start of the epoch).
+
+Variants (LearningParams, off by default; their state H is `model.controller.new_hold`): the
+turn movements' epochs last C.turn_epoch_ticks; an epoch in which the layer-4 winner of the
+episode's cluster changed interrupts the episode (C.winner_interrupt); an episode starts only
+once that winner has held for C.start_hold_ticks; the turn reward regime is latched when the
+episode starts (C.regime_from_start); once the robot has been out of the target distance for
+C.relearn_ticks with no episode running, the completed follow-side winner is learned again.
 """
 
 from numba import njit
@@ -20,6 +27,7 @@ from .receptors import turn_value
 
 PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 FORWARD, LEFT, RIGHT = 0, 1, 2
+HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT = 0, 2, 4, 5   # H[0:2], H[2:4], H[4], H[5]
 
 
 @njit(inline="always")
@@ -67,14 +75,50 @@ def _finish(S, j, m, forward_cut, turn_cut, C):
 
 
 @njit(inline="always")
-def step(S, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, turn_cut):
-    value = turn_value(sonar, follow, regime, C.turn_ideal_offset)
+def _track_winners(S, H, C, follow, regime):
+    for side in range(2):
+        w = S.active[T.C_L4[side]]
+        if w != H[HOLD_WINNER + side]:
+            H[HOLD_WINNER + side] = w
+            H[HOLD_TICKS + side] = 0
+        elif H[HOLD_TICKS + side] < C.start_hold_ticks:
+            H[HOLD_TICKS + side] += 1
+    # C.relearn_ticks: when the robot has been out of the target distance that long, with no
+    # episode running, the follow-side winner, if completed, is learned again from there (ASE
+    # back to the initial value, cuts cleared)
+    if C.relearn_ticks == 0:
+        return
+    if regime == 0 or S.ep[0]:
+        H[HOLD_OUT] = 0
+        return
+    if H[HOLD_OUT] < C.relearn_ticks:
+        H[HOLD_OUT] += 1
+    w = H[HOLD_WINNER + follow]
+    if w < 0:
+        return
+    j = w - T.L4_BASE[0]
+    if S.complete[j] and H[HOLD_OUT] >= C.relearn_ticks:
+        H[HOLD_OUT] = 0
+        S.complete[j] = 0
+        for m in range(3):
+            S.ase[j, m] = C.ase_init
+            S.epoch[j, m] = 0
+            S.cut[j, m] = 0
+
+
+@njit(inline="always")
+def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, turn_cut):
+    _track_winners(S, H, C, follow, regime)
+    reg = H[HOLD_REGIME] if S.ep[0] and C.regime_from_start else regime
+    value = turn_value(sonar, follow, reg, C.turn_ideal_offset)
     if S.ep[0]:
         j, m = S.ep[1], S.ep[2]
         S.ep[3] += 1
         if _l1_changed(S):
             S.ep[4] = 1
-        if S.ep[3] == C.epoch_ticks:
+        if C.winner_interrupt and S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j:
+            S.ep[4] = 1
+        if S.ep[3] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
             t = S.epoch[j, m] + 1
             r, delta = td_epoch(S, j, m, t, frame, value, C)
             S.epoch[j, m] = t
@@ -101,7 +145,8 @@ def step(S, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, tu
             if n < 0:
                 continue
             j = n - T.L4_BASE[0]
-            if S.spk_out[n] and S.l5_conn[j] and not S.complete[j]:
+            if S.spk_out[n] and S.l5_conn[j] and not S.complete[j] \
+                    and H[HOLD_TICKS + side] >= C.start_hold_ticks:
                 perm = PERMUTATIONS[S.order[j]]
                 m = -1
                 for k in range(3):
@@ -109,6 +154,7 @@ def step(S, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, tu
                         m = perm[k]
                 if S.epoch[j, m] == 0:
                     td_start(S, j, m, frame, value, C)
+                H[HOLD_REGIME] = regime
                 S.ep[0] = 1
                 S.ep[1] = j
                 S.ep[2] = m
