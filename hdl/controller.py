@@ -80,6 +80,15 @@ EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
     f"l1_{T.CLUSTERS[c][0]}" for c in T.L1_CLUSTERS)      # model.blocks.learning: S.ep
 
 
+# the protocol variants of model.params (docs/learning.md) the RTL does not implement, and
+# their "off" values
+_VARIANTS_OFF = {
+    "act_hysteresis": lambda fx: 0, "winner_interrupt": lambda fx: 0,
+    "start_hold_ticks": lambda fx: 0, "regime_from_start": lambda fx: 0,
+    "relearn_ticks": lambda fx: 0, "turn_epoch_ticks": lambda fx: fx.epoch_ticks,
+}
+
+
 def signed_bits(lo: int, hi: int) -> int:
     """Width of a two's-complement value holding lo..hi."""
     b = 1
@@ -277,6 +286,11 @@ class Controller(wiring.Component):
     def __init__(self, *, fixed: FixedParams, seed: int = 0, clock_bits: int = 32,
                  lanes: int = 1):
         check_fixed(fixed)
+        for name, off in _VARIANTS_OFF.items():
+            if getattr(fixed, name) != off(fixed):
+                raise ValueError(f"the RTL implements the protocol of Sec. III-F only: {name} = "
+                                 f"{getattr(fixed, name)} (a protocol variant of "
+                                 f"model.params, docs/learning.md) must be {off(fixed)}")
         self._lanes = schedule.check_lanes(lanes)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
