@@ -41,7 +41,9 @@ BOARDS = {
                      ("dsp", "MULT18X18D"), ("block_ram", "DP16KD")),
         # LFE5U-85F: 83 640 LUT4 (41 820 slices x 2), 156 18x18 multipliers, 208 EBR
         totals=(("logic_cells", 83640), ("flip_flops", 83640), ("dsp", 156),
-                ("block_ram", 208))),
+                ("block_ram", 208)),
+        # P = 2: 165 cycles per tick fully grown, 151x real time at 25 MHz (fpga/README.md)
+        lanes=2),
     "icebreaker": Board(
         name="icebreaker", platform_module="amaranth_boards.icebreaker",
         platform_class="ICEBreakerPlatform", family="ice40", leds=2,
