@@ -596,13 +596,12 @@ async def overrun_and_reset(dut):
     await run.stream("random", 300, "after a reset mid-tick", seed=stimulus_seed() + 2)
 
 
-# (configuration, P, tick counts): P = 1 the full regression; P = 4 at least 20 000 ticks of the
-# closed loop and of random frames, a shorter learning stress
+# (configuration, P) -> environment of the run: the whole regression at P = 1 and P = 4
 BUILDS = {
     ("default", 1): {},
     ("learning_stress", 1): {},
-    ("default", 4): {"SNN_CTRL_LOOP_TICKS": "20000", "SNN_CTRL_RANDOM_TICKS": "20000"},
-    ("learning_stress", 4): {"SNN_CTRL_STRESS_TICKS": "5000"},
+    ("default", 4): {},
+    ("learning_stress", 4): {},
 }
 
 

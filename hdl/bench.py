@@ -66,8 +66,10 @@ def grown_layout(S, lanes: int) -> dict:
     return dict(t_slots=t_slots, n_slots=n_slots, c_slots=c_slots, words=words)
 
 
-def deposit(dut, S, lanes: int):
-    """Write a grown golden state's structure into the RTL (idle, after the INIT sweep)."""
+def deposit(dut, S, lanes: int) -> dict:
+    """Write a grown golden state's structure into the RTL (idle, after the INIT sweep); returns
+    the registers written and their values (to be read back: a name that synthesis made an alias
+    of another signal would silently not take the value)."""
     from hdl.controller import J_BITS, NEURON_BITS, TERM_BITS
     core = dut.core
     lay = grown_layout(S, lanes)
@@ -100,6 +102,7 @@ def deposit(dut, S, lanes: int):
     for item in range(3 * len(lay["c_slots"])):           # ASE by item 3 l + m
         j = lay["c_slots"][item // 3]
         getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % 3])
+    return regs
 
 
 def random_frames(rng: random.Random, n: int, d_max: int):
@@ -136,9 +139,11 @@ if cocotb is not None:
         await tb.start()
         while tb.get("rst_q") or tb.get("busy"):
             await RisingEdge(dut.clk)
-        deposit(dut, g.state, lanes)
+        regs = deposit(dut, g.state, lanes)
         await RisingEdge(dut.clk)
         await RisingEdge(dut.clk)
+        lost = [k for k, v in regs.items() if int(getattr(dut.core, k).value) != v]
+        assert not lost, f"deposited registers did not keep their values: {lost}"
         frames = random_frames(random.Random(SEED), n, g.fixed.d_max_mm)
         h = {k: getattr(dut, k) for k in ("tick", "d_left", "d_front", "d_right",
                                           "closest_sonar", "follow")}
@@ -198,6 +203,8 @@ def main(argv: list[str]) -> None:
         r = measure(lanes)
         assert len(r["cycles"]) == 1, f"P={lanes}: cycles per tick varied: {r['cycles']}"
         cyc = r["cycles"][0]
+        want = schedule.cycles_per_tick(*r["counts"], lanes=lanes)
+        assert cyc == want, f"P={lanes}: {cyc} cycles per tick, the formula says {want}"
         bound = schedule.lower_bound(n, t, c, lanes=lanes)
         print(f"{lanes:>2} {cyc:>11} {schedule.cycles_per_tick(n, t, c, lanes=lanes):>7} "
               f"{bound:>5} {bound / cyc:>9.1%} {r['ticks'] / r['wall_s']:>8.0f}  "

@@ -922,9 +922,11 @@ class Controller(wiring.Component):
             grow3 = Signal(name=f"grow_s{side}_l3")
             m.d.comb += grow3.eq((orient >= 0) & (l2 >= 0) & (slot3 < 0) & (c3 < T.N_L3))
             grown += [grow2, grow3, grow3]
-            t2_slot = Signal(TERM_BITS, name=f"grow_s{side}_t_l2_slot")
+            # (t2_slot is t_next itself: a Signal copy of t_count would alias the register, and
+            # the simulator's name for it would be the copy's)
+            t2_slot = t_next
             t3_slot = Signal(TERM_BITS, name=f"grow_s{side}_t_l3_slot")
-            m.d.comb += [t2_slot.eq(t_next), t3_slot.eq(t_next + grow2)]
+            m.d.comb += t3_slot.eq(t_next + grow2)
             t_next = t3_slot + grow3
             t_grown += [(grow2, T.T_L3_L2 + side * T.N_L2 + c2, t2_slot),
                         (grow3, T.T_L4 + side * T.N_L3 + c3, t3_slot)]
