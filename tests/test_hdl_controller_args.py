@@ -1,12 +1,24 @@
 """The RTL controller refuses what it does not implement, naming it (no elaboration needed)."""
 
+import gc
+import warnings
 from dataclasses import replace
 
 import pytest
+from amaranth.hdl import UnusedElaboratable
 
 from hdl.controller import Controller
 from model.fixed import derive
 from model.params import DEFAULT
+
+
+@pytest.fixture(autouse=True)
+def _discard_controllers():
+    """The controllers built here are never elaborated (on purpose): collect them now, quietly."""
+    yield
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnusedElaboratable)
+        gc.collect()
 
 
 def test_accepts_the_default_protocol():
