@@ -51,18 +51,17 @@ def grown_layout(S, lanes: int) -> dict:
     """Slot maps of a grown golden state, as the controller's growth would have filled them
     (fixed items first, then the grown ones in index order), and the slot words (inputs as
     terminal slots)."""
-    from hdl.controller import TID
-    t_fixed = [k for k in range(T.N_TERMINALS) if k < T.T_L3_L2 or T.T_GATE <= k < T.T_GATE + 2]
+    from hdl.controller import FIXED_TERMINALS, slot_word
+    t_fixed = list(FIXED_TERMINALS)
     t_slots = t_fixed + [k for k in range(T.N_TERMINALS) if S.t_live[k] and k not in t_fixed]
     n_fixed = list(range(T.L2_BASE[0]))
     n_slots = n_fixed + [n for n in range(T.L2_BASE[0], T.L5_BASE) if S.n_live[n]]
     c_slots = [j for j in range(T.N_L4) if S.l5_conn[j]]
     slot_of = {k: s for s, k in enumerate(t_slots)}
-    w, mask = TID.width, (1 << TID.width) - 1
 
     def slot(k):
-        return (slot_of[int(k)] if k >= 0 else -1) & mask
-    words = [slot(S.n_in[n, 0]) | (slot(S.n_in[n, 1]) << w) | (n << 2 * w) for n in n_slots]
+        return slot_of[int(k)] if k >= 0 else -1
+    words = [slot_word(slot(S.n_in[n, 0]), slot(S.n_in[n, 1]), n) for n in n_slots]
     return dict(t_slots=t_slots, n_slots=n_slots, c_slots=c_slots, words=words)
 
 
@@ -70,7 +69,7 @@ def deposit(dut, S, lanes: int) -> dict:
     """Write a grown golden state's structure into the RTL (idle, after the INIT sweep); returns
     the registers written and their values (to be read back: a name that synthesis made an alias
     of another signal would silently not take the value)."""
-    from hdl.controller import J_BITS, NEURON_BITS, TERM_BITS
+    from hdl.controller import J_BITS, N_MOVES, NEURON_BITS, TERM_BITS
     core = dut.core
     lay = grown_layout(S, lanes)
     t_slot_of = [0] * T.N_TERMINALS
@@ -99,9 +98,9 @@ def deposit(dut, S, lanes: int) -> dict:
         getattr(core, name).value = v
     for s, w in enumerate(lay["words"]):
         getattr(core, f"nw_{s % lanes}")[s // lanes].value = w
-    for item in range(3 * len(lay["c_slots"])):           # ASE by item 3 l + m
-        j = lay["c_slots"][item // 3]
-        getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % 3])
+    for item in range(N_MOVES * len(lay["c_slots"])):     # ASE by item 3 l + m
+        j = lay["c_slots"][item // N_MOVES]
+        getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % N_MOVES])
     return regs
 
 

@@ -48,7 +48,7 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import _golden_constants
+from model.controller import _golden_constants, _new_state
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
@@ -78,6 +78,17 @@ N_L1_CLUSTERS = len(T.L1_CLUSTERS)
 SONAR_BITS = bits_for(N_SONARS - 1)
 EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
     f"l1_{T.CLUSTERS[c][0]}" for c in T.L1_CLUSTERS)      # model.blocks.learning: S.ep
+
+
+# the golden state after reset: its live items are the always-live ones (the first slots)
+_INITIAL = _new_state(np.int64, ONE, 0)
+FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
+
+
+def slot_word(in0: int, in1: int, neuron: int) -> int:
+    """A neuron slot word, Cat(in0, in1, neuron): the two inputs as terminal slots, -1 none."""
+    mask = (1 << TID.width) - 1
+    return (in0 & mask) | ((in1 & mask) << TID.width) | (neuron << 2 * TID.width)
 
 
 # the protocol variants of model.params (docs/learning.md) the RTL does not implement, and
@@ -398,22 +409,17 @@ class Controller(wiring.Component):
             m.submodules[f"l5in_{i}"] = l5in[i]
 
         # ---- memories: terminal and neuron state by slot, bank = slot mod P -------------------
-        n_live0 = np.zeros(T.N_NEURONS, np.int64)
-        n_live0[:T.L2_BASE[0]] = 1
-        n_live0[T.L5_BASE:] = 1
-        t_live0 = np.zeros(T.N_TERMINALS, np.int64)
-        t_live0[:T.T_L3_L2] = 1
-        t_live0[T.T_GATE:T.T_GATE + 2] = 1
-        t_fixed = [k for k in range(T.N_TERMINALS) if t_live0[k]]
+        n_live0, t_live0 = np.asarray(_INITIAL.n_live), np.asarray(_INITIAL.t_live)
         # the always-live terminals take the first slots, in index order
-        # neuron slot word: Cat(in0, in1, neuron), the inputs as terminal slots (-1: none); the
-        # first slots hold layer 1 and L, M, whose inputs are always-live terminals
+        t_fixed = list(FIXED_TERMINALS)
+        # neuron slot words (`slot_word`); the first slots hold layer 1 and L, M, whose inputs
+        # are always-live terminals
         nw_bits = 2 * TID.width + NEURON_BITS
 
         def fixed_input(k):
-            return (t_fixed.index(int(k)) if k >= 0 else -1) & ((1 << TID.width) - 1)
-        none = (1 << 2 * TID.width) - 1                     # in0 = in1 = -1
-        slot_words = [fixed_input(a) | (fixed_input(b) << TID.width) | (n << 2 * TID.width)
+            return t_fixed.index(int(k)) if k >= 0 else -1
+        none = slot_word(-1, -1, 0)
+        slot_words = [slot_word(fixed_input(a), fixed_input(b), n)
                       for n, (a, b) in enumerate(tb["n_in"][:N_FIXED])]
         slot_words += [none] * (N_SLOTS - N_FIXED)
         mems = {}
@@ -799,9 +805,11 @@ class Controller(wiring.Component):
             sp0 = Signal(name=f"t_{i}_s0_spike")
             m.d.comb += sp0.eq(Mux(src_is_rec, bank.spikes.bit_select(src_idx, 1),
                                    spk_prev.bit_select(src_idx, 1)))
-            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"), sp=Signal(name=f"t_{i}_s1_spike"),
+            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"),
+                       sp=Signal(name=f"t_{i}_s1_spike"),
                        cls=Signal(cls_bits, name=f"t_{i}_s1_cls"))
-            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp), ts1["sp"].eq(sp0),
+            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp),
+                         ts1["sp"].eq(sp0),
                          ts1["cls"].eq(rom(m, k0, t_cls, name=f"t_{i}_s0_cls", width=cls_bits))]
             m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(rd[f"tx_{i}"].data),
                          syn[i].i_y.eq(rd[f"ty_{i}"].data), syn[i].i_u.eq(rd[f"tu_{i}"].data),
@@ -1246,8 +1254,9 @@ class Controller(wiring.Component):
             "clock": s["clock"],
         }
         from_mem = {"tx": t_live_k, "ty": t_live_k, "tu": t_live_k,
-                    "ase": s["l5_conn"].bit_select(j, 1) & (mv < N_MOVES), "nv": n_mem, "nref": n_mem, "act": n_mem,
-                    "n_in": n_mem, "r_prev": 1, "v_prev": 1}
+                    "ase": s["l5_conn"].bit_select(j, 1) & (mv < N_MOVES),
+                    "nv": n_mem, "nref": n_mem, "act": n_mem, "n_in": n_mem,
+                    "r_prev": 1, "v_prev": 1}
         ep_vals = [s["ep_run"], s["ep_j"], s["ep_m"], s["ep_t"], s["ep_chg"]] + [
             s["ep_l1"][i] for i in range(N_L1_CLUSTERS)]
         motor_vals = [s["motor_latch"], s["motor_win"], s["motor_fired"]]
