@@ -55,8 +55,11 @@ from cocotb.utils import get_sim_time
 
 from cocotb_tests.runner import CLOCK_PERIOD_NS, REPO, Tb, _environ, run_cocotb, stimulus_seed
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller
+from hdl.controller import (EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller,
+                            has_hold)
 from model import topology as T
+from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS
+from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import ONE, derive
 from model.frame import N_SONARS, SensorFrame
@@ -89,6 +92,22 @@ CONFIGS = {
                                                          eta_na=120.0)),
 }
 STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
+# The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change
+# interruption, 300-ms hold, regime from the start, relearning), with 500-ms epochs, eta 120 nA
+# and relearning after 200 ms, so that every variant acts within 25 000 ticks of either stream
+# (golden counts at seed 0 / stimulus seed 1: closed loop 2 winner-change marks, 1 interruption,
+# 24 delayed starts, 1 relearning, 2 latched regimes; random 6, 3, 13, 1, 2). With 40-ms epochs
+# a layer-4 winner never changes within an episode; longer ones complete no neuron to relearn.
+CONFIGS["variants"] = replace(
+    DEFAULT, activity=replace(DEFAULT.activity, hysteresis=2048),
+    learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
+                     interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
+                     relearn_after_ms=200))
+VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "25000"))
+VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
+# what the golden model's variants did in a stream (`VariantEvents`); each must happen
+EVENTS = ("hysteresis_kept", "winner_marked", "winner_interrupted", "hold_delayed",
+          "relearned", "regime_latched")
 
 
 def config_name() -> str:
@@ -97,6 +116,11 @@ def config_name() -> str:
 
 def golden(name: str | None = None) -> GoldenController:
     return GoldenController(params=CONFIGS[name or config_name()], seed=SEED)
+
+
+def fields(name: str | None = None) -> tuple[str, ...]:
+    """The state compared: FIELDS, and the variants' state H (``hold``) if the build has it."""
+    return FIELDS + (("hold",) if has_hold(derive(CONFIGS[name or config_name()])) else ())
 
 
 def lanes() -> int:
@@ -114,12 +138,14 @@ def golden_state(g: GoldenController) -> dict[str, np.ndarray]:
     out = {k: np.asarray(getattr(S, k)).reshape(-1).astype(np.int64) for k in FIELDS + STATIC
            if k != "clock"}
     out["clock"] = np.array([int(S.clock[0]) % (1 << CLOCK_BITS)], np.int64)
+    out["hold"] = np.array(g.hold, np.int64)
     return out
 
 
 def state_sizes() -> dict[str, int]:
     g = golden()
-    return {k: v.size for k, v in golden_state(g).items() if k in FIELDS}
+    st = golden_state(g)
+    return {k: st[k].size for k in fields()}
 
 
 def encode(g: GoldenController, mm, sonar: int, follow: int) -> SensorFrame:
@@ -130,11 +156,12 @@ def encode(g: GoldenController, mm, sonar: int, follow: int) -> SensorFrame:
     return frame
 
 
-def closed_loop_frames(n_ticks: int):
-    """exp1, golden backend, seed SEED: the recorded per-step sensor frames (mm, as encoded)."""
+def closed_loop_frames(n_ticks: int, name: str = "default"):
+    """exp1, golden backend with configuration ``name``, seed SEED: the recorded per-step sensor
+    frames (mm, as encoded)."""
     from sim.loop import run_experiment
     steps = -(-n_ticks // FRAME_TICKS)
-    r = run_experiment("exp1", "golden", duration_s=steps * FRAME_TICKS / 1000.0, seed=SEED,
+    r = run_experiment("exp1", golden(name), duration_s=steps * FRAME_TICKS / 1000.0, seed=SEED,
                        period_ms=FRAME_TICKS)
     g = GoldenController(seed=SEED)
     follow = int(r.arena.follow)
@@ -164,6 +191,60 @@ def random_frames(rng: random.Random, d_max: int):
             yield step, mm, sonar, follow
 
 
+class VariantEvents:
+    """Counts, from the golden state before and after each tick, what the protocol variants did
+    (`EVENTS`): a cluster's active neuron kept by hysteresis against its plain argmax; an epoch's
+    changed flag set by a winner change alone (the layer-1 actives unchanged, flag not yet set);
+    an episode interrupted where the paper's rule (layer-1 change) would not have; a start
+    blocked by the hold (no episode after the tick, a firing unfinished connected winner that
+    had not held long enough); a completed neuron relearned; a turn epoch ending with a latched
+    regime that differs from this tick's."""
+
+    def __init__(self, g: GoldenController):
+        self.g = g
+        self.count = dict.fromkeys(EVENTS, 0)
+        self.l1_flag = False          # the epoch's changed flag under the paper's rule alone
+        self.before()
+
+    def before(self):
+        S = self.g.state
+        self.ep = np.array(S.ep)
+        self.complete = np.array(S.complete)
+        self.l5_conn = np.array(S.l5_conn)
+        self.hold = np.array(self.g.hold)
+        self.log_n = int(S.log_n[0])
+
+    def after(self, frame: np.ndarray):
+        g, S, c = self.g, self.g.state, self.count
+        for cl in range(T.N_CLUSTERS):
+            lo, n = T.CLUSTER_BASE[cl], T.CLUSTER_SIZE[cl]
+            a = S.act[lo:lo + n] * S.n_live[lo:lo + n]
+            plain = lo + int(np.argmax(a)) if a.max() > 0 else -1
+            c["hysteresis_kept"] += int(S.active[cl] != plain)
+        if self.ep[0]:
+            j = int(self.ep[1])
+            l1 = any(S.active[T.L1_CLUSTERS[i]] != self.ep[5 + i] for i in range(4))
+            self.l1_flag |= l1
+            winner = S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j
+            c["winner_marked"] += int(winner and not l1 and not self.ep[4])
+            if not S.ep[0] and S.epoch[j, self.ep[2]] < g.fixed.epochs and not self.l1_flag:
+                c["winner_interrupted"] += 1
+            if S.log_n[0] > self.log_n and self.ep[2] != FORWARD:
+                c["regime_latched"] += int(self.hold[HOLD_REGIME]
+                                           != turn_regime(frame, g.consts))
+            if not S.ep[0] or S.ep[3] == 0:
+                self.l1_flag = False
+        if not S.ep[0]:
+            for side in range(2):
+                n = S.active[T.C_L4[side]]
+                j = n - T.L4_BASE[0]
+                if (n >= 0 and S.spk_out[n] and self.l5_conn[j] and not S.complete[j]
+                        and g.hold[HOLD_TICKS + side] < g.fixed.start_hold_ticks):
+                    c["hold_delayed"] += 1
+        c["relearned"] += int(((self.complete == 1) & (S.complete == 0)).sum())
+        self.before()
+
+
 def golden_worker():
     """Read stream requests (JSON lines) on stdin; for each, step a fresh GoldenController one
     tick at a time and write per tick an int64 header (frame, move, live counts at the start of
@@ -173,9 +254,11 @@ def golden_worker():
     for line in sys.stdin:
         req = json.loads(line)
         g = golden(req["config"])
+        names = fields(req["config"])
+        events = VariantEvents(g) if req["config"] == "variants" else None
         n = req["n_ticks"]
         if req["kind"] == "closed_loop":
-            frames = closed_loop_frames(n)
+            frames = closed_loop_frames(n, req["config"])
         else:
             frames = random_frames(random.Random(req["seed"]), g.fixed.d_max_mm)
         t = 0
@@ -184,7 +267,10 @@ def golden_worker():
                 if t >= n:
                     break
                 counts = schedule.live_counts(g.state)
-                move = int(g.run(encode(g, mm, sonar, follow), 1))
+                frame = encode(g, mm, sonar, follow)
+                move = int(g.run(frame, 1))
+                if events:
+                    events.after(g.encode(frame))
                 t += 1
                 full = (t <= req["full_ticks"] or t % req["full_every"] == 0
                         or t % req["checkpoint_every"] == 0 or t == n)
@@ -192,13 +278,13 @@ def golden_worker():
                                    np.int64).tobytes())
                 if full:
                     st = golden_state(g)
-                    out.write(np.concatenate([st[k] for k in FIELDS]).tobytes())
+                    out.write(np.concatenate([st[k] for k in names]).tobytes())
             if t >= n:
                 break
         S = g.state
         summary = [int(S.cnt2[0]), int(S.cnt2[1]), int(S.cnt3[0]), int(S.cnt3[1]),
                    int(S.l5_conn.sum()), int(S.complete.sum()), int(S.cut.sum()),
-                   int(S.epoch.sum())]
+                   int(S.epoch.sum())] + [events.count[k] if events else 0 for k in EVENTS]
         out.write(np.array([-1] * HEADER + summary, np.int64).tobytes())
         out.flush()
 
@@ -236,12 +322,12 @@ class Golden:
         """(header, state dict or None), or (None, summary) after the last tick."""
         h = self._read(HEADER)
         if h[0] == -1:
-            return None, self._read(8)
+            return None, self._read(8 + len(EVENTS))
         state = None
         if h[9]:
             flat = self._read(self.size)
             state, i = {}, 0
-            for k in FIELDS:
+            for k in self.sizes:
                 state[k] = flat[i:i + self.sizes[k]]
                 i += self.sizes[k]
         return h, state
@@ -272,7 +358,7 @@ class Direct:
                  "t_slot", "t_count", "n_count", "connection_slot_of", "l5_v", "l5_ref",
                  "l5_act")
 
-    def __init__(self, dut, lanes: int):
+    def __init__(self, dut, lanes: int, hold: bool):
         core = dut.core
         self.lanes = P = lanes
         depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.L5_BASE // P),
@@ -287,8 +373,13 @@ class Direct:
         self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
         self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
-        self.reg = {k: getattr(core, k)._handle for k in self.REGISTERS}
-        self.reg_width = {k: len(getattr(core, k)) for k in self.REGISTERS}
+        # the variants' state H, where the build has it (the counters only if their variant is
+        # on; golden 0 otherwise)
+        self.hold = [k for k in ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
+                     if hold and hasattr(core, k)]
+        names = self.REGISTERS + tuple(self.hold)
+        self.reg = {k: getattr(core, k)._handle for k in names}
+        self.reg_width = {k: len(getattr(core, k)) for k in names}
         self.phase = core.receptors.phase._handle
         self.phase_width = len(core.receptors.phase)
 
@@ -358,16 +449,23 @@ class Direct:
         out["motor"] = a(self._reg("motor_latch") + self._reg("motor_win")
                          + self._reg("motor_fired"))
         out["clock"] = a(self._reg("clock"))
+        if self.hold:
+            h = self.hold
+            out["hold"] = a(self._reg("hold_winner", 2, True)
+                            + (self._reg("hold_ticks", 2) if "hold_ticks" in h else [0, 0])
+                            + [self._reg("hold_regime")[0] - 1]
+                            + (self._reg("hold_out") if "hold_out" in h else [0]))
         ph = int(self.phase.get_signal_val_binstr(), 2)
         out["rec_phase"] = a(_unpack(ph, self.phase_width, 5, False))
         return out
 
 
-async def readback_all(tb: Tb, rb_width: int) -> dict[str, np.ndarray]:
-    """The whole state through the readback port, one address per cycle (pipelined)."""
+async def readback_all(tb: Tb, rb_width: int, names) -> dict[str, np.ndarray]:
+    """The regions ``names`` through the readback port, one address per cycle (pipelined)."""
     dut = tb.dut
+    regions = [r for r in REGIONS if r.name in names]
     addrs = [(r, (r.number << INDEX_BITS) | (row * r.stride + col))
-             for r in REGIONS for row in range(r.depth // r.stride) for col in range(r.columns)]
+             for r in regions for row in range(r.depth // r.stride) for col in range(r.columns)]
     vals = []
     for i in range(len(addrs) + RB_LATENCY):
         if i < len(addrs):
@@ -375,7 +473,7 @@ async def readback_all(tb: Tb, rb_width: int) -> dict[str, np.ndarray]:
         await RisingEdge(dut.clk)
         if i >= RB_LATENCY:
             vals.append(tb.get("rb_data"))
-    out: dict[str, list[int]] = {r.name: [] for r in REGIONS}
+    out: dict[str, list[int]] = {r.name: [] for r in regions}
     for (r, _), v in zip(addrs, vals):
         if r.signed and v >> (rb_width - 1):
             v -= 1 << rb_width
@@ -409,6 +507,7 @@ class Run:
         g0 = golden()
         self.initial = golden_state(g0)               # the state after reset (no tick run)
         self.static = {k: self.initial[k] for k in STATIC}
+        self.fields = fields()
         self.direct = None
         self.errors: list[str] = []
         self.mismatch_ticks = self.full_compares = self.readbacks = 0
@@ -446,7 +545,7 @@ class Run:
             await RisingEdge(dut.clk)
         assert n == schedule.init_cycles(lanes()), n
         assert self.get("overrun") == 0
-        self.direct = self.direct or Direct(dut, lanes())
+        self.direct = self.direct or Direct(dut, lanes(), "hold" in self.fields)
         self.overrun_expected = 0
         self.ticks = 0
         self.prev_rtl = self.prev_gold = 0          # motor after reset
@@ -485,7 +584,7 @@ class Run:
         assert self.get("overrun") == self.overrun_expected, f"overrun wrong at tick {self.ticks}"
         if state is not None:
             self.full_compares += 1
-            if compare(self.direct.read(), state, FIELDS, self.ticks, dut._log, self.errors):
+            if compare(self.direct.read(), state, self.fields, self.ticks, dut._log, self.errors):
                 self.mismatch_ticks += 1
 
     async def checkpoint(self, state):
@@ -496,9 +595,9 @@ class Run:
             self.mismatch_ticks += 1
             self.errors.append(f"tick {self.ticks}: y copies differ from their bank: {stale}")
             self.dut._log.error(self.errors[-1])
-        rb = await readback_all(self.tb, self.rb_width)
-        if compare(rb, {**state, **self.static}, FIELDS + STATIC, self.ticks, self.dut._log,
-                   self.errors):
+        names = self.fields + STATIC
+        rb = await readback_all(self.tb, self.rb_width, names)
+        if compare(rb, {**state, **self.static}, names, self.ticks, self.dut._log, self.errors):
             self.mismatch_ticks += 1
 
     async def stream(self, kind: str, n_ticks: int, label: str, seed: int = 0,
@@ -527,8 +626,11 @@ class Run:
             f"epochs {summary[7]}; cycles/tick {min(self.cycles)}-{max(self.cycles)} "
             f"(mean {np.mean(self.cycles):.0f}); mismatching ticks {self.mismatch_ticks}, "
             f"cycle errors {self.cycle_errors}, motor errors {self.motor_errors} "
-            f"(motor changes {self.motor_changes})")
+            f"(motor changes {self.motor_changes})"
+            + (f"; variant events {dict(zip(EVENTS, (int(v) for v in summary[8:])))}"
+               if config_name() == "variants" else ""))
         self.check()
+        return dict(zip(EVENTS, (int(v) for v in summary[8:])))
 
     def check(self):
         assert self.mismatch_ticks == 0, "\n".join(self.errors)
@@ -560,6 +662,28 @@ async def learning_stress(dut):
     await run.reset(first=True)
     await run.stream("random", STRESS_TICKS, "learning stress (40-ms epochs, eta 120 nA)",
                      seed=stimulus_seed())
+
+
+def check_events(events: dict[str, int]):
+    """Every variant acted in the stream (`VariantEvents`, from the golden model)."""
+    idle = [k for k, v in events.items() if v == 0]
+    assert not idle, f"the stream is too short for these variants to act: {idle} ({events})"
+
+
+@cocotb.test(skip=config_name() != "variants")
+async def variants_closed_loop(dut):
+    run = Run(dut)
+    await run.reset(first=True)
+    check_events(await run.stream("closed_loop", VARIANT_LOOP_TICKS,
+                                  "variants, closed loop (exp1)"))
+
+
+@cocotb.test(skip=config_name() != "variants")
+async def variants_random(dut):
+    run = Run(dut)
+    await run.reset(first=True)
+    check_events(await run.stream("random", VARIANT_TICKS, "variants, random frames",
+                                  seed=stimulus_seed()))
 
 
 @cocotb.test(skip=DEFAULT_ONLY)
@@ -602,6 +726,8 @@ BUILDS = {
     ("learning_stress", 1): {},
     ("default", 4): {},
     ("learning_stress", 4): {},
+    ("variants", 1): {},
+    ("variants", 4): {},
 }
 
 

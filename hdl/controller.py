@@ -20,6 +20,13 @@ pipelined units (`hdl.schedule` gives the cycle count):
              (epoch count, interruption, V, delta, ASE, cut rules, movement start),
              connect_layer5, the motor latch; ``done`` strobes after both have finished
 
+The protocol variants of `model.params` (docs/learning.md) are generated only when on, so the
+default netlist is the paper's protocol alone: activity hysteresis (the argmax result corrected
+against last tick's active neuron, written back in CTRL0), winner-change interruption, the start
+hold, the regime latched at the start, relearning (CTRL0, its ASE writes in CTRL1-3), with their
+state H in registers and the readback region ``hold`` (`has_hold`). Longer turn epochs are
+refused.
+
 Live items sit in *slots* in growth order; slot s is address s // P of bank s % P, so every
 group of P items is spread over the P banks and a pass over n items takes ceil(n / P) cycles.
 All y reads of the L5 and NEURON passes happen before the TERMINAL pass writes y, and the
@@ -48,7 +55,7 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import _golden_constants, _new_state
+from model.controller import _golden_constants, _new_state, new_hold
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
@@ -58,7 +65,8 @@ from .neuron import GateInput, Layer5Input, MembraneUnit, input_bound, input_fro
 from .receptors import ReceptorBank
 from .synapse import U_BITS, X_BITS, Y_BITS, SynapseUnit
 
-__all__ = ["Controller", "Region", "REGIONS", "REGION", "RB_LATENCY", "td_ranges", "signed_bits"]
+__all__ = ["Controller", "Region", "REGIONS", "REGION", "RB_LATENCY", "td_ranges", "signed_bits",
+           "has_hold"]
 
 N_MOVES = len(T.L5_NAMES)                       # forward, left, right
 NEURON_BITS = bits_for(T.N_NEURONS - 1)
@@ -92,12 +100,15 @@ def slot_word(in0: int, in1: int, neuron: int) -> int:
 
 
 # the protocol variants of model.params (docs/learning.md) the RTL does not implement, and
-# their "off" values
-_VARIANTS_OFF = {
-    "act_hysteresis": lambda fx: 0, "winner_interrupt": lambda fx: 0,
-    "start_hold_ticks": lambda fx: 0, "regime_from_start": lambda fx: 0,
-    "relearn_ticks": lambda fx: 0, "turn_epoch_ticks": lambda fx: fx.epoch_ticks,
-}
+# their "off" values (the others are generated only when on: `Controller`)
+_VARIANTS_OFF = {"turn_epoch_ticks": lambda fx: fx.epoch_ticks}
+
+
+def has_hold(fixed: FixedParams) -> bool:
+    """Whether the controller holds the variants' state H (`model.controller.new_hold`: the
+    layer-4 winners, their hold counters, the latched turn regime, the time out of the target
+    distance) and its readback region ``hold``: when a variant that reads H is on."""
+    return bool(fixed.start_hold_ticks or fixed.regime_from_start or fixed.relearn_ticks)
 
 
 def signed_bits(lo: int, hi: int) -> int:
@@ -204,6 +215,7 @@ def _regions():
         ("cut", 4 * T.N_L4, False, 4, N_MOVES), ("r_prev", 4 * T.N_L4, False, 4, N_MOVES),
         ("v_prev", 4 * T.N_L4, True, 4, N_MOVES),
         ("ep", len(EP_FIELDS), True, 1, 1), ("motor", 3, False, 1, 1), ("clock", 1, False, 1, 1),
+        ("hold", len(new_hold()), True, 1, 1),       # decoded only when `has_hold`
     ]
     return tuple(Region(name, i, depth, sg, stride, cols)
                  for i, (name, depth, sg, stride, cols) in enumerate(spec))
@@ -257,7 +269,7 @@ class Controller(wiring.Component):
     Parameters
     ----------
     fixed : FixedParams
-        `model.fixed.derive(params)`.
+        `model.fixed.derive(params)`. Every protocol variant but turn_epoch_ticks is accepted.
     seed : int
         The controller seed: the movement orders are `movement_orders(seed, 36)` (a ROM), as in
         `model.controller.GoldenController(seed=seed)`.
@@ -299,9 +311,9 @@ class Controller(wiring.Component):
         check_fixed(fixed)
         for name, off in _VARIANTS_OFF.items():
             if getattr(fixed, name) != off(fixed):
-                raise ValueError(f"the RTL implements the protocol of Sec. III-F only: {name} = "
-                                 f"{getattr(fixed, name)} (a protocol variant of "
-                                 f"model.params, docs/learning.md) must be {off(fixed)}")
+                raise ValueError(f"the RTL does not implement this protocol variant: {name} = "
+                                 f"{getattr(fixed, name)} (model.params, docs/learning.md) "
+                                 f"must be {off(fixed)}")
         self._lanes = schedule.check_lanes(lanes)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
@@ -517,6 +529,16 @@ class Controller(wiring.Component):
         f_sonar = Signal(SONAR_BITS, name="frame_sonar")
         f_follow = Signal(name="frame_follow")
         acc = [Signal(cur_bits, name=f"l5_current_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
+        # the protocol variants' state H (model.blocks.learning.HOLD_*), when a variant reads it
+        hold = {}
+        if has_hold(fx):
+            hold["winner"] = Signal(data.ArrayLayout(NID, 2), name="hold_winner", init=[-1, -1])
+            hold["regime"] = Signal(2, name="hold_regime", init=1)     # turn_regime + 1
+            if fx.start_hold_ticks:
+                hold["ticks"] = Signal(data.ArrayLayout(bits_for(fx.start_hold_ticks), 2),
+                                       name="hold_ticks")
+            if fx.relearn_ticks:
+                hold["out"] = Signal(range(fx.relearn_ticks + 1), name="hold_out")
 
         # ---- sequencing ------------------------------------------------------------------------
         init_addr = Signal(range(schedule.init_cycles(P) + 1), name="init_addr")
@@ -786,6 +808,29 @@ class Controller(wiring.Component):
                 b_a, b_n = nb_a, nb_n
             with m.If(any_cand):
                 m.d.sync += [best_a[c].eq(b_a), active[c].eq(b_n)]
+        # the active neurons the control steps see (activity.find_active's result)
+        active_now = [active[c] for c in range(T.N_CLUSTERS)]
+        if fx.act_hysteresis:
+            # hysteresis: the incumbent (last tick's active neuron, latched at the request, and
+            # its new trace) stays unless the argmax beats it by act_hysteresis or more; the
+            # result is written back into ``active`` in CTRL0
+            inc = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="incumbent",
+                         init=[-1] * T.N_CLUSTERS)
+            inc_a = Signal(data.ArrayLayout(act_bits, T.N_CLUSTERS), name="incumbent_trace")
+            with m.If(idle & self.tick):
+                m.d.sync += inc.eq(active)
+            active_now = []
+            for c in range(T.N_CLUSTERS):
+                for ok, c7, a, n in cand:
+                    with m.If(ok & (c7 == c) & (n == inc[c])):
+                        m.d.sync += inc_a[c].eq(a)
+                keep = ((active[c] != inc[c]) & (inc[c] >= 0) & (inc_a[c] > 0)
+                        & (best_a[c] < inc_a[c] + fx.act_hysteresis))
+                now = Signal(NID, name=f"active_{c}_now")
+                m.d.comb += now.eq(Mux(keep, inc[c], active[c]))
+                active_now.append(now)
+                with m.If(ctrl[0]):
+                    m.d.sync += active[c].eq(now)
 
         # ---- TERMINAL pass --------------------------------------------------------------------
         # lane i, group g: slot g P + i (bank i, address g); spike = the receptor spike of this
@@ -845,7 +890,8 @@ class Controller(wiring.Component):
     def _control(self, m: Module, s: dict):
         fx, td = self._fixed, self._td
         ctrl, wr, rd = s["ctrl"], s["wr"], s["rd"]
-        active, spk, spk_out = s["active"], s["spk"], s["spk_out"]
+        active, spk, spk_out = s["active_now"], s["spk"], s["spk_out"]
+        hold = s["hold"]
         map2, map3, cnt2, cnt3 = s["map2"], s["map3"], s["cnt2"], s["cnt3"]
         n_live, t_live, l5_conn, complete = s["n_live"], s["t_live"], s["l5_conn"], s["complete"]
         epoch_at, cut_at, epoch_row, cut_row = (s[k] for k in (
@@ -864,7 +910,16 @@ class Controller(wiring.Component):
         d_min = Signal.like(d_front, name="turn_distance")
         m.d.comb += d_min.eq(Mux(d_front < d_side, d_front, d_side))
         m.d.comb += regime.eq(Mux(d_min < fx.turn_near_mm, 0, Mux(d_min > fx.turn_far_mm, 2, 1)))
-        r_turn = rom(m, Cat(f_sonar, f_follow, regime), td.turn_reward, name="reward_turn",
+        reg = regime
+        if fx.regime_from_start:
+            # the regime latched at the episode's start while one runs at the start of the tick
+            # (``ran``: ep_run does not change before CTRL4), else this tick's
+            ran = Signal(name="hold_ran")
+            with m.If(s["idle"] & self.tick):
+                m.d.sync += ran.eq(ep_run)
+            reg = Signal(2, name="turn_regime_used")
+            m.d.comb += reg.eq(Mux(ran, hold["regime"], regime))
+        r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
                      width=r_bits)
         r_fwd = Signal(r_bits, name="reward_forward")
         m.d.comb += r_fwd.eq(Mux(d_front >= fx.front_far_mm, TD_ONE,
@@ -1002,9 +1057,12 @@ class Controller(wiring.Component):
         q_end = Signal(name="td_epoch_end")
         q_r = Signal(r_bits, name="td_r")
         changed = Cat(*[l1_now[i] != ep_l1[i] for i in range(N_L1_CLUSTERS)]).any()
+        chg = ep_chg | changed
+        if fx.winner_interrupt:          # the layer-4 winner of the episode's cluster changed
+            chg = chg | (Mux(ep_j >= T.N_L3, winner[1], winner[0]) != T.L4_BASE[0] + ep_j)
         with m.If(ctrl[0]):
             m.d.sync += [q_t.eq(epoch_at[ep_j][ep_m] + 1), q_tick.eq(ep_t + 1),
-                         q_chg.eq(ep_chg | changed),
+                         q_chg.eq(chg),
                          q_end.eq(ep_run & (ep_t + 1 == fx.epoch_ticks)), q_r.eq(reward(ep_m))]
 
         # -- CTRL1: V(St) (14) ------------------------------------------------------------------
@@ -1097,6 +1155,52 @@ class Controller(wiring.Component):
                     m.d.sync += [ep_t.eq(0), ep_chg.eq(0)] + [
                         ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
 
+        # -- CTRL0-3: the variants' state H (learning._track_winners, at the start of step) ----
+        if hold:
+            with m.If(ctrl[0]):
+                for side in range(2):
+                    m.d.sync += hold["winner"][side].eq(winner[side])
+                    if fx.start_hold_ticks:         # how long the winner has held, saturating
+                        h_t = hold["ticks"][side]
+                        with m.If(winner[side] != hold["winner"][side]):
+                            m.d.sync += h_t.eq(0)
+                        with m.Elif(h_t < fx.start_hold_ticks):
+                            m.d.sync += h_t.eq(h_t + 1)
+        if fx.relearn_ticks:
+            # relearning: relearn_ticks out of the target distance (regime not 0) with no episode
+            # running; the completed follow-side winner j is then learned again: in CTRL0 its
+            # complete bit, epoch and cut rows, in CTRL1-3 one of its ASE items each (3 l + m,
+            # connection slot l; at P < 3 two may share a bank) back to ase_init
+            h_out = hold["out"]
+            w = Mux(f_follow, winner[1], winner[0])
+            r_j = Signal(J_BITS, name="relearn_j")
+            m.d.comb += r_j.eq(w - T.L4_BASE[0])
+            fire = Signal(name="relearn")
+            m.d.comb += fire.eq((regime != 1) & ~ep_run & (h_out >= fx.relearn_ticks - 1)
+                                & (w >= 0) & complete.bit_select(r_j, 1))
+            r_q = Signal(name="relearn_q")
+            r_item = Signal(range(N_MOVES * T.N_L4), name="relearn_item")
+            with m.If(ctrl[0]):
+                m.d.sync += r_q.eq(fire)
+                with m.If((regime == 1) | ep_run | fire):
+                    m.d.sync += h_out.eq(0)
+                with m.Elif(h_out < fx.relearn_ticks):
+                    m.d.sync += h_out.eq(h_out + 1)
+                with m.If(fire):
+                    m.d.sync += [complete.bit_select(r_j, 1).eq(0), epoch_row[r_j].eq(0),
+                                 cut_row[r_j].eq(0),
+                                 r_item.eq(_mul_const(Array(s["l_of"][c]
+                                                            for c in range(T.N_L4))[r_j],
+                                                      N_MOVES))]
+            for k in range(N_MOVES):
+                item = r_item + k
+                with m.If(ctrl[1 + k] & r_q):
+                    for b in range(P):
+                        with m.If(ase_bank(item, b)):
+                            m.d.comb += [wr[f"ase_{b}"].addr.eq(item >> lg),
+                                         wr[f"ase_{b}"].data.eq(fx.ase_init),
+                                         wr[f"ase_{b}"].en.eq(1)]
+
         # -- CTRL5: start (or resume) a learning movement -------------------------------------
         perms = [LP.PERMUTATIONS[o] for o in self._orders]
         cand = []
@@ -1105,8 +1209,11 @@ class Controller(wiring.Component):
             j = Signal(J_BITS, name=f"start_j_{side}")
             m.d.comb += j.eq(n - T.L4_BASE[0])
             ok = Signal(name=f"start_ok_{side}")
-            m.d.comb += ok.eq((n >= 0) & spk.bit_select(n[:NEURON_BITS], 1)
-                              & l5_conn.bit_select(j, 1) & ~complete.bit_select(j, 1))
+            start = ((n >= 0) & spk.bit_select(n[:NEURON_BITS], 1)
+                     & l5_conn.bit_select(j, 1) & ~complete.bit_select(j, 1))
+            if fx.start_hold_ticks:       # the winner has held start_hold_ticks
+                start = start & (hold["ticks"][side] >= fx.start_hold_ticks)
+            m.d.comb += ok.eq(start)
             cand.append((ok, j))
         s_ok = Signal(name="start_ok")
         s_j = Signal(J_BITS, name="start_j")
@@ -1134,6 +1241,8 @@ class Controller(wiring.Component):
                          ep_l.eq(Array(s["l_of"][c] for c in range(T.N_L4))[s_j]),
                          motor_latch.eq(1 << s_m), motor_win.eq(0)]
             m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
+            if hold:
+                m.d.sync += hold["regime"].eq(regime)
 
         # -- CTRL6: motor latch (motor.step), connect_layer5, tick counter --------------------
         fired = spk[T.L5_BASE:T.L5_BASE + N_MOVES]
@@ -1278,6 +1387,18 @@ class Controller(wiring.Component):
                     for i, v in enumerate(motor_vals):
                         with m.Case(i):
                             m.d.sync += reg_q.eq(v)
+            hold = s["hold"]
+            if hold:
+                regime = Signal(signed(3), name="rb_hold_regime")     # turn_regime: -1, 0, 1
+                m.d.comb += regime.eq(hold["regime"] - 1)
+                hold_vals = [hold["winner"][0], hold["winner"][1]] + [
+                    hold["ticks"][i] if "ticks" in hold else 0 for i in range(2)] + [
+                    regime, hold.get("out", 0)]
+                with m.Case(REGION["hold"].number):
+                    with m.Switch(rb_index):
+                        for i, v in enumerate(hold_vals):
+                            with m.Case(i):
+                                m.d.sync += reg_q.eq(v)
 
         def banked(name, bank_q):
             return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]

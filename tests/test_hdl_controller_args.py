@@ -1,13 +1,16 @@
-"""The RTL controller refuses what it does not implement, naming it (no elaboration needed)."""
+"""The RTL controller refuses what it does not implement, naming it (no elaboration needed), and
+elaborates the protocol variants it does implement."""
 
+import functools
 import gc
 import warnings
 from dataclasses import replace
 
 import pytest
+from amaranth.back import rtlil
 from amaranth.hdl import UnusedElaboratable
 
-from hdl.controller import Controller
+from hdl.controller import Controller, has_hold
 from model.fixed import derive
 from model.params import DEFAULT
 
@@ -21,22 +24,43 @@ def _discard_controllers():
         gc.collect()
 
 
+def _with(section, field, value):
+    return replace(DEFAULT, **{section: replace(getattr(DEFAULT, section), **{field: value})})
+
+
 def test_accepts_the_default_protocol():
     assert Controller(fixed=derive(DEFAULT), lanes=4).lanes == 4
+    assert not has_hold(derive(DEFAULT))
 
 
-@pytest.mark.parametrize("section,field,value,name", [
-    ("activity", "hysteresis", 2048, "act_hysteresis"),
-    ("learning", "interrupt_on_winner_change", True, "winner_interrupt"),
-    ("learning", "start_hold_ms", 300, "start_hold_ticks"),
-    ("learning", "regime_from_start", True, "regime_from_start"),
-    ("learning", "relearn_after_ms", 10000, "relearn_ticks"),
-    ("learning", "turn_epoch_ms", 2000, "turn_epoch_ticks"),
+def test_refuses_turn_epochs():
+    with pytest.raises(ValueError, match="turn_epoch_ticks = 2000"):
+        Controller(fixed=derive(_with("learning", "turn_epoch_ms", 2000)))
+
+
+@functools.cache
+def _default_rtlil(lanes):
+    return rtlil.convert(Controller(fixed=derive(DEFAULT), lanes=lanes))
+
+
+# each variant alone (the logic and registers of its own `if`), at P = 2: two of the three ASE
+# items of a relearned neuron share a bank (the cocotb builds of all of them are at P = 1 and 4)
+@pytest.mark.parametrize("section,field,value,signal,hold", [
+    ("activity", "hysteresis", 2048, "incumbent", False),
+    ("learning", "interrupt_on_winner_change", True, None, False),
+    ("learning", "start_hold_ms", 300, "hold_ticks", True),
+    ("learning", "regime_from_start", True, "turn_regime_used", True),
+    ("learning", "relearn_after_ms", 10000, "relearn_item", True),
 ])
-def test_refuses_protocol_variants(section, field, value, name):
-    params = replace(DEFAULT, **{section: replace(getattr(DEFAULT, section), **{field: value})})
-    with pytest.raises(ValueError, match=name):
-        Controller(fixed=derive(params))
+def test_elaborates_each_variant(section, field, value, signal, hold, lanes=2):
+    fx = derive(_with(section, field, value))
+    assert has_hold(fx) == hold
+    text = rtlil.convert(Controller(fixed=fx, lanes=lanes))
+    default = _default_rtlil(lanes)
+    assert text != default
+    if signal is not None:
+        assert f"\\{signal}" in text and f"\\{signal}" not in default
+    assert ("hold_winner" in text) == hold
 
 
 @pytest.mark.parametrize("lanes", [0, 3, 32, True, "4"])
