@@ -2,10 +2,10 @@
 """The whole controller (`hdl.controller.Controller`) against `model.controller.GoldenController`,
 tick by tick.
 
-Four Verilator builds (controller seed 0; `BUILDS`): the controller's parameters (first three
-cocotb tests) and a learning stress configuration (``learning_stress``), each at P = 1 and P = 4
-lanes (SNN_CTRL_LANES); every cocotb test starts from a reset (which also checks the INIT
-sweep):
+Six Verilator builds (controller seed 0; `BUILDS`): the controller's parameters (first three
+cocotb tests), a learning stress configuration (``learning_stress``) and the protocol variants
+(``variants``), each at P = 1 and P = 4 lanes (SNN_CTRL_LANES); every cocotb test starts from a
+reset (which also checks the INIT sweep):
 
 * ``closed_loop``: the sensor frames of a closed-loop golden run on arena exp1 (`sim.loop`,
   one frame per 10 ticks), SNN_CTRL_LOOP_TICKS ticks;
@@ -15,7 +15,13 @@ sweep):
   the sticky ``overrun`` and are ignored; a reset in the middle of a tick restarts from the
   initial state;
 * ``learning_stress``: 40-ms epochs and eta = 120 nA (`CONFIGS`), random frames: completions,
-  every cut rule, ASE saturation at both ends, SNN_CTRL_STRESS_TICKS ticks.
+  every cut rule, ASE saturation at both ends, SNN_CTRL_STRESS_TICKS ticks;
+* ``variants_closed_loop``, ``variants_random``: the best combination of protocol variants
+  (`CONFIGS`: hysteresis, winner-change interruption, start hold, regime from start, relearning;
+  500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
+  frames, SNN_CTRL_VARIANT_LOOP_TICKS / SNN_CTRL_VARIANT_TICKS ticks each; the variants' state
+  H is compared as well (``hold``), and the golden model's count of what each variant did
+  (`VariantEvents`) must be nonzero for each.
 
 For every tick: the motor output (so every change of it falls on the golden tick; the changes
 are counted), ``done`` arriving exactly `hdl.schedule.cycles_per_tick(..., lanes=P)` cycles after
