@@ -2,10 +2,10 @@
 """The whole controller (`hdl.controller.Controller`) against `model.controller.GoldenController`,
 tick by tick.
 
-Six Verilator builds (controller seed 0; `BUILDS`): the controller's parameters (first three
+Seven Verilator builds (controller seed 0; `BUILDS`): the controller's parameters (first three
 cocotb tests), a learning stress configuration (``learning_stress``) and the protocol variants
-(``variants``), each at P = 1 and P = 4 lanes (SNN_CTRL_LANES); every cocotb test starts from a
-reset (which also checks the INIT sweep):
+(``variants``), each at P = 1 and P = 4 lanes (SNN_CTRL_LANES), and ``variants_boundary`` at
+P = 1; every cocotb test starts from a reset (which also checks the INIT sweep):
 
 * ``closed_loop``: the sensor frames of a closed-loop golden run on arena exp1 (`sim.loop`,
   one frame per 10 ticks), SNN_CTRL_LOOP_TICKS ticks;
@@ -21,7 +21,9 @@ reset (which also checks the INIT sweep):
   500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
   frames, SNN_CTRL_VARIANT_LOOP_TICKS / SNN_CTRL_VARIANT_TICKS ticks each; the variants' state
   H is compared as well (``hold``), and the golden model's count of what each variant did
-  (`VariantEvents`) must be nonzero for each.
+  (`VariantEvents`) must be nonzero for each;
+* ``variants_boundary`` (P = 1 only): the same with hysteresis 8, SNN_CTRL_BOUNDARY_TICKS random
+  ticks, in which the hysteresis comparison meets its boundary (a difference of exactly 8).
 
 For every tick: the motor output (so every change of it falls on the golden tick; the changes
 are counted), ``done`` arriving exactly `hdl.schedule.cycles_per_tick(..., lanes=P)` cycles after
@@ -109,11 +111,19 @@ CONFIGS["variants"] = replace(
     learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
                      interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
                      relearn_after_ms=200))
+# The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
+# exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
+# case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus
+# seed 1)
+CONFIGS["variants_boundary"] = replace(
+    CONFIGS["variants"], activity=replace(CONFIGS["variants"].activity, hysteresis=8))
+VARIANT_CONFIGS = ("variants", "variants_boundary")
 VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "25000"))
 VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
-# what the golden model's variants did in a stream (`VariantEvents`); each must happen
+BOUNDARY_TICKS = int(os.environ.get("SNN_CTRL_BOUNDARY_TICKS", "10000"))
+# what the golden model's variants did in a stream (`VariantEvents`)
 EVENTS = ("hysteresis_kept", "winner_marked", "winner_interrupted", "hold_delayed",
-          "relearned", "regime_latched")
+          "relearned", "regime_latched", "hysteresis_boundary")
 
 
 def config_name() -> str:
@@ -199,7 +209,8 @@ def random_frames(rng: random.Random, d_max: int):
 
 class VariantEvents:
     """Counts, from the golden state before and after each tick, what the protocol variants did
-    (`EVENTS`): a cluster's active neuron kept by hysteresis against its plain argmax; an epoch's
+    (`EVENTS`): a cluster's active neuron kept by hysteresis against its plain argmax; a
+    cluster's argmax exceeding the incumbent's trace by exactly the hysteresis; an epoch's
     changed flag set by a winner change alone (the layer-1 actives unchanged, flag not yet set);
     an episode interrupted where the paper's rule (layer-1 change) would not have; a start
     blocked by the hold (no episode after the tick, a firing unfinished connected winner that
@@ -215,6 +226,7 @@ class VariantEvents:
     def before(self):
         S = self.g.state
         self.ep = np.array(S.ep)
+        self.active = np.array(S.active)
         self.complete = np.array(S.complete)
         self.l5_conn = np.array(S.l5_conn)
         self.hold = np.array(self.g.hold)
@@ -227,6 +239,9 @@ class VariantEvents:
             a = S.act[lo:lo + n] * S.n_live[lo:lo + n]
             plain = lo + int(np.argmax(a)) if a.max() > 0 else -1
             c["hysteresis_kept"] += int(S.active[cl] != plain)
+            inc = self.active[cl]
+            c["hysteresis_boundary"] += int(inc >= 0 and plain != inc and S.act[inc] > 0 and
+                                            a.max() - S.act[inc] == g.fixed.act_hysteresis)
         if self.ep[0]:
             j = int(self.ep[1])
             l1 = any(S.active[T.L1_CLUSTERS[i]] != self.ep[5 + i] for i in range(4))
@@ -261,7 +276,7 @@ def golden_worker():
         req = json.loads(line)
         g = golden(req["config"])
         names = fields(req["config"])
-        events = VariantEvents(g) if req["config"] == "variants" else None
+        events = VariantEvents(g) if req["config"] in VARIANT_CONFIGS else None
         n = req["n_ticks"]
         if req["kind"] == "closed_loop":
             frames = closed_loop_frames(n, req["config"])
@@ -634,7 +649,7 @@ class Run:
             f"cycle errors {self.cycle_errors}, motor errors {self.motor_errors} "
             f"(motor changes {self.motor_changes})"
             + (f"; variant events {dict(zip(EVENTS, (int(v) for v in summary[8:])))}"
-               if config_name() == "variants" else ""))
+               if config_name() in VARIANT_CONFIGS else ""))
         self.check()
         return dict(zip(EVENTS, (int(v) for v in summary[8:])))
 
@@ -670,9 +685,9 @@ async def learning_stress(dut):
                      seed=stimulus_seed())
 
 
-def check_events(events: dict[str, int]):
+def check_events(events: dict[str, int], need=EVENTS[:-1]):
     """Every variant acted in the stream (`VariantEvents`, from the golden model)."""
-    idle = [k for k, v in events.items() if v == 0]
+    idle = [k for k in need if events[k] == 0]
     assert not idle, f"the stream is too short for these variants to act: {idle} ({events})"
 
 
@@ -690,6 +705,14 @@ async def variants_random(dut):
     await run.reset(first=True)
     check_events(await run.stream("random", VARIANT_TICKS, "variants, random frames",
                                   seed=stimulus_seed()))
+
+
+@cocotb.test(skip=config_name() != "variants_boundary")
+async def variants_boundary(dut):
+    run = Run(dut)
+    await run.reset(first=True)
+    check_events(await run.stream("random", BOUNDARY_TICKS, "variants, hysteresis 8",
+                                  seed=stimulus_seed()), need=("hysteresis_boundary",))
 
 
 @cocotb.test(skip=DEFAULT_ONLY)
@@ -734,6 +757,7 @@ BUILDS = {
     ("learning_stress", 4): {},
     ("variants", 1): {},
     ("variants", 4): {},
+    ("variants_boundary", 1): {},
 }
 
 
