@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS
+from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
 from model import controller as golden_controller
 from model.controller import LOG_CAPACITY, GoldenController, State, _new_state
 from model.fixed import F_ASE, ONE, derive
@@ -205,7 +205,7 @@ class RtlController:
         """Every state variable read back (fresh after each run); the log as described above."""
         if self._cached is not None and self._cached[0] == self._ticks:
             return self._cached[1]
-        fields = {r.name: self.read_region(r.name) for r in REGIONS}
+        fields = {r.name: self.read_region(r.name) for r in REGIONS if r.name in State._fields}
         log = np.full((LOG_CAPACITY, N_LOG_FIELDS), np.nan)
         for i, row in enumerate(self._log):
             log[i, :6] = row
@@ -216,6 +216,15 @@ class RtlController:
         S = State(**{k: fields[k] for k in State._fields})
         self._cached = (self._ticks, S)
         return S
+
+    @property
+    def hold(self) -> np.ndarray:
+        """The protocol variants' state H (`GoldenController.hold`), read back; only in a build
+        that has it (`hdl.controller.has_hold`)."""
+        if not has_hold(self.fixed):
+            raise AttributeError("this controller has no protocol variant that keeps state H")
+        r = REGION["hold"]
+        return self.readback([("hold", i) for i in range(r.depth)])
 
     def snapshot(self) -> dict[str, np.ndarray]:
         return {k: np.array(v) for k, v in self.state._asdict().items() if k != "log"}
