@@ -60,7 +60,8 @@ def _new_state(num, one, seed: int) -> State:
 
 def new_hold() -> np.ndarray:
     """State of the protocol variants of `LearningParams` (model.blocks.learning.HOLD_*),
-    kept out of `State` while the RTL does not implement them: the layer-4 winner of each
+    kept out of `State` (the RTL has it only in a build with such a variant on: readback region
+    "hold", `hdl.controller.has_hold`): the layer-4 winner of each
     cluster, how long it has held (saturating), the turn regime latched at the episode's start,
     how long the follow-side winner has held out of the target distance."""
     return np.array([-1, -1, 0, 0, 0, 0], np.int64)
