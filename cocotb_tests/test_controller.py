@@ -55,7 +55,8 @@ from cocotb.utils import get_sim_time
 
 from cocotb_tests.runner import CLOCK_PERIOD_NS, REPO, Tb, _environ, run_cocotb, stimulus_seed
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller
+from hdl.controller import (EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller,
+                            term_info)
 from model import topology as T
 from model.controller import GoldenController
 from model.fixed import ONE, derive
@@ -269,7 +270,7 @@ class Direct:
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
                  "ep_chg", "ep_l1", "motor_latch", "motor_win", "motor_fired", "clock",
-                 "t_slot", "t_count", "n_count", "connection_slot_of", "l5_v", "l5_ref",
+                 "t_count", "n_count", "l5_v", "l5_ref",
                  "l5_act")
 
     def __init__(self, dut, lanes: int):
@@ -278,12 +279,14 @@ class Direct:
         depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.L5_BASE // P),
                  "a": -(-3 * T.N_L4 // P)}
         self.banks = {f"{k}_{b}": depth["t" if k[0] == "t" else "n"]
-                      for k in ("tx", "ty", "tu", "nv", "nref", "act", "nw") for b in range(P)}
+                      for k in ("tx", "ty", "tu", "ti", "nv", "nref", "act", "nw")
+                      for b in range(P)}
         self.banks.update({f"ase_{b}": depth["a"] for b in range(P)})
         # the neuron and layer-5 passes' copies of y: copy (r, b) must equal ty_b
         self.copies = {f"y{r}_{b}": f"ty_{b}" for r in range(2 * P) for b in range(P)}
         self.banks.update({k: depth["t"] for k in self.copies})
-        self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4)
+        self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4, t_slot=T.N_TERMINALS,
+                          connection_slot_of=T.N_L4)
         self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
         self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
@@ -308,15 +311,21 @@ class Direct:
         return [banks[s % P][s // P] for s in range(len(banks[0]) * P)]
 
     def stale_copies(self) -> list[str]:
-        """The y copies whose contents differ from their bank (ty_b)."""
-        return [k for k, bank in self.copies.items() if self._mem(k) != self._mem(bank)]
+        """The y copies whose contents differ from their bank (ty_b), and "ti" if a live slot's
+        terminal info word is not its terminal's (`term_info` of t_slot)."""
+        stale = [k for k, bank in self.copies.items() if self._mem(k) != self._mem(bank)]
+        t_count = self._reg("t_count")[0]
+        t_slot = self._mem("t_slot")[:t_count]
+        if self._slots("ti")[:t_count] != [term_info(k) for k in t_slot]:
+            stale.append("ti")
+        return stale
 
     def read(self) -> dict[str, np.ndarray]:
         a = lambda v: np.array(v, np.int64)  # noqa: E731
         out = {}
         # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot)
         t_count = self._reg("t_count")[0]
-        t_slot = self._reg("t_slot", T.N_TERMINALS)
+        t_slot = self._mem("t_slot")
         for k, rest in (("tx", int(ONE)), ("ty", 0), ("tu", 0)):
             v = [rest] * T.N_TERMINALS
             for s, w in zip(t_slot[:t_count], self._slots(k)):
@@ -341,7 +350,7 @@ class Direct:
         out.update(nv=a(nv), nref=a(nref), act=a(act), n_in=a([x for p in n_in for x in p]))
         # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
         items = self._slots("ase")
-        l_of = self._reg("connection_slot_of", T.N_L4)
+        l_of = self._mem("connection_slot_of")
         l5_conn = self._reg("l5_conn", T.N_L4)
         out["ase"] = a([items[3 * l_of[j] + k] if l5_conn[j] else 0
                         for j in range(T.N_L4) for k in range(3)])
@@ -494,7 +503,7 @@ class Run:
         stale = self.direct.stale_copies()
         if stale:
             self.mismatch_ticks += 1
-            self.errors.append(f"tick {self.ticks}: y copies differ from their bank: {stale}")
+            self.errors.append(f"tick {self.ticks}: memory copies stale: {stale}")
             self.dut._log.error(self.errors[-1])
         rb = await readback_all(self.tb, self.rb_width)
         if compare(rb, {**state, **self.static}, FIELDS + STATIC, self.ticks, self.dut._log,

@@ -69,7 +69,7 @@ def deposit(dut, S, lanes: int) -> dict:
     """Write a grown golden state's structure into the RTL (idle, after the INIT sweep); returns
     the registers written and their values (to be read back: a name that synthesis made an alias
     of another signal would silently not take the value)."""
-    from hdl.controller import J_BITS, N_MOVES, NEURON_BITS, TERM_BITS
+    from hdl.controller import N_MOVES, term_info
     core = dut.core
     lay = grown_layout(S, lanes)
     t_slot_of = [0] * T.N_TERMINALS
@@ -81,12 +81,6 @@ def deposit(dut, S, lanes: int) -> dict:
     regs = {
         "n_live": _pack(S.n_live, 1), "t_live": _pack(S.t_live, 1),
         "l5_conn": _pack(S.l5_conn, 1),
-        "t_slot": _pack(lay["t_slots"] + [0] * (T.N_TERMINALS - len(lay["t_slots"])), TERM_BITS),
-        "t_slot_of": _pack(t_slot_of, TERM_BITS), "n_slot_of": _pack(n_slot_of, NEURON_BITS),
-        "c_slot": _pack(lay["c_slots"] + [0] * (T.N_L4 - len(lay["c_slots"])), J_BITS),
-        "c_terminal_slot": _pack([t_slot_of[T.T_L5 + j] for j in lay["c_slots"]], TERM_BITS),
-        "connection_slot_of": _pack([lay["c_slots"].index(j) if j in lay["c_slots"] else 0
-                                     for j in range(T.N_L4)], J_BITS),
         "t_count": len(lay["t_slots"]), "n_count": len(lay["n_slots"]),
         "c_count": len(lay["c_slots"]),
     }
@@ -96,8 +90,18 @@ def deposit(dut, S, lanes: int) -> dict:
         regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
     for name, v in regs.items():
         getattr(core, name).value = v
+    c_slots = lay["c_slots"]
+    for name, entries in (("t_slot", lay["t_slots"]), ("t_slot_of", t_slot_of),
+                          ("n_slot_of", n_slot_of), ("c_slot", c_slots),
+                          ("c_terminal_slot", [t_slot_of[T.T_L5 + j] for j in c_slots]),
+                          ("connection_slot_of", [c_slots.index(j) if j in c_slots else 0
+                                                  for j in range(T.N_L4)])):
+        for i, v in enumerate(entries):
+            getattr(core, name)[i].value = v
     for s, w in enumerate(lay["words"]):
         getattr(core, f"nw_{s % lanes}")[s // lanes].value = w
+    for s, k in enumerate(lay["t_slots"]):
+        getattr(core, f"ti_{s % lanes}")[s // lanes].value = term_info(k)
     for item in range(N_MOVES * len(lay["c_slots"])):     # ASE by item 3 l + m
         j = lay["c_slots"][item // N_MOVES]
         getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % N_MOVES])

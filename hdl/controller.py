@@ -83,6 +83,14 @@ EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
 # the golden state after reset: its live items are the always-live ones (the first slots)
 _INITIAL = _new_state(np.int64, ONE, 0)
 FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
+_TABLES = T.static_tables()
+
+
+def term_info(k: int) -> int:
+    """A terminal info word, Cat(from_receptor, source, cls): terminal k's spike source (a
+    receptor, or a neuron's gated spike of last tick) and synapse class (`T.static_tables`)."""
+    src, cls = int(_TABLES["t_src"][k]), int(_TABLES["t_cls"][k])
+    return int(src < 0) | ((-1 - src if src < 0 else src) << 1) | (cls << (1 + NEURON_BITS))
 
 
 def slot_word(in0: int, in1: int, neuron: int) -> int:
@@ -422,8 +430,15 @@ class Controller(wiring.Component):
         slot_words = [slot_word(fixed_input(a), fixed_input(b), n)
                       for n, (a, b) in enumerate(tb["n_in"][:N_FIXED])]
         slot_words += [none] * (N_SLOTS - N_FIXED)
+        # terminal info words (`term_info`) by slot: the fixed terminals' from the start, a grown
+        # terminal's written when it takes its slot
+        ti_bits = 1 + NEURON_BITS + cls_bits
+        t_infos = [term_info(k) for k in t_fixed]
         mems = {}
         for i in range(P):
+            infos = t_infos[i::P]
+            mems[f"ti_{i}"] = Memory(shape=ti_bits, depth=t_depth,
+                                     init=infos + [0] * (t_depth - len(infos)))
             mems[f"tx_{i}"] = Memory(shape=X_BITS, depth=t_depth, init=[ONE] * t_depth)
             mems[f"ty_{i}"] = Memory(shape=Y_BITS, depth=t_depth, init=[])
             mems[f"tu_{i}"] = Memory(shape=U_BITS, depth=t_depth, init=[])
@@ -464,16 +479,26 @@ class Controller(wiring.Component):
         n_count = Signal(range(N_SLOTS + 1), name="n_count", init=N_FIXED)
         t_count = Signal(range(T.N_TERMINALS + 1), name="t_count", init=len(t_fixed))
         c_count = Signal(range(T.N_L4 + 1), name="c_count")
-        t_slot = Signal(data.ArrayLayout(TERM_BITS, T.N_TERMINALS), name="t_slot",
-                        init=t_fixed + [0] * (T.N_TERMINALS - len(t_fixed)))
-        t_slot_of = Signal(data.ArrayLayout(TERM_BITS, T.N_TERMINALS), name="t_slot_of",
-                           init=[t_fixed.index(k) if k in t_fixed else 0
-                                 for k in range(T.N_TERMINALS)])
-        n_slot_of = Signal(data.ArrayLayout(NEURON_BITS, N_SLOTS), name="n_slot_of",
-                           init=list(range(N_FIXED)) + [0] * (N_SLOTS - N_FIXED))
-        c_slot = Signal(data.ArrayLayout(J_BITS, T.N_L4), name="c_slot")
-        c_tslot = Signal(data.ArrayLayout(TERM_BITS, T.N_L4), name="c_terminal_slot")
-        l_of = Signal(data.ArrayLayout(J_BITS, T.N_L4), name="connection_slot_of")
+        # the slot maps (terminal of a slot, slot of a terminal, slot of a neuron): memories read
+        # asynchronously (distributed RAM), written one entry a cycle when an item takes its
+        # slot; every entry is written before it is read, so the INIT sweep leaves them alone
+        maps = {
+            "t_slot": Memory(shape=TERM_BITS, depth=T.N_TERMINALS,
+                             init=t_fixed + [0] * (T.N_TERMINALS - len(t_fixed))),
+            "t_slot_of": Memory(shape=TERM_BITS, depth=T.N_TERMINALS,
+                                init=[t_fixed.index(k) if k in t_fixed else 0
+                                      for k in range(T.N_TERMINALS)]),
+            "n_slot_of": Memory(shape=NEURON_BITS, depth=N_SLOTS,
+                                init=list(range(N_FIXED)) + [0] * (N_SLOTS - N_FIXED)),
+            # layer-5 connections: the layer-4 neuron and the terminal slot of each connection
+            # slot, the connection slot of each layer-4 neuron
+            "c_slot": Memory(shape=J_BITS, depth=T.N_L4, init=[]),
+            "c_terminal_slot": Memory(shape=TERM_BITS, depth=T.N_L4, init=[]),
+            "connection_slot_of": Memory(shape=J_BITS, depth=T.N_L4, init=[]),
+        }
+        for name, mm in maps.items():
+            m.submodules[name] = mm
+        map_wr = {name: mm.write_port() for name, mm in maps.items()}
         # the three layer-5 neurons (the last items of every neuron pass, in any lane)
         l5_v = Signal(data.ArrayLayout(MEM_BITS, N_MOVES), name="l5_v")
         l5_ref = Signal(data.ArrayLayout(ref_bits, N_MOVES), name="l5_ref")
@@ -633,8 +658,6 @@ class Controller(wiring.Component):
         # ---- L5 pass: layer-5 input currents ---------------------------------------------------
         # lane i takes item g P + i = 3 (l5_base + d) + mv' of connection slot l5_base + d
         sums = [[] for _ in range(N_MOVES)]
-        c_slot_at = Array(c_slot[c] for c in range(T.N_L4))
-        c_tslot_at = Array(c_tslot[c] for c in range(T.N_L4))
         for i in range(P):
             dl = Signal(range(P // N_MOVES + 2), name=f"l5_{i}_offset")
             mv = Signal(M_BITS, name=f"l5_{i}_m")
@@ -645,7 +668,10 @@ class Controller(wiring.Component):
             cs = Signal.like(l5_base, name=f"l5_{i}_slot")
             m.d.comb += cs.eq(l5_base + dl)
             j = Signal(J_BITS, name=f"l5_{i}_j")
-            m.d.comb += j.eq(c_slot_at[cs[:J_BITS]])
+            j_port = maps["c_slot"].read_port(domain="comb")
+            t_port = maps["c_terminal_slot"].read_port(domain="comb")
+            m.d.comb += [j_port.addr.eq(cs[:J_BITS]), t_port.addr.eq(cs[:J_BITS]),
+                         j.eq(j_port.data)]
             # transmit mask from the start-of-tick state (learning.transmit_mask)
             tmask = Signal(name=f"l5_{i}_transmit")
             m.d.comb += tmask.eq(~cut_at[j][mv] & (complete.bit_select(j, 1)
@@ -654,7 +680,7 @@ class Controller(wiring.Component):
                       ase=Signal(ASE_BITS, name=f"l5_{i}_s1_ase"),
                       m=Signal(M_BITS, name=f"l5_{i}_s1_m"), mask=Signal(name=f"l5_{i}_s1_mask"))
             # y of the connection's layer-5 terminal (reader 2 i), ASE of item g P + i (bank i)
-            m.d.comb += s1["y"].eq(y_read(2 * i, c_tslot_at[cs[:J_BITS]], l5_issue))
+            m.d.comb += s1["y"].eq(y_read(2 * i, t_port.data, l5_issue))
             with m.If(l5_issue):
                 m.d.comb += rd[f"ase_{i}"].addr.eq(grp)
             m.d.comb += s1["ase"].eq(rd[f"ase_{i}"].data)
@@ -790,33 +816,24 @@ class Controller(wiring.Component):
         # ---- TERMINAL pass --------------------------------------------------------------------
         # lane i, group g: slot g P + i (bank i, address g); spike = the receptor spike of this
         # tick or last tick's gated spike of the source neuron (spk_prev)
-        t_src = [int(v) for v in tb["t_src"]]
-        t_cls = [int(v) for v in tb["t_cls"]]
+        rec_bits = bits_for(len(T.RECEPTORS) - 1)
         for i in range(P):
-            slots_i = Array(t_slot[s] for s in range(i, T.N_TERMINALS, P))
-            k0 = Signal(TERM_BITS, name=f"t_{i}_s0_k")
-            m.d.comb += k0.eq(slots_i[grp[:t_abits]] if t_depth > 1 else slots_i[0])
             pos = Signal(range(T.N_TERMINALS + P), name=f"t_{i}_s0_slot")
             m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
-            src_is_rec = rom(m, k0, [int(s < 0) for s in t_src], name=f"t_{i}_s0_from_receptor",
-                             width=1)
-            src_idx = rom(m, k0, [(-1 - s) if s < 0 else s for s in t_src],
-                          name=f"t_{i}_s0_source", width=NEURON_BITS)
-            sp0 = Signal(name=f"t_{i}_s0_spike")
-            m.d.comb += sp0.eq(Mux(src_is_rec, bank.spikes.bit_select(src_idx, 1),
-                                   spk_prev.bit_select(src_idx, 1)))
-            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"),
-                       sp=Signal(name=f"t_{i}_s1_spike"),
-                       cls=Signal(cls_bits, name=f"t_{i}_s1_cls"))
-            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp),
-                         ts1["sp"].eq(sp0),
-                         ts1["cls"].eq(rom(m, k0, t_cls, name=f"t_{i}_s0_cls", width=cls_bits))]
+            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"))
+            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp)]
+            info = rd[f"ti_{i}"].data
+            src = info[1:1 + NEURON_BITS]
+            sp1 = Signal(name=f"t_{i}_s1_spike")
+            m.d.comb += sp1.eq(Mux(info[0], bank.spikes.bit_select(src[:rec_bits], 1),
+                                   spk_prev.bit_select(src, 1)))
+            ts1.update(sp=sp1, cls=info[1 + NEURON_BITS:])
             m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(rd[f"tx_{i}"].data),
                          syn[i].i_y.eq(rd[f"ty_{i}"].data), syn[i].i_u.eq(rd[f"tu_{i}"].data),
                          syn[i].i_sp.eq(ts1["sp"]), syn[i].i_cls.eq(ts1["cls"]),
                          syn[i].i_tag.eq(ts1["g"])]
             with m.If(t_issue):
-                m.d.comb += [rd[f"{name}_{i}"].addr.eq(grp) for name in ("tx", "ty", "tu")]
+                m.d.comb += [rd[f"{name}_{i}"].addr.eq(grp) for name in ("tx", "ty", "tu", "ti")]
             m.d.comb += [wr[f"tx_{i}"].data.eq(syn[i].o_x), wr[f"ty_{i}"].data.eq(syn[i].o_y),
                          wr[f"tu_{i}"].data.eq(syn[i].o_u)]
             for name in ("tx", "ty", "tu"):
@@ -894,7 +911,7 @@ class Controller(wiring.Component):
         l1_sources = T.FRONT_NEURONS + T.SIDE_NEURONS[0] + T.SIDE_NEURONS[1]
         # a neuron's inputs are terminal slots: fixed terminals have fixed slots, a grown one the
         # slot it took (t_slot_of); the grown terminals take the next free slots, in queue order
-        t_count, t_slot_of = s["t_count"], s["t_slot_of"]
+        t_count, maps, map_wr = s["t_count"], s["maps"], s["map_wr"]
         fixed_slot = {k: i for i, k in enumerate(s["t_fixed"])}
         t_next = t_count
         for side in range(2):
@@ -941,15 +958,23 @@ class Controller(wiring.Component):
             orient_slot = rom(m, o_i, [fixed_slot[T.T_L3_ORIENT + o]
                                        for o in range(len(T.ORIENT_NEURONS))],
                               name=f"grow_s{side}_orient_slot", width=TERM_BITS)
-            l2_slot = _pick([t_slot_of[T.T_L3_L2 + side * T.N_L2 + x] for x in range(T.N_L2)],
-                            l2_i)
+            l2_port = maps["t_slot_of"].read_port(domain="comb")
+            m.d.comb += l2_port.addr.eq(T.T_L3_L2 + side * T.N_L2 + l2_i)
+            l2_slot = l2_port.data
+            # the live bits of this side's layers (a bit written at a Value offset then decodes
+            # only its layer's slice, not the whole vector)
+            live2 = n_live[T.L2_BASE[side]:T.L2_BASE[side] + T.N_L2]
+            live3 = n_live[T.L3_BASE[side]:T.L3_BASE[side] + T.N_L3]
+            live4 = n_live[T.L4_BASE[side]:T.L4_BASE[side] + T.N_L3]
+            t_base2, t_base3 = T.T_L3_L2 + side * T.N_L2, T.T_L4 + side * T.N_L3
+            t_live2 = t_live[t_base2:t_base2 + T.N_L2]
+            t_live3 = t_live[t_base3:t_base3 + T.N_L3]
             with m.If(ctrl[0]):
                 m.d.sync += [q[0]["valid"].eq(grow2), q[1]["valid"].eq(grow3),
                              q[2]["valid"].eq(grow3)]
                 with m.If(grow2):
                     m.d.sync += [slot2.eq(c2), c2.eq(c2 + 1),
-                                 n_live.bit_select(T.L2_BASE[side] + c2, 1).eq(1),
-                                 t_live.bit_select(T.T_L3_L2 + side * T.N_L2 + c2, 1).eq(1),
+                                 live2.bit_select(c2, 1).eq(1), t_live2.bit_select(c2, 1).eq(1),
                                  q[0]["n"].eq(T.L2_BASE[side] + c2),
                                  q[0]["in0"].eq(rom(m, front[:NEURON_BITS], term_of,
                                                     name=f"grow_s{side}_in0", width=TERM_BITS)),
@@ -957,9 +982,8 @@ class Controller(wiring.Component):
                                                     name=f"grow_s{side}_in1", width=TERM_BITS))]
                 with m.If(grow3):
                     m.d.sync += [slot3.eq(c3), c3.eq(c3 + 1),
-                                 n_live.bit_select(T.L3_BASE[side] + c3, 1).eq(1),
-                                 n_live.bit_select(T.L4_BASE[side] + c3, 1).eq(1),
-                                 t_live.bit_select(T.T_L4 + side * T.N_L3 + c3, 1).eq(1),
+                                 live3.bit_select(c3, 1).eq(1), live4.bit_select(c3, 1).eq(1),
+                                 t_live3.bit_select(c3, 1).eq(1),
                                  q[1]["n"].eq(T.L3_BASE[side] + c3),
                                  q[1]["in0"].eq(orient_slot), q[1]["in1"].eq(l2_slot),
                                  q[2]["n"].eq(T.L4_BASE[side] + c3),
@@ -968,7 +992,6 @@ class Controller(wiring.Component):
         # the grown neurons take the next free slots, in queue order
         P, lg = self._lanes, self._lanes.bit_length() - 1
         n_count = s["n_count"]
-        n_slot_of, t_slot = s["n_slot_of"], s["t_slot"]
         nxt = n_count
         with m.If(ctrl[0]):
             for g, e in zip(grown, slots):
@@ -983,7 +1006,8 @@ class Controller(wiring.Component):
                         m.d.comb += [wr[f"nw_{b}"].addr.eq(e["slot"] >> lg),
                                      wr[f"nw_{b}"].data.eq(Cat(e["in0"], e["in1"], e["n"])),
                                      wr[f"nw_{b}"].en.eq(1)]
-                m.d.sync += n_slot_of[e["n"]].eq(e["slot"])
+                m.d.comb += [map_wr["n_slot_of"].addr.eq(e["n"]),
+                             map_wr["n_slot_of"].data.eq(e["slot"]), map_wr["n_slot_of"].en.eq(1)]
         tq = [dict(valid=Signal(name=f"grow_t{i}_valid"), k=Signal(TERM_BITS, name=f"grow_t{i}_k"),
                    slot=Signal(TERM_BITS, name=f"grow_t{i}_slot")) for i in range(len(t_grown))]
         with m.If(ctrl[0]):
@@ -991,9 +1015,23 @@ class Controller(wiring.Component):
                 m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(slot)]
             m.d.sync += t_count.eq(t_next)
         assert len(tq) <= schedule.CONTROL_CYCLES - 2     # CTRL6: connect_layer5
+        # each new terminal's info word into its slot: one write a cycle (tw_*), the growth
+        # queue's in CTRL1-4, connect_layer5's first in CTRL6 and its second the cycle after
+        tw_en = Signal(name="t_info_write")
+        tw_slot = Signal(TERM_BITS, name="t_info_slot")
+        tw_k = Signal(TERM_BITS, name="t_info_terminal")
+        tw_info = rom(m, tw_k, [term_info(k) for k in range(T.N_TERMINALS)], name="t_info_rom",
+                      width=s["ti_bits"])
+        for b in range(P):
+            with m.If(tw_en & (tw_slot[:lg] == b if lg else 1)):
+                m.d.comb += [wr[f"ti_{b}"].addr.eq(tw_slot >> lg), wr[f"ti_{b}"].data.eq(tw_info),
+                             wr[f"ti_{b}"].en.eq(1)]
+        m.d.comb += [map_wr["t_slot"].addr.eq(tw_slot), map_wr["t_slot"].data.eq(tw_k),
+                     map_wr["t_slot"].en.eq(tw_en), map_wr["t_slot_of"].addr.eq(tw_k),
+                     map_wr["t_slot_of"].data.eq(tw_slot), map_wr["t_slot_of"].en.eq(tw_en)]
         for i, e in enumerate(tq):
             with m.If(ctrl[1 + i] & e["valid"]):
-                m.d.sync += [t_slot[e["slot"]].eq(e["k"]), t_slot_of[e["k"]].eq(e["slot"])]
+                m.d.comb += [tw_en.eq(1), tw_slot.eq(e["slot"]), tw_k.eq(e["k"])]
 
         # TD operands (learning.step, first half)
         q_t = Signal(epoch_bits + 1, name="td_t")            # epoch[j, m] + 1
@@ -1124,6 +1162,8 @@ class Controller(wiring.Component):
         for k in range(1, N_MOVES):
             with m.Elif(pending[k]):
                 m.d.comb += s_m.eq(perm_rom[k])
+        l_port = s["maps"]["connection_slot_of"].read_port(domain="comb")
+        m.d.comb += l_port.addr.eq(s_j)
         with m.If(ctrl[5] & ~ep_run & s_ok):
             with m.If(epoch_at[s_j][s_m] == 0):                       # td.start
                 m.d.comb += [wr["r_prev"].addr.eq(s_j), wr["v_prev"].addr.eq(s_j),
@@ -1131,7 +1171,7 @@ class Controller(wiring.Component):
                              wr["v_prev"].data.eq(Cat(*[Const(fx.v0, signed(v_bits))] * N_MOVES)),
                              wr["r_prev"].en.eq(1 << s_m), wr["v_prev"].en.eq(1 << s_m)]
             m.d.sync += [ep_run.eq(1), ep_j.eq(s_j), ep_m.eq(s_m), ep_t.eq(0), ep_chg.eq(0),
-                         ep_l.eq(Array(s["l_of"][c] for c in range(T.N_L4))[s_j]),
+                         ep_l.eq(l_port.data),
                          motor_latch.eq(1 << s_m), motor_win.eq(0)]
             m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
 
@@ -1162,20 +1202,40 @@ class Controller(wiring.Component):
                               & ~l5_conn.bit_select(j, 1))
             conn.append((ok, j))
         # connect_layer5: the new connections (both sides at once) take the next connection and
-        # terminal slots (their ASE words hold ase_init since the INIT sweep)
-        c_count, c_slot, c_tslot, l_of = s["c_count"], s["c_slot"], s["c_tslot"], s["l_of"]
+        # terminal slots (their ASE words hold ase_init since the INIT sweep). Their slot-map
+        # entries are written one connection a cycle (cw): side 0's in CTRL6, side 1's the cycle
+        # after (nothing reads them before the next tick's passes or the readback)
+        c_count = s["c_count"]
+        cw = dict(en=Signal(name="connect_write"), j=Signal(J_BITS, name="connect_write_j"),
+                  l=Signal(J_BITS, name="connect_write_slot"),
+                  t=Signal(TERM_BITS, name="connect_write_terminal_slot"))
+        c_next = dict(en=Signal(name="connect_next"), j=Signal(J_BITS, name="connect_next_j"),
+                      l=Signal(J_BITS, name="connect_next_slot"),
+                      t=Signal(TERM_BITS, name="connect_next_terminal_slot"))
+        m.d.sync += c_next["en"].eq(0)
+        with m.If(c_next["en"]):
+            m.d.comb += [cw[k].eq(v) for k, v in c_next.items()]
+        with m.If(cw["en"]):
+            m.d.comb += [tw_en.eq(1), tw_slot.eq(cw["t"]), tw_k.eq(T.T_L5 + cw["j"])]
+        for name, addr, value in (("c_slot", cw["l"], cw["j"]),
+                                  ("c_terminal_slot", cw["l"], cw["t"]),
+                                  ("connection_slot_of", cw["j"], cw["l"])):
+            m.d.comb += [map_wr[name].addr.eq(addr), map_wr[name].data.eq(value),
+                         map_wr[name].en.eq(cw["en"])]
         with m.If(ctrl[6]):
             m.d.sync += [motor_win.eq(w2), motor_fired.eq(f1), motor_latch.eq(l2_),
                          self.motor.eq(Mux(ep_run, 1 << ep_m, l2_)), clock.eq(clock + 1)]
             t_nxt, c_nxt = t_count, c_count
-            for ok, j in conn:
+            for side, (ok, j) in enumerate(conn):
+                entry = dict(en=ok, j=j, l=c_nxt, t=t_nxt)
+                if side == 0:
+                    m.d.comb += [cw[k].eq(v) for k, v in entry.items()]
+                else:
+                    m.d.sync += [c_next[k].eq(v) for k, v in entry.items()]
                 with m.If(ok):
                     m.d.sync += [l5_conn.bit_select(j, 1).eq(1),
-                                 t_live.bit_select(T.T_L5 + j, 1).eq(1),
-                                 epoch_row[j].eq(0), cut_row[j].eq(0),
-                                 t_slot[t_nxt].eq(T.T_L5 + j), t_slot_of[T.T_L5 + j].eq(t_nxt),
-                                 c_slot[c_nxt].eq(j), c_tslot[c_nxt].eq(t_nxt),
-                                 l_of[j].eq(c_nxt)]
+                                 t_live[T.T_L5:T.T_L5 + T.N_L4].bit_select(j, 1).eq(1),
+                                 epoch_row[j].eq(0), cut_row[j].eq(0)]
                 t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
             m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
 
@@ -1200,18 +1260,20 @@ class Controller(wiring.Component):
         k = rb_index[:TERM_BITS]
         n = Signal(NEURON_BITS, name="rb_neuron")
         m.d.comb += n.eq(Mux(rb_region == REGION["n_in"].number, rb_index >> 1, rb_index))
-        t_slot_at = Array(s["t_slot_of"][i] for i in range(T.N_TERMINALS))
-        n_slot_at = Array(s["n_slot_of"][i] for i in range(N_SLOTS))
+        ts_port = s["maps"]["t_slot_of"].read_port(domain="comb")
+        ns_port = s["maps"]["n_slot_of"].read_port(domain="comb")
         ts = Signal(TERM_BITS, name="rb_t_slot")
         ns = Signal(NEURON_BITS, name="rb_n_slot")
-        m.d.comb += [ts.eq(t_slot_at[k]), ns.eq(n_slot_at[n])]
+        m.d.comb += [ts_port.addr.eq(k), ns_port.addr.eq(n), ts.eq(ts_port.data),
+                     ns.eq(ns_port.data)]
         t_bank_q = Signal(max(lg, 1), name="rb_t_bank_q")
         n_bank_q = Signal(max(lg, 1), name="rb_n_bank_q")
         m.d.sync += [t_bank_q.eq(ts[:lg] if lg else 0), n_bank_q.eq(ns[:lg] if lg else 0)]
         # the ASE word of (j, m): item 3 l + m of j's connection slot l
-        l_at = Array(s["l_of"][c] for c in range(T.N_L4))
+        l_port = s["maps"]["connection_slot_of"].read_port(domain="comb")
+        m.d.comb += l_port.addr.eq(j[:J_BITS])
         a_item = Signal(range(4 * T.N_L4), name="rb_ase_item")
-        m.d.comb += a_item.eq(_mul_const(l_at[j[:J_BITS]], N_MOVES) + mv)
+        m.d.comb += a_item.eq(_mul_const(l_port.data, N_MOVES) + mv)
         a_bank_q = Signal(max(lg, 1), name="rb_ase_bank_q")
         m.d.sync += a_bank_q.eq(a_item[:lg] if lg else 0)
         with m.If(idle):
@@ -1283,13 +1345,14 @@ class Controller(wiring.Component):
             return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]
         nw = banked("nw", n_bank_q)
         in_slot = nw.word_select(index_q[0], TID.width).as_signed()     # a terminal slot or -1
-        t_slot_at_slot = Array(s["t_slot"][i] for i in range(T.N_TERMINALS))
+        in_port = s["maps"]["t_slot"].read_port(domain="comb")
+        m.d.comb += in_port.addr.eq(in_slot[:TERM_BITS])
         mem_sources = {
             "tx": banked("tx", t_bank_q), "ty": banked("ty", t_bank_q),
             "tu": banked("tu", t_bank_q), "ase": banked("ase", a_bank_q),
             "nv": banked("nv", n_bank_q), "nref": banked("nref", n_bank_q),
             "act": banked("act", n_bank_q),
-            "n_in": Mux(in_slot < 0, Const(-1, TID), t_slot_at_slot[in_slot[:TERM_BITS]]),
+            "n_in": Mux(in_slot < 0, Const(-1, TID), in_port.data),
             "r_prev": _pick(_fields(rd["r_prev"].data, self._td.r_bits, N_MOVES), index_q[:2]),
             "v_prev": _pick(_fields(rd["v_prev"].data, self._td.v_bits, N_MOVES),
                             index_q[:2]).as_signed(),
