@@ -270,13 +270,12 @@ class Direct:
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
                  "ep_chg", "ep_l1", "motor_latch", "motor_win", "motor_fired", "clock",
-                 "t_count", "n_count", "l5_v", "l5_ref",
-                 "l5_act")
+                 "t_count", "n_count")
 
     def __init__(self, dut, lanes: int):
         core = dut.core
         self.lanes = P = lanes
-        depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.L5_BASE // P),
+        depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.N_NEURONS // P),
                  "a": -(-3 * T.N_L4 // P)}
         self.banks = {f"{k}_{b}": depth["t" if k[0] == "t" else "n"]
                       for k in ("tx", "ty", "tu", "ti", "nv", "nref", "act", "nw")
@@ -331,8 +330,7 @@ class Direct:
             for s, w in zip(t_slot[:t_count], self._slots(k)):
                 v[s] = w
             out[k] = a(v)
-        # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron),
-        # layer 5 in registers
+        # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron)
         n_count = self._reg("n_count")[0]
         nv = [0] * T.N_NEURONS
         nref, act = list(nv), list(nv)
@@ -345,8 +343,6 @@ class Direct:
             nv[n], nref[n], act[n] = cols["nv"][s], cols["nref"][s], cols["act"][s]
             n_in[n] = [t_slot[i] if i >= 0 else -1
                        for i in _unpack(word & ((1 << 2 * w) - 1), 2 * w, 2, True)]
-        for k, dst in (("l5_v", nv), ("l5_ref", nref), ("l5_act", act)):
-            dst[T.L5_BASE:] = self._reg(k, 3)
         out.update(nv=a(nv), nref=a(nref), act=a(act), n_in=a([x for p in n_in for x in p]))
         # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
         items = self._slots("ase")

@@ -51,11 +51,11 @@ def grown_layout(S, lanes: int) -> dict:
     """Slot maps of a grown golden state, as the controller's growth would have filled them
     (fixed items first, then the grown ones in index order), and the slot words (inputs as
     terminal slots)."""
-    from hdl.controller import FIXED_TERMINALS, slot_word
+    from hdl.controller import FIXED_NEURONS, FIXED_TERMINALS, slot_word
     t_fixed = list(FIXED_TERMINALS)
     t_slots = t_fixed + [k for k in range(T.N_TERMINALS) if S.t_live[k] and k not in t_fixed]
-    n_fixed = list(range(T.L2_BASE[0]))
-    n_slots = n_fixed + [n for n in range(T.L2_BASE[0], T.L5_BASE) if S.n_live[n]]
+    n_fixed = list(FIXED_NEURONS)
+    n_slots = n_fixed + [n for n in range(T.N_NEURONS) if S.n_live[n] and n not in n_fixed]
     c_slots = [j for j in range(T.N_L4) if S.l5_conn[j]]
     slot_of = {k: s for s, k in enumerate(t_slots)}
 
@@ -75,7 +75,7 @@ def deposit(dut, S, lanes: int) -> dict:
     t_slot_of = [0] * T.N_TERMINALS
     for s, k in enumerate(lay["t_slots"]):
         t_slot_of[k] = s
-    n_slot_of = [0] * T.L5_BASE
+    n_slot_of = [0] * T.N_NEURONS
     for s, n in enumerate(lay["n_slots"]):
         n_slot_of[n] = s
     regs = {

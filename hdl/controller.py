@@ -67,10 +67,7 @@ NID = signed(NEURON_BITS + 1)                   # a neuron index or -1 (none)
 TID = signed(TERM_BITS + 1)                     # a terminal index or -1
 J_BITS = bits_for(T.N_L4 - 1)
 M_BITS = bits_for(N_MOVES - 1)
-# neuron slots: every neuron but layer 5 (whose three neurons are the last indices and live in
-# registers); the first N_FIXED slots hold layer 1 and L, M (always live, index order)
-N_SLOTS = T.L5_BASE
-N_FIXED = T.L2_BASE[0]
+N_SLOTS = T.N_NEURONS                           # neuron slots
 assert T.L5_BASE + N_MOVES == T.N_NEURONS
 NO_CLUSTER = T.N_CLUSTERS                       # cluster ROM value of the layer-5 neurons
 CLUSTER_BITS = bits_for(NO_CLUSTER)
@@ -83,6 +80,12 @@ EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
 # the golden state after reset: its live items are the always-live ones (the first slots)
 _INITIAL = _new_state(np.int64, ONE, 0)
 FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
+# the always-live neurons take the first neuron slots: the three layer-5 neurons (so that their
+# input sums, complete after the L5 pass, reach them at a fixed position), then layer 1 and L, M
+_LIVE0 = [int(n) for n in np.flatnonzero(_INITIAL.n_live)]
+FIXED_NEURONS = tuple(n for n in _LIVE0 if n >= T.L5_BASE) + tuple(
+    n for n in _LIVE0 if n < T.L5_BASE)
+assert FIXED_NEURONS[:N_MOVES] == tuple(range(T.L5_BASE, T.N_NEURONS))
 _TABLES = T.static_tables()
 
 
@@ -407,7 +410,7 @@ class Controller(wiring.Component):
         t_abits, n_abits = bits_for(t_depth - 1), bits_for(n_depth - 1)
         syn = [SynapseUnit(fixed=fx, tag_width=t_abits) for _ in range(P)]
         mem = [MembraneUnit(fixed=fx, current_width=cur_bits,
-                            tag_width=NEURON_BITS + act_bits + 3 + n_abits) for _ in range(P)]
+                            tag_width=NEURON_BITS + act_bits + n_abits) for _ in range(P)]
         gate = [GateInput(fixed=fx) for _ in range(P)]
         l5in = [Layer5Input(fixed=fx) for _ in range(P)]
         for i in range(P):
@@ -420,16 +423,16 @@ class Controller(wiring.Component):
         n_live0, t_live0 = np.asarray(_INITIAL.n_live), np.asarray(_INITIAL.t_live)
         # the always-live terminals take the first slots, in index order
         t_fixed = list(FIXED_TERMINALS)
-        # neuron slot words (`slot_word`); the first slots hold layer 1 and L, M, whose inputs
-        # are always-live terminals
+        # neuron slot words (`slot_word`); the first slots hold the always-live neurons, whose
+        # inputs are always-live terminals or none
         nw_bits = 2 * TID.width + NEURON_BITS
 
         def fixed_input(k):
             return t_fixed.index(int(k)) if k >= 0 else -1
         none = slot_word(-1, -1, 0)
-        slot_words = [slot_word(fixed_input(a), fixed_input(b), n)
-                      for n, (a, b) in enumerate(tb["n_in"][:N_FIXED])]
-        slot_words += [none] * (N_SLOTS - N_FIXED)
+        slot_words = [slot_word(fixed_input(tb["n_in"][n][0]), fixed_input(tb["n_in"][n][1]), n)
+                      for n in FIXED_NEURONS]
+        slot_words += [none] * (N_SLOTS - len(FIXED_NEURONS))
         # terminal info words (`term_info`) by slot: the fixed terminals' from the start, a grown
         # terminal's written when it takes its slot
         ti_bits = 1 + NEURON_BITS + cls_bits
@@ -476,7 +479,7 @@ class Controller(wiring.Component):
         n_live = Signal(T.N_NEURONS, name="n_live", init=_bits(n_live0))
         t_live = Signal(T.N_TERMINALS, name="t_live", init=_bits(t_live0))
         # slot maps: live items in slot order (neurons: in the nw words), counts, inverses
-        n_count = Signal(range(N_SLOTS + 1), name="n_count", init=N_FIXED)
+        n_count = Signal(range(N_SLOTS + 1), name="n_count", init=len(FIXED_NEURONS))
         t_count = Signal(range(T.N_TERMINALS + 1), name="t_count", init=len(t_fixed))
         c_count = Signal(range(T.N_L4 + 1), name="c_count")
         # the slot maps (terminal of a slot, slot of a terminal, slot of a neuron): memories read
@@ -489,7 +492,8 @@ class Controller(wiring.Component):
                                 init=[t_fixed.index(k) if k in t_fixed else 0
                                       for k in range(T.N_TERMINALS)]),
             "n_slot_of": Memory(shape=NEURON_BITS, depth=N_SLOTS,
-                                init=list(range(N_FIXED)) + [0] * (N_SLOTS - N_FIXED)),
+                                init=[FIXED_NEURONS.index(n) if n in FIXED_NEURONS else 0
+                                      for n in range(N_SLOTS)]),
             # layer-5 connections: the layer-4 neuron and the terminal slot of each connection
             # slot, the connection slot of each layer-4 neuron
             "c_slot": Memory(shape=J_BITS, depth=T.N_L4, init=[]),
@@ -500,9 +504,6 @@ class Controller(wiring.Component):
             m.submodules[name] = mm
         map_wr = {name: mm.write_port() for name, mm in maps.items()}
         # the three layer-5 neurons (the last items of every neuron pass, in any lane)
-        l5_v = Signal(data.ArrayLayout(MEM_BITS, N_MOVES), name="l5_v")
-        l5_ref = Signal(data.ArrayLayout(ref_bits, N_MOVES), name="l5_ref")
-        l5_act = Signal(data.ArrayLayout(act_bits, N_MOVES), name="l5_act")
         active = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="active",
                         init=[-1] * T.N_CLUSTERS)
         best_a = Signal(data.ArrayLayout(act_bits, T.N_CLUSTERS), name="argmax_trace")
@@ -548,7 +549,6 @@ class Controller(wiring.Component):
         grp = Signal(range(max(t_depth, n_depth, -(-N_MOVES * T.N_L4 // P)) + 1), name="group")
         last_grp = Signal.like(grp, name="last_group")
         n_tot = Signal(range(T.N_NEURONS + 1), name="pass_neurons")     # start-of-tick counts
-        n_fix = Signal.like(n_count, name="pass_slots")
         t_tot = Signal.like(t_count, name="pass_terminals")
         c_tot = Signal.like(c_count, name="pass_connections")
         l5_base = Signal(range(T.N_L4 + P), name="l5_connection")     # item g P = 3 L + M
@@ -587,7 +587,7 @@ class Controller(wiring.Component):
                         m.d.sync += reg.eq(Mux(port > fx.d_max_mm, fx.d_max_mm, port))
                     m.d.sync += [f_sonar.eq(self.closest_sonar), f_follow.eq(self.follow),
                                  l5_base.eq(0), l5_mv.eq(0), grp.eq(0), spk_prev.eq(spk_out),
-                                 n_tot.eq(n_count + N_MOVES), n_fix.eq(n_count),
+                                 n_tot.eq(n_count),
                                  t_tot.eq(t_count), c_tot.eq(c_count), spk.eq(0),
                                  active.as_value().eq((1 << len(active.as_value())) - 1),
                                  best_a.as_value().eq(0), ctl_fin.eq(0), t_fin.eq(0)]
@@ -596,7 +596,7 @@ class Controller(wiring.Component):
                         m.d.sync += last_grp.eq(groups(c_count * N_MOVES) - 1)
                         m.next = "L5"
                     with m.Else():
-                        m.d.sync += last_grp.eq(groups(n_count + N_MOVES) - 1)
+                        m.d.sync += last_grp.eq(groups(n_count) - 1)
                         m.next = "NEURON"
             with m.State("L5"):
                 m.d.comb += l5_issue.eq(1)
@@ -707,21 +707,18 @@ class Controller(wiring.Component):
                 m.d.sync += acc[k].eq(total)
 
         # ---- NEURON pass --------------------------------------------------------------------
-        # lane i, group g: position p = g P + i; p < n_fix: slot p (bank i, address g), else
-        # layer-5 neuron p - n_fix (registers). s1 slot word; s2 y; s2..s4 GateInput;
-        # s3 v/ref/act read; s4..s7 MembraneUnit; s7 write-back, spike, argmax candidate
+        # lane i, group g: slot g P + i (bank i, address g). s1 slot word; s2 y; s2..s4
+        # GateInput; s3 v/ref/act read; s4..s7 MembraneUnit; s7 write-back, spike, argmax
+        # candidate. The layer-5 neurons are slots 0-2: their input sums are complete L5_DRAIN
+        # cycles after the last L5 group, before the membrane stage of the first neuron group
         n_cluster = [int(c) if c >= 0 else NO_CLUSTER for c in tb["n_cluster"]]
         cand = []
         for i in range(P):
             pos = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_pos")
             m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
-            k5 = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_l5")
-            m.d.comb += k5.eq(pos - n_fix)
-            ns = [dict(valid=Signal(name=f"n_{i}_s{st}_valid"), l5=Signal(name=f"n_{i}_s{st}_is_l5"),
-                       k5=Signal(M_BITS, name=f"n_{i}_s{st}_l5"),
+            ns = [dict(valid=Signal(name=f"n_{i}_s{st}_valid"),
                        g=Signal(n_abits, name=f"n_{i}_s{st}_g")) for st in range(5)]
-            m.d.sync += [ns[1]["valid"].eq(n_issue & (pos < n_tot)), ns[1]["l5"].eq(pos >= n_fix),
-                         ns[1]["k5"].eq(k5[:M_BITS]), ns[1]["g"].eq(grp)]
+            m.d.sync += [ns[1]["valid"].eq(n_issue & (pos < n_tot)), ns[1]["g"].eq(grp)]
             for a, b in zip(ns[1:], ns[2:]):
                 m.d.sync += [b[k].eq(a[k]) for k in a]
             word = rd[f"nw_{i}"].data
@@ -729,7 +726,7 @@ class Controller(wiring.Component):
             in1 = Signal(TID, name=f"n_{i}_s1_in1")
             n1 = Signal(NEURON_BITS, name=f"n_{i}_s1_n")
             m.d.comb += [in0.eq(word[:TID.width]), in1.eq(word[TID.width:2 * TID.width]),
-                         n1.eq(Mux(ns[1]["l5"], T.L5_BASE + ns[1]["k5"], word[2 * TID.width:]))]
+                         n1.eq(word[2 * TID.width:])]
             n_s = [n1]
             for st in range(2, 5):
                 v = Signal(NEURON_BITS, name=f"n_{i}_s{st}_n")
@@ -753,8 +750,8 @@ class Controller(wiring.Component):
             n4 = n_s[3]
             s4 = ns[4]
             current = Signal(cur_bits, name=f"n_{i}_s4_current")
-            with m.If(s4["l5"]):
-                m.d.comb += current.eq(Array(acc)[s4["k5"]])
+            with m.If(n4 >= T.L5_BASE):
+                m.d.comb += current.eq(Array(acc)[(n4 - T.L5_BASE)[:M_BITS]])
             with m.Elif(n4 >= T.L4_BASE[0]):
                 m.d.comb += current.eq(y0s4 + gate[i].o_current)
             with m.Else():
@@ -763,22 +760,15 @@ class Controller(wiring.Component):
                 m.d.comb += rd[f"nw_{i}"].addr.eq(grp)
             with m.If(ns[3]["valid"]):
                 m.d.comb += [rd[f"{name}_{i}"].addr.eq(ns[3]["g"]) for name in ("nv", "nref", "act")]
-            k5_4 = s4["k5"]
-            m.d.comb += [mem[i].i_valid.eq(s4["valid"]),
-                         mem[i].i_v.eq(Mux(s4["l5"], Array(l5_v)[k5_4], rd[f"nv_{i}"].data)),
-                         mem[i].i_ref.eq(Mux(s4["l5"], Array(l5_ref)[k5_4],
-                                             rd[f"nref_{i}"].data)),
-                         mem[i].i_current.eq(current),
+            m.d.comb += [mem[i].i_valid.eq(s4["valid"]), mem[i].i_v.eq(rd[f"nv_{i}"].data),
+                         mem[i].i_ref.eq(rd[f"nref_{i}"].data), mem[i].i_current.eq(current),
                          mem[i].i_cls.eq(rom(m, n4, n_cls, name=f"n_{i}_s4_cls", width=cls_bits)),
-                         mem[i].i_tag.eq(Cat(n4, Mux(s4["l5"], Array(l5_act)[k5_4],
-                                                     rd[f"act_{i}"].data),
-                                             s4["l5"], k5_4, s4["g"]))]
+                         mem[i].i_tag.eq(Cat(n4, rd[f"act_{i}"].data, s4["g"]))]
             # write-back, trace (activity.update_trace), raw spike
             tag = mem[i].o_tag
             n7 = tag[:NEURON_BITS]
             a_old = tag[NEURON_BITS:NEURON_BITS + act_bits]
-            o = NEURON_BITS + act_bits
-            is_l5, k7, g7 = tag[o], tag[o + 1:o + 3], tag[o + 3:]
+            g7 = tag[NEURON_BITS + act_bits:]
             a_dec = Signal(act_bits, name=f"n_{i}_s7_decayed")
             m.d.comb += a_dec.eq(a_old - ((a_old + (1 << fx.act_shift) - 1) >> fx.act_shift))
             a_inc = Signal(act_bits + 1, name=f"n_{i}_s7_inc")
@@ -790,21 +780,31 @@ class Controller(wiring.Component):
                          wr[f"act_{i}"].data.eq(a_new)]
             for name in ("nv", "nref", "act"):
                 m.d.comb += [wr[f"{name}_{i}"].addr.eq(g7),
-                             wr[f"{name}_{i}"].en.eq(mem[i].o_valid & ~is_l5)]
-            with m.If(mem[i].o_valid & is_l5):
-                m.d.sync += [Array(l5_v)[k7].eq(mem[i].o_v), Array(l5_ref)[k7].eq(mem[i].o_ref),
-                             Array(l5_act)[k7].eq(a_new)]
+                             wr[f"{name}_{i}"].en.eq(mem[i].o_valid)]
             with m.If(mem[i].o_valid & mem[i].o_fired):
                 m.d.sync += spk.bit_select(n7, 1).eq(1)
             c7 = rom(m, n7, n_cluster, name=f"n_{i}_s7_cluster", width=CLUSTER_BITS)
             cand.append((mem[i].o_valid & (c7 != NO_CLUSTER), c7, a_new, n7))
         # per-cluster argmax of the traces (activity.find_active): the largest trace above 0,
-        # the lowest index among equal ones (the items arrive in slot order, not index order)
+        # the lowest index among equal ones. Within a cluster slot order is index order (the
+        # fixed neurons take their slots in index order; a grown neuron's index is its layer's
+        # base plus the count grown before it, and it takes a slot after all of theirs), and
+        # the candidates arrive in slot order (group by group, lane order within a group), so
+        # among equal traces the first is the lowest index: a strict > decides. A lane takes
+        # part only in the clusters whose members can be in it (a fixed neuron's lane is fixed).
         any_cand = Cat(*[ok for ok, _, _, _ in cand]).any()
         for c in range(T.N_CLUSTERS):
+            _, base, size = T.CLUSTERS[c]
+            members = range(base, base + size)
+            if all(n in FIXED_NEURONS for n in members):
+                in_lanes = {FIXED_NEURONS.index(n) % P for n in members}
+            else:
+                in_lanes = set(range(P))
             b_a, b_n = best_a[c], active[c]
             for i, (ok, c7, a, n) in enumerate(cand):
-                better = ok & (c7 == c) & ((a > b_a) | ((a == b_a) & (a != 0) & (n < b_n)))
+                if i not in in_lanes:
+                    continue
+                better = ok & (c7 == c) & (a > b_a)
                 # one signal per step: the expression would otherwise grow 3^P
                 nb_a = Signal(act_bits, name=f"argmax_{c}_{i}_trace")
                 nb_n = Signal(NID, name=f"argmax_{c}_{i}_neuron")
@@ -1014,9 +1014,9 @@ class Controller(wiring.Component):
             for (g, k, slot), e in zip(t_grown, tq):
                 m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(slot)]
             m.d.sync += t_count.eq(t_next)
-        assert len(tq) <= schedule.CONTROL_CYCLES - 2     # CTRL6: connect_layer5
-        # each new terminal's info word into its slot: one write a cycle (tw_*), the growth
-        # queue's in CTRL1-4, connect_layer5's first in CTRL6 and its second the cycle after
+        assert len(tq) <= schedule.CONTROL_CYCLES - 3     # CTRL5-6: connect_layer5
+        # each new terminal's info word and slot-map entries: one write a cycle (tw_*), the
+        # growth queue's in CTRL1-4, connect_layer5's in CTRL5-6
         tw_en = Signal(name="t_info_write")
         tw_slot = Signal(TERM_BITS, name="t_info_slot")
         tw_k = Signal(TERM_BITS, name="t_info_terminal")
@@ -1203,18 +1203,18 @@ class Controller(wiring.Component):
             conn.append((ok, j))
         # connect_layer5: the new connections (both sides at once) take the next connection and
         # terminal slots (their ASE words hold ase_init since the INIT sweep). Their slot-map
-        # entries are written one connection a cycle (cw): side 0's in CTRL6, side 1's the cycle
-        # after (nothing reads them before the next tick's passes or the readback)
+        # entries are written one connection a cycle (cw): side 0's in CTRL5, side 1's in CTRL6
+        # (what decides them, the winners, spk_out, l5_conn and the counts, is the same in
+        # both: only CTRL0 and CTRL6 change it), the registers in CTRL6
         c_count = s["c_count"]
         cw = dict(en=Signal(name="connect_write"), j=Signal(J_BITS, name="connect_write_j"),
                   l=Signal(J_BITS, name="connect_write_slot"),
                   t=Signal(TERM_BITS, name="connect_write_terminal_slot"))
-        c_next = dict(en=Signal(name="connect_next"), j=Signal(J_BITS, name="connect_next_j"),
-                      l=Signal(J_BITS, name="connect_next_slot"),
-                      t=Signal(TERM_BITS, name="connect_next_terminal_slot"))
-        m.d.sync += c_next["en"].eq(0)
-        with m.If(c_next["en"]):
-            m.d.comb += [cw[k].eq(v) for k, v in c_next.items()]
+        t_nxt, c_nxt = t_count, c_count
+        for side, (ok, j) in enumerate(conn):
+            with m.If(ctrl[5 + side]):
+                m.d.comb += [cw["en"].eq(ok), cw["j"].eq(j), cw["l"].eq(c_nxt), cw["t"].eq(t_nxt)]
+            t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
         with m.If(cw["en"]):
             m.d.comb += [tw_en.eq(1), tw_slot.eq(cw["t"]), tw_k.eq(T.T_L5 + cw["j"])]
         for name, addr, value in (("c_slot", cw["l"], cw["j"]),
@@ -1225,18 +1225,11 @@ class Controller(wiring.Component):
         with m.If(ctrl[6]):
             m.d.sync += [motor_win.eq(w2), motor_fired.eq(f1), motor_latch.eq(l2_),
                          self.motor.eq(Mux(ep_run, 1 << ep_m, l2_)), clock.eq(clock + 1)]
-            t_nxt, c_nxt = t_count, c_count
-            for side, (ok, j) in enumerate(conn):
-                entry = dict(en=ok, j=j, l=c_nxt, t=t_nxt)
-                if side == 0:
-                    m.d.comb += [cw[k].eq(v) for k, v in entry.items()]
-                else:
-                    m.d.sync += [c_next[k].eq(v) for k, v in entry.items()]
+            for ok, j in conn:
                 with m.If(ok):
                     m.d.sync += [l5_conn.bit_select(j, 1).eq(1),
                                  t_live[T.T_L5:T.T_L5 + T.N_L4].bit_select(j, 1).eq(1),
                                  epoch_row[j].eq(0), cut_row[j].eq(0)]
-                t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
             m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
 
     def _readback(self, m: Module, s: dict):
@@ -1285,8 +1278,7 @@ class Controller(wiring.Component):
         for name in ("r_prev", "v_prev"):
             m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), s["ep_j"], rb_index >> 2))
         t_live_k = s["t_live"].bit_select(k, 1)
-        n_mem = s["n_live"].bit_select(n, 1) & (n < T.L5_BASE)
-        n5 = (n - T.L5_BASE)[:M_BITS]
+        n_mem = s["n_live"].bit_select(n, 1)
 
         reg_sources = {
             "rec_phase": _pick([s["bank"].phase[i] for i in range(len(T.RECEPTORS))], rb_index),
@@ -1296,9 +1288,7 @@ class Controller(wiring.Component):
             "t_src": rom(m, rb_index, [int(v) & 0xFF for v in tb["t_src"]], name="rb_t_src",
                          width=TID.width).as_signed(),
             "t_cls": rom(m, rb_index, [int(v) for v in tb["t_cls"]], name="rb_t_cls"),
-            "nv": Mux(n >= T.L5_BASE, Array(s["l5_v"])[n5], 0),
-            "nref": Mux(n >= T.L5_BASE, Array(s["l5_ref"])[n5], 0),
-            "act": Mux(n >= T.L5_BASE, Array(s["l5_act"])[n5], 0),
+            "nv": Const(0), "nref": Const(0), "act": Const(0),
             "n_in": Const(-1, TID),
             "n_live": s["n_live"].bit_select(rb_index, 1),
             "n_cls": rom(m, rb_index, [int(v) for v in tb["n_cls"]], name="rb_n_cls"),

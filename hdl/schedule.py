@@ -71,7 +71,7 @@ def init_cycles(lanes: int = 1) -> int:
     """After reset every memory word is rewritten with its initial value, one address per cycle
     in every bank at once: the deepest bank."""
     check_lanes(lanes)
-    return max(_groups(T.N_TERMINALS, lanes), _groups(T.N_NEURONS - L5_SLOTS, lanes), T.N_L4)
+    return max(_groups(T.N_TERMINALS, lanes), _groups(T.N_NEURONS, lanes), T.N_L4)
 
 
 INIT_CYCLES = init_cycles(1)      # the one-lane controller's INIT sweep
