@@ -14,8 +14,9 @@ P = 1; every cocotb test starts from a reset (which also checks the INIT sweep):
 * ``overrun_and_reset``: tick requests while busy (during the INIT sweep and during a tick) set
   the sticky ``overrun`` and are ignored; a reset in the middle of a tick restarts from the
   initial state;
-* ``learning_stress``: 40-ms epochs and eta = 120 nA (`CONFIGS`), random frames: completions,
-  every cut rule, ASE saturation at both ends, SNN_CTRL_STRESS_TICKS ticks;
+* ``learning_stress``: the paper's protocol (the variants off), 40-ms epochs and eta = 120 nA
+  (`CONFIGS`), random frames: completions, every cut rule, ASE saturation at both ends,
+  SNN_CTRL_STRESS_TICKS ticks;
 * ``variants_closed_loop``, ``variants_random``: the best combination of protocol variants
   (`CONFIGS`: hysteresis, winner-change interruption, start hold, regime from start, relearning;
   500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
@@ -71,7 +72,7 @@ from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import ONE, derive
 from model.frame import N_SONARS, SensorFrame
-from model.params import DEFAULT
+from model.params import DEFAULT, paper_protocol
 
 SEED = 0                  # controller seed (movement orders), also the closed-loop run's seed
 LOOP_TICKS = int(os.environ.get("SNN_CTRL_LOOP_TICKS", "40000"))
@@ -96,8 +97,9 @@ HEADER = 10               # d_left, d_front, d_right, sonar, follow, move, 3 liv
 # neuron completes after 20.8 s)
 CONFIGS = {
     "default": DEFAULT,
-    "learning_stress": replace(DEFAULT, learning=replace(DEFAULT.learning, epoch_ms=40,
-                                                         eta_na=120.0)),
+    # with the variants off (`paper_protocol`), so the RTL without them stays verified too
+    "learning_stress": replace(paper_protocol(), learning=replace(paper_protocol().learning,
+                                                                  epoch_ms=40, eta_na=120.0)),
 }
 STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
 # The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change

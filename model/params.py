@@ -137,8 +137,9 @@ class ActivityParams:
     decay_shift: int = 9      # time constant 2^9 ms = 512 ms, about three ISIs
     increment: int = 4096     # >> 2^decay_shift, so that the decay is exponential
     bits: int = 20            # saturating counter width
-    hysteresis: int = 0       # CHOICE: a neuron replaces its cluster's active one only when its
-                              # counter exceeds the incumbent's by this or more (0: plain argmax)
+    hysteresis: int = 2048    # CHOICE (docs/learning.md): a neuron replaces its cluster's active
+                              # one only when its counter exceeds the incumbent's by this or more
+                              # (half a spike's increment; 0: plain argmax)
 
     def __post_init__(self):
         if not (isinstance(self.decay_shift, int) and 1 <= self.decay_shift <= 16):
@@ -166,15 +167,17 @@ class LearningParams:
     turn_far_m: float = 1.1         # CHOICE: farther than this -> ideal is facing toward
     turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
-    # CHOICE (docs/learning.md): protocol variants aimed at starting each movement from its
-    # own neuron's situation; the defaults are the protocol of Sec. III-F as first built.
-    interrupt_on_winner_change: bool = False  # an epoch in which the layer-4 winner of the
-                                              # episode's cluster changed interrupts it
-    start_hold_ms: int = 0          # an episode starts/resumes only once the layer-4 winner has
+    # CHOICE (docs/learning.md): protocol variants that start each movement from its own
+    # neuron's situation and relearn a situation that keeps the robot out of the band; the
+    # defaults are the combination measured best (exp1 in band 55-68 % of the last 500 s at
+    # three seeds, against 2-30 % with all of them off, `paper_protocol`: Sec. III-F as written).
+    interrupt_on_winner_change: bool = True  # an epoch in which the layer-4 winner of the
+                                             # episode's cluster changed interrupts it
+    start_hold_ms: int = 300        # an episode starts/resumes only once the layer-4 winner has
                                     # held this long (a saturating counter per cluster)
     turn_epoch_ms: int = 0          # epoch of the turn movements; 0: epoch_ms
-    regime_from_start: bool = False  # turn reward regime (13) latched when the episode starts
-    relearn_after_ms: int = 0       # after this long out of the target distance (turn regime
+    regime_from_start: bool = True  # turn reward regime (13) latched when the episode starts
+    relearn_after_ms: int = 10000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
 
@@ -238,3 +241,10 @@ class ControllerParams:
 
 
 DEFAULT = ControllerParams()
+
+
+def paper_protocol(p: ControllerParams = DEFAULT) -> ControllerParams:
+    """p with every protocol variant off: the learning protocol of Sec. III-F as written."""
+    return replace(p, activity=replace(p.activity, hysteresis=0),
+                   learning=replace(p.learning, interrupt_on_winner_change=False, start_hold_ms=0,
+                                    turn_epoch_ms=0, regime_from_start=False, relearn_after_ms=0))

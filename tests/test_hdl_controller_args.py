@@ -12,7 +12,7 @@ from amaranth.hdl import UnusedElaboratable
 
 from hdl.controller import Controller, has_hold
 from model.fixed import derive
-from model.params import DEFAULT
+from model.params import DEFAULT, paper_protocol
 
 
 @pytest.fixture(autouse=True)
@@ -24,13 +24,18 @@ def _discard_controllers():
         gc.collect()
 
 
+PAPER = paper_protocol()          # every variant off
+
+
 def _with(section, field, value):
-    return replace(DEFAULT, **{section: replace(getattr(DEFAULT, section), **{field: value})})
+    return replace(PAPER, **{section: replace(getattr(PAPER, section), **{field: value})})
 
 
-def test_accepts_the_default_protocol():
+def test_accepts_the_default_and_the_paper_protocol():
     assert Controller(fixed=derive(DEFAULT), lanes=4).lanes == 4
-    assert not has_hold(derive(DEFAULT))
+    assert has_hold(derive(DEFAULT))
+    assert Controller(fixed=derive(PAPER), lanes=4).lanes == 4
+    assert not has_hold(derive(PAPER))
 
 
 def test_refuses_turn_epochs():
@@ -40,11 +45,12 @@ def test_refuses_turn_epochs():
 
 @functools.cache
 def _default_rtlil(lanes):
-    return rtlil.convert(Controller(fixed=derive(DEFAULT), lanes=lanes))
+    return rtlil.convert(Controller(fixed=derive(PAPER), lanes=lanes))
 
 
-# each variant alone (the logic and registers of its own `if`), at P = 2: two of the three ASE
-# items of a relearned neuron share a bank (the cocotb builds of all of them are at P = 1 and 4)
+# each variant alone on the paper's protocol (the logic and registers of its own `if`), at
+# P = 2: two of the three ASE items of a relearned neuron share a bank (the cocotb builds of all
+# of them are at P = 1 and 4)
 @pytest.mark.parametrize("section,field,value,signal,hold", [
     ("activity", "hysteresis", 2048, "incumbent", False),
     ("learning", "interrupt_on_winner_change", True, None, False),

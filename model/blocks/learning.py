@@ -12,7 +12,8 @@ while it runs, only its own connection transmits.
 Episode state S.ep: [running, l4 index, movement, tick in epoch, changed, front, left, right,
 orient] (the last four: active layer-1 neurons at the start of the epoch).
 
-Variants (LearningParams, off by default; their state H is `model.controller.new_hold`): the
+Variants (LearningParams; on by default except the turn epochs, all off in
+`model.params.paper_protocol`; their state H is `model.controller.new_hold`): the
 turn movements' epochs last C.turn_epoch_ticks; an epoch in which the layer-4 winner of the
 episode's cluster changed interrupts the episode (C.winner_interrupt); an episode starts only
 once that winner has held for C.start_hold_ticks; the turn reward regime is latched when the
