@@ -70,12 +70,11 @@ clean:
 	rm -rf build out fpga/build sim_build
 
 # FPGA boards (fpga/, docs/protocol.md). `make bitstream BOARD=ulx3s|icebreaker [LANES=P]` writes
-# fpga/build/<board>/ (bitstream, report.json; P defaults to the board's, fpga/boards.py; MAPPER=abc for
-# the ULX3S at P >= 4, fpga/README.md); `make sim BACKEND=board PORT=/dev/ttyUSB1` drives
+# fpga/build/<board>/ (bitstream, report.json; P defaults to the board's, fpga/boards.py); `make sim BACKEND=board PORT=/dev/ttyUSB1` drives
 # the simulated robot with the controller on a board over its UART.
 BOARD ?= ulx3s
 PORT ?=
 export SNN_BOARD_PORT = $(PORT)
 .PHONY: bitstream
 bitstream: $(STAMP)
-	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES)) $(if $(MAPPER),--mapper $(MAPPER))
+	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))

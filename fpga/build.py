@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+from hdl.fit import ECP5_AFTER_SYNTH, ECP5_SYNTH
 from hdl.schedule import FULL_NETWORK, check_lanes, cycles_per_tick
 from .boards import BOARDS, board as get_board
 from .top import BoardTop
@@ -89,25 +90,15 @@ def _resources(spec, nextpnr: dict | None, packed: dict, cells: dict[str, int]) 
     return out
 
 
-# LUT mapping of the ECP5 flow: synth_ecp5's own (ABC9), or ABC with up to 7-input LUTs between
-# synth_ecp5's steps (Yosys 0.70's ABC9 reintegration stops on an internal assertion for the
-# ULX3S top at P = 4 and 8; P = 1 and 2 map with ABC9)
-LUT_MAPPERS = ("abc9", "abc")
-
-
-def _mapper_options(family: str, mapper: str) -> dict:
-    if mapper not in LUT_MAPPERS:
-        raise ValueError(f"unknown LUT mapper {mapper!r}; known: {LUT_MAPPERS}")
-    if mapper == "abc9":
-        return {}
+def _synth_options(family: str) -> dict:
+    """The ECP5 flow maps LUTs as `hdl.fit` does (ABC between synth_ecp5's steps: `ECP5_SYNTH`)."""
     if family != "ecp5":
-        raise ValueError(f"the {mapper!r} LUT mapper is for the ECP5 flow, not {family}")
-    return {"synth_opts": "-run begin:map_luts",
-            "script_after_synth": "abc -lut 4:7\nclean\nsynth_ecp5 -top top -run map_cells:"}
+        return {}
+    return {"synth_opts": ECP5_SYNTH.removeprefix("synth_ecp5 -top top "),
+            "script_after_synth": "\n".join(ECP5_AFTER_SYNTH)}
 
 
-def build(board_name: str, *, seed: int = 0, lanes: int | None = None,
-          mapper: str = "abc9") -> dict:
+def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
     """Run the whole flow for ``board_name`` and write report.json (also when a tool fails)."""
     spec = get_board(board_name)
     lanes = spec.lanes if lanes is None else check_lanes(lanes)
@@ -118,7 +109,7 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None,
     # the last build's outputs: a tool that fails must not leave them to be reported as this one's
     for suffix in (".nextpnr.json", ".tim", ".json", ".config", ".bit", ".svf", ".asc", ".bin"):
         (out_dir / f"{NAME}{suffix}").unlink(missing_ok=True)
-    options = dict(spec.build_options) | _mapper_options(spec.family, mapper)
+    options = dict(spec.build_options) | _synth_options(spec.family)
     options["nextpnr_opts"] = f"--report {report_path.name} --timing-allow-fail"
     os.environ.update(_tool_env())
     start = time.perf_counter()
@@ -130,11 +121,10 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None,
     except Exception as e:          # a failed tool run: report it, do not pretend
         error = f"{type(e).__name__}: {e}"
     return write_report(spec, error=error, seconds=time.perf_counter() - start, seed=seed,
-                        lanes=lanes, mapper=mapper)
+                        lanes=lanes)
 
 
-def write_report(spec, *, error: str | None, seconds: float, seed: int, lanes: int,
-                 mapper: str) -> dict:
+def write_report(spec, *, error: str | None, seconds: float, seed: int, lanes: int) -> dict:
     """report.json from the files of the last build in fpga/build/<board>/."""
     out_dir = BUILD_ROOT / spec.name
     platform = spec.platform()
@@ -155,7 +145,7 @@ def write_report(spec, *, error: str | None, seconds: float, seed: int, lanes: i
     bit = out_dir / (f"{NAME}.bit" if spec.family == "ecp5" else f"{NAME}.bin")
     report = {
         "board": spec.name, "device": platform.device, "package": platform.package,
-        "lanes": lanes, "seed": seed, "lut_mapper": mapper, "clock_mhz": clock_hz / 1e6,
+        "lanes": lanes, "seed": seed, "clock_mhz": clock_hz / 1e6,
         "fmax_mhz": round(fmax, 2) if fmax is not None else None, "timing_met": timing_met,
         "placed": nextpnr is not None and error is None,
         "bitstream": bit.name if bit.exists() and error is None else None,
@@ -177,8 +167,6 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--lanes", type=int, default=None,
                     help="the controller's lanes P (default: the board's, fpga/boards.py)")
-    ap.add_argument("--mapper", choices=LUT_MAPPERS, default="abc9",
-                    help="LUT mapping (ECP5): synth_ecp5's ABC9, or ABC (for the ULX3S at P >= 4)")
     ap.add_argument("--report-only", action="store_true",
                     help="rewrite report.json from the last build's files (keeps its build time)")
     args = ap.parse_args(argv)
@@ -186,9 +174,9 @@ def main(argv=None) -> int:
         old = json.loads((BUILD_ROOT / args.board / "report.json").read_text())
         report = write_report(get_board(args.board), error=old["error"],
                               seconds=old["build_seconds"], seed=old.get("seed", args.seed),
-                              lanes=old["lanes"], mapper=old.get("lut_mapper", "abc9"))
+                              lanes=old["lanes"])
     else:
-        report = build(args.board, seed=args.seed, lanes=args.lanes, mapper=args.mapper)
+        report = build(args.board, seed=args.seed, lanes=args.lanes)
     print(json.dumps(report, indent=2))
     return 0 if report["timing_met"] else 1
 
