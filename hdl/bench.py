@@ -65,10 +65,11 @@ def grown_layout(S, lanes: int) -> dict:
     return dict(t_slots=t_slots, n_slots=n_slots, c_slots=c_slots, words=words)
 
 
-def deposit(dut, S, lanes: int) -> dict:
-    """Write a grown golden state's structure into the RTL (idle, after the INIT sweep); returns
-    the registers written and their values (to be read back: a name that synthesis made an alias
-    of another signal would silently not take the value)."""
+def deposit(dut, S, lanes: int, H=None) -> dict:
+    """Write a grown golden state's structure (and the protocol variants' state H, if given)
+    into the RTL (idle, after the INIT sweep); returns the registers written and their values
+    (to be read back: a name that synthesis made an alias of another signal would silently not
+    take the value)."""
     from hdl.controller import N_MOVES, term_info
     core = dut.core
     lay = grown_layout(S, lanes)
@@ -88,6 +89,13 @@ def deposit(dut, S, lanes: int) -> dict:
                         ("map3", len(core.map3) // (2 * T.N_L3)),
                         ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2)):
         regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
+    if H is not None:           # model.blocks.learning.HOLD_*: winners, hold ticks, regime, out
+        regs["hold_winner"] = _pack(H[0:2], len(core.hold_winner) // 2)
+        regs["hold_regime"] = int(H[4]) + 1
+        if hasattr(core, "hold_ticks"):
+            regs["hold_ticks"] = _pack(H[2:4], len(core.hold_ticks) // 2)
+        if hasattr(core, "hold_out"):
+            regs["hold_out"] = int(H[5])
     for name, v in regs.items():
         getattr(core, name).value = v
     c_slots = lay["c_slots"]
@@ -131,6 +139,7 @@ if cocotb is not None:
     async def bench(dut):
         from cocotb_tests.runner import CLOCK_PERIOD_NS, Tb
         from cocotb_tests.test_controller import FIELDS, Direct, compare, encode, golden_state
+        from hdl.controller import has_hold
         from model.controller import GoldenController
         from model.grown import grow_fully
         lanes = int(os.environ["SNN_BENCH_LANES"])
@@ -142,7 +151,8 @@ if cocotb is not None:
         await tb.start()
         while tb.get("rst_q") or tb.get("busy"):
             await RisingEdge(dut.clk)
-        regs = deposit(dut, g.state, lanes)
+        hold = has_hold(g.fixed)
+        regs = deposit(dut, g.state, lanes, g.hold if hold else None)
         await RisingEdge(dut.clk)
         await RisingEdge(dut.clk)
         lost = [k for k, v in regs.items() if int(getattr(dut.core, k).value) != v]
@@ -168,7 +178,8 @@ if cocotb is not None:
         counts = schedule.live_counts(g.state)
         gold_moves = [int(g.run(encode(g, mm, sonar, follow), 1)) for mm, sonar, follow in frames]
         errors: list[str] = []
-        bad = compare(Direct(dut, lanes).read(), golden_state(g), FIELDS, n, dut._log, errors)
+        bad = compare(Direct(dut, lanes, hold).read(), golden_state(g),
+                      FIELDS + (("hold",) if hold else ()), n, dut._log, errors)
         motor_errors = sum(a != b for a, b in zip(moves, gold_moves))
         out = dict(lanes=lanes, ticks=n, counts=counts, cycles=sorted(set(cycles)),
                    wall_s=wall, mismatching_fields=bad, motor_errors=motor_errors,
