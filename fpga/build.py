@@ -19,7 +19,7 @@ import sys
 import time
 from pathlib import Path
 
-from hdl.fit import ECP5_AFTER_SYNTH, ECP5_SYNTH
+from hdl.fit import ABC9_MAX_LANES, ECP5_ABC_SYNTH
 from hdl.schedule import FULL_NETWORK, check_lanes, cycles_per_tick
 from .boards import BOARDS, board as get_board
 from .top import BoardTop
@@ -90,12 +90,14 @@ def _resources(spec, nextpnr: dict | None, packed: dict, cells: dict[str, int]) 
     return out
 
 
-def _synth_options(family: str) -> dict:
-    """The ECP5 flow maps LUTs as `hdl.fit` does (ABC between synth_ecp5's steps: `ECP5_SYNTH`)."""
-    if family != "ecp5":
+def _synth_options(family: str, lanes: int) -> dict:
+    """The ECP5 flow maps LUTs as `hdl.fit` does: synth_ecp5's ABC9 up to P = ABC9_MAX_LANES,
+    ABC between synth_ecp5's steps beyond (`hdl.fit.ECP5_ABC_SYNTH`)."""
+    if family != "ecp5" or lanes <= ABC9_MAX_LANES:
         return {}
-    return {"synth_opts": ECP5_SYNTH.removeprefix("synth_ecp5 -top top "),
-            "script_after_synth": "\n".join(ECP5_AFTER_SYNTH)}
+    first, *rest = ECP5_ABC_SYNTH
+    return {"synth_opts": first.removeprefix("synth_ecp5 -top top "),
+            "script_after_synth": "\n".join(rest)}
 
 
 def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
@@ -109,7 +111,7 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
     # the last build's outputs: a tool that fails must not leave them to be reported as this one's
     for suffix in (".nextpnr.json", ".tim", ".json", ".config", ".bit", ".svf", ".asc", ".bin"):
         (out_dir / f"{NAME}{suffix}").unlink(missing_ok=True)
-    options = dict(spec.build_options) | _synth_options(spec.family)
+    options = dict(spec.build_options) | _synth_options(spec.family, lanes)
     options["nextpnr_opts"] = f"--report {report_path.name} --timing-allow-fail"
     os.environ.update(_tool_env())
     start = time.perf_counter()

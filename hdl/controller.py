@@ -839,19 +839,23 @@ class Controller(wiring.Component):
         if fx.act_hysteresis:
             # hysteresis: the incumbent (last tick's active neuron, latched at the request, and
             # its new trace) stays unless the argmax beats it by act_hysteresis or more; the
-            # result is written back into ``active`` in CTRL0
+            # result is written back into ``active`` in CTRL0. The trace is stored plus
+            # act_hysteresis (added as it is caught), so that the sum is off the path from the
+            # argmax result through the control steps (the board's critical path)
             inc = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="incumbent",
                          init=[-1] * T.N_CLUSTERS)
-            inc_a = Signal(data.ArrayLayout(act_bits, T.N_CLUSTERS), name="incumbent_trace")
+            inc_ah = Signal(data.ArrayLayout(act_bits + 1, T.N_CLUSTERS),
+                            name="incumbent_trace_plus_hysteresis",
+                            init=[fx.act_hysteresis] * T.N_CLUSTERS)
             with m.If(idle & self.tick):
                 m.d.sync += inc.eq(active)
             active_now = []
             for c in range(T.N_CLUSTERS):
                 for ok, c7, a, n in cand:
                     with m.If(ok & (c7 == c) & (n == inc[c])):
-                        m.d.sync += inc_a[c].eq(a)
-                keep = ((active[c] != inc[c]) & (inc[c] >= 0) & (inc_a[c] > 0)
-                        & (best_a[c] < inc_a[c] + fx.act_hysteresis))
+                        m.d.sync += inc_ah[c].eq(a + fx.act_hysteresis)
+                keep = ((active[c] != inc[c]) & (inc[c] >= 0) & (inc_ah[c] > fx.act_hysteresis)
+                        & (best_a[c] < inc_ah[c]))
                 now = Signal(NID, name=f"active_{c}_now")
                 m.d.comb += now.eq(Mux(keep, inc[c], active[c]))
                 active_now.append(now)
