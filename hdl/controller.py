@@ -335,7 +335,7 @@ class Controller(wiring.Component):
         self._clock_bits = clock_bits
         self._td = td_ranges(fixed)
         self._orders = tuple(movement_orders(seed, T.N_L4))
-        self._tables = T.static_tables()
+        self._tables = _TABLES
         self._rb_width = max(MEM_BITS, X_BITS, clock_bits, self._td.v_bits, ASE_BITS,
                              bits_for(fixed.epoch_ticks) + 1, NID.width, TID.width)
         self._distance_bits = bits_for(fixed.d_max_mm)          # as ReceptorBank's ports
