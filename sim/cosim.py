@@ -11,8 +11,8 @@ with the RTL's command. Per tick it compares
 
 and every ``state_every`` ticks (and at the end) every state array of the golden
 ``State`` (x, y, U, v, refractory, traces, spikes, actives, maps, counts, ASE, epochs, cuts,
-r', V', episode, motor latch, clock, receptor phases, the static tables and the ASE log) read
-through the RTL's readback port. `main` then runs the golden model alone on the same arena and
+r', V', episode, motor latch, clock, receptor phases, the static tables and the ASE log), and
+the protocol variants' state H when the build has it, read through the RTL's readback port. `main` then runs the golden model alone on the same arena and
 checks that ``trajectory.csv`` is identical and ``summary.json`` equal but for wall_seconds,
 timing_s and backend (and the controller stats, ASE log and grown network included).
 Exit status 1 on any mismatch.
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from hdl import schedule
+from hdl.controller import has_hold
 from model.controller import GoldenController
 from model.frame import Move, SensorFrame
 from sim.loop import run_experiment
@@ -123,12 +124,14 @@ class Lockstep:
         g = self.golden
         before = schedule.live_counts(g.state)
         saved = {k: np.array(v) for k, v in g.state._asdict().items() if k != "log"}
+        saved_hold = g.hold.copy()
         moves = [int(m) for m in g.run_trace(frame, n_ticks)]
         if schedule.live_counts(g.state) == before:
             return moves, [schedule.cycles_per_tick(*before, lanes=self.lanes)] * n_ticks
         self.tally.replayed_steps += 1
         for k, v in saved.items():        # rows past log_n are rewritten identically
             getattr(g.state, k)[...] = v
+        g.hold[...] = saved_hold
         moves, cycles = [], []
         for _ in range(n_ticks):
             cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state),
@@ -146,6 +149,8 @@ class Lockstep:
         used = [0, 1, 2, 3, 4]         # tick, neuron, movement, epoch, ASE
         if not np.array_equal(self.rtl.state.log[:n, used], self.golden.state.log[:n, used]):
             bad.append("log")
+        if has_hold(self.rtl.fixed) and not np.array_equal(self.rtl.hold, self.golden.hold):
+            bad.append("hold")
         if bad:
             t.state_mismatches += 1
             t.note(f"tick {t.ticks}: state differs in {bad}")

@@ -109,3 +109,16 @@ def test_bad_run_arguments(rtl_library):
         r.run_trace(SensorFrame(1.0, 1.0, 1.0, 0, 0), 0)
     with pytest.raises(TypeError, match="frame"):
         r.run((1.0, 1.0, 1.0, 0, 0), 1)
+
+
+def test_lockstep_compares_the_variants_state(rtl_library):
+    """A divergence in the protocol variants' state H alone is a state mismatch."""
+    from sim.cosim import Lockstep
+    lock = Lockstep(seed=0, state_every=1000)
+    frame = SensorFrame(2.0, 2.0, 1.0, 7, 1)
+    lock.run(frame, 50)
+    lock.compare_state()
+    assert lock.tally.state_mismatches == 0
+    lock.golden.hold[2] += 1          # the left cluster's hold counter
+    lock.compare_state()
+    assert lock.tally.state_mismatches == 1 and "hold" in lock.tally.errors[-1]
