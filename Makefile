@@ -9,6 +9,8 @@ ARENA ?= exp1
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
+# metres subtracted from the front laser region (0.192: from the front of the body; sim/laser.py)
+FRONT_OFFSET ?= 0
 
 .PHONY: test cocotb curves bench-model sim bench-sim experiments clean cosim compare bench-rtl bench-hdl fit bitstream
 
@@ -41,7 +43,8 @@ bench-model: $(STAMP)
 	$(PY) -m model.bench
 
 sim: $(STAMP)
-	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) --out out/sim
+	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
+		--front-offset $(FRONT_OFFSET) --out out/sim
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)

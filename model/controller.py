@@ -16,7 +16,8 @@ from .blocks.selforg import movement_orders
 from .kernel import N_LOG_FIELDS, make_kernel
 from .params import ControllerParams, DEFAULT
 
-__all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS"]
+__all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS",
+           "situations"]
 
 LOG_CAPACITY = 8192
 _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
@@ -218,7 +219,7 @@ class Controller:
                                           "l2": int(code % T.N_L2)})
         network["l2"].sort(key=lambda e: (e["cluster"], e["index"]))
         network["l3"].sort(key=lambda e: (e["cluster"], e["index"]))
-        situation = _situations(network)
+        situation = situations(network)
         ase_scale = 1.0 if self.backend == "float" else 2.0 ** -F_ASE
         r_scale = 1.0 if self.backend == "float" else 2.0 ** -F_TD
         log = []
@@ -232,7 +233,7 @@ class Controller:
         return {"layer_counts": counts, "learned": learned, "ase_log": log, "network": network}
 
 
-def _situations(network: dict) -> dict[tuple[str, int], str]:
+def situations(network: dict) -> dict[tuple[str, int], str]:
     """(cluster, layer-4 index) -> the situation it stands for, in the paper's letters: the
     orientation (I, J, K), the front distance (D, E) and the side distance (A-C or F-H) of the
     layer-3 neuron that grew it (layer 4 neuron i is fed by layer-3 neuron i)."""

@@ -7,27 +7,33 @@ import argparse
 import sys
 
 from sim.arena import known_arenas
-from sim.loop import run_experiment
+from sim.laser import FRONT_OF_BODY_M, Laser
+from sim.loop import BACKENDS, run_experiment
 from sim.output import write_run
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.sensors import Sensors
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim", description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1",
                    help=f"a shipped arena ({', '.join(known_arenas())}) or an arena JSON file")
-    p.add_argument("--backend", default="golden", help="controller backend: float, golden, rtl or board")
+    p.add_argument("--backend", default="golden", help="controller backend: " + ", ".join(BACKENDS))
     p.add_argument("--duration", type=float, default=1500.0, help="model seconds (default 1500)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/sim", help="output folder (default out/sim)")
     p.add_argument("--period-ms", type=int, default=10, help="physics/sensing period (default 10)")
     p.add_argument("--forward-speed", type=float, default=FORWARD_SPEED_M_S, help="m/s")
     p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S, help="rad/s")
+    p.add_argument("--front-offset", type=float, default=0.0,
+                   help=f"m subtracted from the front laser region ({FRONT_OF_BODY_M:.3f}: from the "
+                        f"front of the body; default 0: from the laser)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     result = run_experiment(args.arena, args.backend, duration_s=args.duration, seed=args.seed,
                             period_ms=args.period_ms, forward_speed=args.forward_speed,
-                            turn_rate=args.turn_rate, progress=not args.no_progress)
+                            turn_rate=args.turn_rate, progress=not args.no_progress,
+                            sensors=Sensors(laser=Laser(front_offset_m=args.front_offset)))
     run_dir = write_run(result, args.out)
     s = result.summary()
     print(f"{run_dir}: {s['model_seconds']:.0f} model s in {s['wall_seconds']:.1f} s; "

@@ -9,6 +9,10 @@ boundaries; ours are two bearings, by default -30 and +30 degrees::
     dright: [-90, -30)    dfront: [-30, +30]    dleft: (+30, +90]
 
 and each region reports its smallest range, clamped at 2 m (Sec. IV; ``model.frame.D_MAX_M``).
+The front region can report the distance from the front of the body instead of from the laser
+(``front_offset_m``, subtracted before the clamp; ``FRONT_OF_BODY_M`` = 0.192 m): the paper's
+0.9 m is "an acceptable distance from the front of the robot" (Sec. III-A). Off by default
+(docs/learning.md: it helps the rule-based references, not yet the learned controller).
 With these, a wall 1 m to the side (the band centre) is seen at 2 m or more by the edge beam of
 the front region, so the front region does not see the wall being followed.
 """
@@ -22,12 +26,13 @@ import numpy as np
 from model.frame import D_MAX_M
 from sim import pioneer
 
-__all__ = ["Laser", "REGION_BOUNDARIES_DEG"]
+__all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M"]
 
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
+FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
 
 
-def _noise(name: str, value) -> float:
+def _non_negative(name: str, value) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value < 0:
         raise ValueError(f"{name} must be a non-negative finite number, not {value!r}")
@@ -41,11 +46,14 @@ class Laser:
     -------------------------
     boundaries_deg : (right_front, front_left) bearings, -90 < a < b < 90; default (-30, 30).
     range_noise_m : half-width of the uniform range noise, default 0.005 (MobileSim).
-    angle_noise_rad : half-width of the uniform bearing noise, default 0.0007 (MobileSim)."""
+    angle_noise_rad : half-width of the uniform bearing noise, default 0.0007 (MobileSim).
+    front_offset_m : subtracted from the front region's minimum (floored at 0), default 0;
+        ``FRONT_OF_BODY_M`` gives the distance from the front of the body."""
 
     def __init__(self, *, boundaries_deg: tuple[float, float] = REGION_BOUNDARIES_DEG,
                  range_noise_m: float = pioneer.LASER_RANGE_NOISE_M,
-                 angle_noise_rad: float = pioneer.LASER_ANGLE_NOISE_RAD):
+                 angle_noise_rad: float = pioneer.LASER_ANGLE_NOISE_RAD,
+                 front_offset_m: float = 0.0):
         try:
             lo, hi = (float(b) for b in boundaries_deg)
         except (TypeError, ValueError):
@@ -55,8 +63,11 @@ class Laser:
             raise ValueError(f"boundaries_deg must satisfy -90 < right_front < front_left < 90, "
                              f"not {boundaries_deg!r}")
         self.boundaries_deg = (lo, hi)
-        self.range_noise_m = _noise("range_noise_m", range_noise_m)
-        self.angle_noise_rad = _noise("angle_noise_rad", angle_noise_rad)
+        self.range_noise_m = _non_negative("range_noise_m", range_noise_m)
+        self.angle_noise_rad = _non_negative("angle_noise_rad", angle_noise_rad)
+        self.front_offset_m = _non_negative("front_offset_m", front_offset_m)
+        if self.front_offset_m >= D_MAX_M:
+            raise ValueError(f"front_offset_m must be below {D_MAX_M} m, not {front_offset_m!r}")
         self.bearings_deg = np.linspace(pioneer.LASER_FIRST_DEG, pioneer.LASER_LAST_DEG,
                                         pioneer.LASER_BEAMS)
         self._bearings = np.radians(self.bearings_deg)
@@ -84,7 +95,9 @@ class Laser:
         return np.clip(hits, 0.0, pioneer.LASER_RANGE_M)
 
     def regions(self, ranges: np.ndarray) -> tuple[float, float, float]:
-        """``(d_left, d_front, d_right)``: the smallest range in each region, clamped at 2 m."""
+        """``(d_left, d_front, d_right)``: the smallest range in each region (the front's less
+        ``front_offset_m``, at least 0), clamped at 2 m."""
+        front = max(float(ranges[self._front].min()) - self.front_offset_m, 0.0)
         return (min(float(ranges[self._left].min()), D_MAX_M),
-                min(float(ranges[self._front].min()), D_MAX_M),
+                min(front, D_MAX_M),
                 min(float(ranges[self._right].min()), D_MAX_M))

@@ -30,10 +30,11 @@ from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
 from sim.world import World
 
-__all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng"]
+__all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng", "BACKENDS"]
 
 _PROGRESS_EVERY = 1000   # steps between progress-bar updates
 DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped at 2 m"
+BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l4")
 
 
 class Controller(Protocol):
@@ -44,21 +45,23 @@ class Controller(Protocol):
 
 
 def controller_for(backend: str, *, seed: int) -> Controller:
-    """The project's controller for ``backend``: "float" or "golden" from ``model.controller``,
-    "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into build/rtl/ on first
-    use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.board_backend``)."""
+    """The project's controller for ``backend`` (one of ``BACKENDS``): "float" or "golden" from
+    ``model.controller``, "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into
+    build/rtl/ on first use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.board_backend``),
+    "oracle", "oracle-snn" and "oracle-l4" the rule-based references of ``sim.oracle``."""
+    if backend in ("float", "golden"):
+        from model.controller import make_controller
+        return make_controller(backend, seed=seed)
     if backend == "rtl":
         from hdl.verilated.rtl import RtlController
         return RtlController(seed=seed)
     if backend == "board":
         from sim.board_backend import BoardController
         return BoardController.from_env()
-    try:
-        from model.controller import make_controller
-    except ImportError as err:
-        raise RuntimeError(f"backend {backend!r} needs model.controller.make_controller, "
-                           f"which is not available: {err}") from None
-    return make_controller(backend, seed=seed)
+    if backend in ("oracle", "oracle-snn", "oracle-l4"):
+        from sim.oracle import make_oracle
+        return make_oracle(backend, seed=seed)
+    raise ValueError(f"unknown controller backend {backend!r}; known: {', '.join(BACKENDS)}")
 
 
 def sensor_rng(seed: int) -> np.random.Generator:
@@ -90,6 +93,7 @@ class RunResult:
     closest_sonar: np.ndarray
     collisions: int
     min_clearance_m: float
+    front_offset_m: float
     wall_seconds: float
     timing_s: dict[str, float]
     stats: dict = field(repr=False)
@@ -122,6 +126,7 @@ class RunResult:
             "forward_speed_m_s": self.forward_speed,
             "turn_rate_rad_s": self.turn_rate,
             "distance_to_wall": DISTANCE_TO_WALL,
+            "front_offset_m": self.front_offset_m,
             "band_m": list(BAND_M),
             "in_band_fraction": in_band_fraction(self.d_follow),
             "in_band_fraction_last_500s": in_band_fraction(self.d_follow[last]),
@@ -218,4 +223,5 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         time_s=np.arange(n_steps) * dt, x=pose_log[:, 0], y=pose_log[:, 1],
         heading_rad=pose_log[:, 2], move=move_log, d_left=sense_log[:, 0], d_front=sense_log[:, 1],
         d_right=sense_log[:, 2], closest_sonar=sonar_log, collisions=world.collisions,
-        min_clearance_m=clearance.minimum, wall_seconds=wall_seconds, timing_s=spent, stats=stats)
+        min_clearance_m=clearance.minimum, front_offset_m=sensors.laser.front_offset_m,
+        wall_seconds=wall_seconds, timing_s=spent, stats=stats)

@@ -85,3 +85,24 @@ def test_region_boundaries_are_configurable():
                                                               np.random.default_rng(0))
     # the front region now reaches -60 degrees, whose beam meets the right wall at 1/sin(60)
     assert r.d_front == pytest.approx(1.0 / math.sin(math.radians(60)))
+
+
+def test_front_offset_measures_the_front_from_the_body():
+    from sim.laser import FRONT_OF_BODY_M
+    assert FRONT_OF_BODY_M == pytest.approx(pioneer.BODY_FRONT_M - pioneer.LASER_X_M)
+    body = Laser(range_noise_m=0, angle_noise_rad=0, front_offset_m=FRONT_OF_BODY_M)
+    r = Sensors(laser=body, sonar=SonarRing(noise_m=0)).read(BOX, (2.0, 1.0, 0.0),
+                                                             np.random.default_rng(0))
+    # the front wall is 2 m from the centre: 2 - BODY_FRONT_M from the body; the sides unchanged
+    assert r.d_front == pytest.approx(2.0 - pioneer.BODY_FRONT_M)
+    assert (r.d_left, r.d_right) == (pytest.approx(1.5), pytest.approx(1.0))
+    # against the wall the offset floors at 0; far off it the clamp at 2 m still holds
+    touching = body.regions(np.full(361, 0.1))
+    assert touching[1] == 0.0
+    assert body.regions(np.full(361, 9.0)) == (2.0, 2.0, 2.0)
+
+
+@pytest.mark.parametrize("bad", [-0.1, 2.0, float("nan")])
+def test_front_offset_is_validated(bad):
+    with pytest.raises(ValueError, match="front_offset_m"):
+        Laser(front_offset_m=bad)

@@ -1,0 +1,126 @@
+"""Rule-based reference controllers: each situation's wanted movement, applied without learning.
+
+They measure what the robot's movements and the SNN's perception allow, apart from learning
+(docs/learning.md). A situation is the paper's triple of layer-1 classes for the follow side:
+orientation I/J/K of (8) (facing the wall / alongside / facing away), front D/E (near / far)
+and side F/G/H (near / target / far; Sec. III-A). The wanted movement of each is the one the
+reward rules (12), (13) keep when it is learned from that situation (the table of
+docs/learning.md): with the front near, the turn away from the follow side alone; otherwise
+forward, with the turn away when too close or facing the wall at the target distance, and the
+turn toward the wall when too far or facing away from it.
+
+* backend ``oracle`` (`SituationOracle`): the situation of the instantaneous sensor frame,
+  against the paper's boundaries (0.9 m front, 0.9 / 1.1 m side, `LearningParams.turn_near_m`
+  and `turn_far_m`: the layer-1 ranges of Sec. III-A);
+* backend ``oracle-snn`` (`PerceivedOracle`): the situation the golden model perceives, its
+  active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
+* backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
+  layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
+  stands for the situation of layer-3 neuron i, `model.controller.situations`).
+"""
+
+from __future__ import annotations
+
+from model import topology as T
+from model.blocks.receptors import ORIENT_BACK, ORIENT_FRONT, orientation
+from model.controller import make_controller, situations
+from model.frame import Move, SensorFrame, Side
+from model.params import DEFAULT, ControllerParams
+
+__all__ = ["wanted_move", "SituationOracle", "PerceivedOracle", "make_oracle"]
+
+FRONT_NEAR, FRONT_FAR = 0, 1                     # D, E
+SIDE_NEAR, SIDE_TARGET, SIDE_FAR = 0, 1, 2       # F, G, H (A, B, C on the left)
+
+
+def wanted_move(orient: int, front: int, side: int, follow: Side) -> Move:
+    """The movement the reward rules keep in situation (orient, front, side) (docs/learning.md):
+    orient as `model.blocks.receptors.orientation`, front FRONT_NEAR/FAR, side SIDE_*."""
+    away, toward = (Move.LEFT, Move.RIGHT) if follow == Side.RIGHT else (Move.RIGHT, Move.LEFT)
+    if front == FRONT_NEAR:
+        return away
+    if side == SIDE_NEAR:
+        return Move.FORWARD if orient == ORIENT_BACK else Move.FORWARD | away
+    if side == SIDE_TARGET:
+        return {ORIENT_FRONT: Move.FORWARD | away,
+                ORIENT_BACK: Move.FORWARD | toward}.get(orient, Move.FORWARD)
+    return Move.FORWARD if orient == ORIENT_FRONT else Move.FORWARD | toward
+
+
+class SituationOracle:
+    """Backend ``oracle``: `wanted_move` of the instantaneous frame's situation.
+
+    Parameters (keyword-only): ``seed`` (unused: it draws nothing; taken for the backends'
+    common signature) and ``params``, whose `LearningParams.turn_near_m` / `turn_far_m`
+    give the boundaries (the front's near one is turn_near_m)."""
+    backend = "oracle"
+
+    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT):
+        if not isinstance(params, ControllerParams):
+            raise TypeError(f"params must be a ControllerParams, not {params!r}")
+        self.near_m = params.learning.turn_near_m
+        self.far_m = params.learning.turn_far_m
+
+    def situation(self, frame: SensorFrame) -> tuple[int, int, int]:
+        front = FRONT_NEAR if frame.d_front < self.near_m else FRONT_FAR
+        d = frame.d_side
+        side = SIDE_NEAR if d < self.near_m else SIDE_FAR if d > self.far_m else SIDE_TARGET
+        return orientation(frame.closest_sonar, int(frame.follow)), front, side
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        return wanted_move(*self.situation(frame), frame.follow)
+
+    def stats(self) -> dict:
+        return {"layer_counts": {}, "learned": []}
+
+
+class PerceivedOracle:
+    """Backends ``oracle-snn`` (layer 1) and ``oracle-l4`` (layer 4): `wanted_move` of the
+    situation the golden model's active neurons of that layer stand for, after each period's
+    ticks; forward while there is none (no active neuron, or one not yet grown).
+
+    Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1 or 4."""
+
+    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT, layer: int = 1):
+        if layer not in (1, 4):
+            raise ValueError(f"layer must be 1 or 4, not {layer!r}")
+        self.golden = make_controller("golden", seed=seed, params=params)
+        self.layer = layer
+        self.backend = "oracle-snn" if layer == 1 else "oracle-l4"
+        self._grown = None
+        self._situations: dict = {}
+
+    def _codes(self, follow: Side) -> list[int]:
+        S = self.golden.state
+        if self.layer == 1:
+            side_c = T.C_LEFT if follow == Side.LEFT else T.C_RIGHT
+            return [int(S.active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
+        grown = (int(S.cnt2.sum()), int(S.cnt3.sum()))
+        if grown != self._grown:
+            self._grown = grown
+            self._situations = situations(self.golden.stats()["network"])
+        c = T.C_L4[int(follow)]
+        name = self._situations.get((follow.name.lower(), int(S.active[c]) - T.CLUSTER_BASE[c]))
+        if name is None or "?" in name:
+            return [-1]
+        sides = "ABC" if follow == Side.LEFT else "FGH"
+        return ["IJK".index(name[0]), "DE".index(name[1]), sides.index(name[2])]
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        self.golden.run(frame, n_ticks)
+        codes = self._codes(frame.follow)
+        if min(codes) < 0:
+            return Move.FORWARD
+        return wanted_move(*codes, frame.follow)
+
+    def stats(self) -> dict:
+        return self.golden.stats()
+
+
+def make_oracle(backend: str, *, seed: int = 0, params: ControllerParams = DEFAULT):
+    """The reference named ``backend``: "oracle", "oracle-snn" or "oracle-l4"."""
+    if backend == "oracle":
+        return SituationOracle(seed=seed, params=params)
+    if backend in ("oracle-snn", "oracle-l4"):
+        return PerceivedOracle(seed=seed, params=params, layer=1 if backend == "oracle-snn" else 4)
+    raise ValueError(f"unknown reference {backend!r}; known: oracle, oracle-snn, oracle-l4")

@@ -1,0 +1,107 @@
+"""How faithfully each layer's active neuron reports the situation: ``python -m sim.perception``.
+
+The golden model drives the robot in the loop; every physics step after a warm-up, the
+situation named by the follow side's active layer-2, -3 and -4 neurons is compared with the one
+of the active layer-1 neurons (orientation I/J/K, front D/E, side A-C or F-H). A layer-2 neuron
+stands for the front/side pair that grew it, a layer-3 neuron for an orientation and a layer-2
+neuron, and layer-4 neuron i is fed by layer-3 neuron i (`Controller.stats()["network"]`). The
+learned movements act on the layer-4 winner, so its agreement bounds how well any learned
+policy can follow the situation (docs/learning.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections import Counter
+
+from model import topology as T
+from model.controller import make_controller, situations
+from model.frame import Move, SensorFrame
+from model.params import DEFAULT, ControllerParams
+from sim.loop import run_experiment
+
+__all__ = ["PerceptionProbe", "main"]
+
+_KEYS = ("l2", "l3", "l4", "l4_vs_l3")
+
+
+class PerceptionProbe:
+    """A loop controller: the golden model, and the agreement counts of the module docstring.
+
+    Parameters (keyword-only): ``seed``, ``params`` (of the golden model), ``warmup_s`` (model
+    seconds before counting starts, while the network grows)."""
+    backend = "golden"
+
+    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT,
+                 warmup_s: float = 300.0):
+        if isinstance(warmup_s, bool) or not isinstance(warmup_s, (int, float)) or warmup_s < 0:
+            raise ValueError(f"warmup_s must be a non-negative number of seconds, not {warmup_s!r}")
+        self.golden = make_controller("golden", seed=seed, params=params)
+        self.warmup_ticks = int(round(warmup_s * 1000))
+        self.counts: Counter = Counter()
+        self._grown = None
+        self._l2: dict = {}
+        self._l3: dict = {}   # (cluster, index) -> situation of layer-3 (and layer-4) neuron i
+
+    def _network(self) -> None:
+        S = self.golden.state
+        grown = (int(S.cnt2.sum()), int(S.cnt3.sum()))
+        if grown != self._grown:
+            self._grown = grown
+            net = self.golden.stats()["network"]
+            self._l2 = {(e["cluster"], e["index"]): e["front"] + e["side"] for e in net["l2"]}
+            self._l3 = situations(net)
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        move = self.golden.run(frame, n_ticks)
+        if self.golden.ticks <= self.warmup_ticks:
+            return move
+        self._network()
+        side = int(frame.follow)
+        cluster = ("left", "right")[side]
+        active = self.golden.state.active
+        side_c = (T.C_LEFT, T.C_RIGHT)[side]
+        l1 = [int(active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
+        if min(l1) < 0:
+            return move
+        situation = "IJK"[l1[0]] + "DE"[l1[1]] + ("ABC", "FGH")[side][l1[2]]
+        w2, w3, w4 = (int(active[c[side]]) - T.CLUSTER_BASE[c[side]]
+                      for c in (T.C_L2, T.C_L3, T.C_L4))
+        self.counts["steps"] += 1
+        self.counts["l2"] += self._l2.get((cluster, w2)) == situation[1:]
+        self.counts["l3"] += self._l3.get((cluster, w3)) == situation
+        self.counts["l4"] += self._l3.get((cluster, w4)) == situation
+        self.counts["l4_vs_l3"] += w4 == w3 and w4 >= 0
+        return move
+
+    def agreement(self) -> dict[str, float]:
+        """Fraction of the counted steps on which each layer names the layer-1 situation
+        (``l4_vs_l3``: the layer-4 winner is the active layer-3 neuron's partner), and the
+        number of counted steps."""
+        n = self.counts["steps"]
+        return {"steps": n, **{k: (self.counts[k] / n if n else 0.0) for k in _KEYS}}
+
+    def stats(self) -> dict:
+        return self.golden.stats()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.perception",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--arena", default="exp1")
+    p.add_argument("--duration", type=float, default=900.0, help="model seconds (default 900)")
+    p.add_argument("--warmup", type=float, default=300.0, help="seconds not counted (default 300)")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)
+    run_experiment(args.arena, probe, duration_s=args.duration, seed=args.seed, progress=True)
+    a = probe.agreement()
+    print(f"{args.arena}, seed {args.seed}, {a['steps']} steps after {args.warmup:.0f} s: the "
+          "active neuron names the layer-1 situation: "
+          + ", ".join(f"{k} {a[k]:.1%}" for k in _KEYS))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,57 @@
+"""The rule-based references (sim.oracle): the wanted movement of every situation, and a run."""
+
+import pytest
+
+from model.frame import Move, SensorFrame, Side
+from sim.loop import controller_for, run_experiment
+from sim.oracle import PerceivedOracle, SituationOracle
+
+F, L, R = Move.FORWARD, Move.LEFT, Move.RIGHT
+# docs/learning.md, right-wall following: (closest sonar, d_front, d_right) -> wanted movement.
+# Sonar 7 is the right side pair (alongside, J), 5 two toward the front (facing, I), 10 toward
+# the back (facing away, K).
+RIGHT_CASES = [
+    (7, 2.0, 0.7, F | L), (5, 2.0, 0.7, F | L), (10, 2.0, 0.7, F),       # too close: JEF IEF KEF
+    (7, 2.0, 1.0, F), (5, 2.0, 1.0, F | L), (10, 2.0, 1.0, F | R),       # target: JEG IEG KEG
+    (7, 2.0, 1.5, F | R), (5, 2.0, 1.5, F), (10, 2.0, 1.5, F | R),       # too far: JEH IEH KEH
+    (7, 0.5, 1.0, L), (5, 0.5, 0.7, L), (10, 0.5, 1.5, L),               # front near: the turn away
+]
+
+
+@pytest.mark.parametrize("sonar, front, right, want", RIGHT_CASES)
+def test_situation_oracle_right_wall(sonar, front, right, want):
+    frame = SensorFrame(2.0, front, right, sonar, Side.RIGHT)
+    assert SituationOracle().run(frame, 10) == want
+
+
+def test_situation_oracle_mirrors_for_the_left_wall():
+    # sonar 0 is the left side pair, 2 toward the front; too close alongside: forward + right
+    assert SituationOracle().run(SensorFrame(0.7, 2.0, 2.0, 0, Side.LEFT), 1) == F | R
+    assert SituationOracle().run(SensorFrame(1.5, 2.0, 2.0, 0, Side.LEFT), 1) == F | L
+    assert SituationOracle().run(SensorFrame(1.0, 0.5, 2.0, 2, Side.LEFT), 1) == R
+
+
+def test_boundaries_are_the_paper_s():
+    o = SituationOracle()
+    at = lambda d: o.situation(SensorFrame(2.0, 2.0, d, 7, Side.RIGHT))[2]  # noqa: E731
+    assert (at(0.899), at(0.9), at(1.1), at(1.101)) == (0, 1, 1, 2)
+
+
+def test_oracles_drive_a_short_run_without_collision():
+    for backend in ("oracle", "oracle-snn", "oracle-l4"):
+        c = controller_for(backend, seed=0)
+        assert isinstance(c, (SituationOracle, PerceivedOracle))
+        r = run_experiment("exp1", c, duration_s=20, seed=0)
+        assert r.collisions == 0
+        assert r.summary()["in_band_fraction"] > 0.5
+        assert r.backend == backend
+
+
+def test_perceived_oracle_refuses_other_layers():
+    with pytest.raises(ValueError, match="layer.*2"):
+        PerceivedOracle(layer=2)
+
+
+def test_unknown_backend_names_the_known_ones():
+    with pytest.raises(ValueError, match="'neural'.*oracle-snn"):
+        controller_for("neural", seed=0)
