@@ -12,9 +12,10 @@ with the RTL's command. Per tick it compares
 and every ``state_every`` ticks (and at the end) every state array of the golden
 ``State`` (x, y, U, v, refractory, traces, spikes, actives, maps, counts, ASE, epochs, cuts,
 r', V', episode, motor latch, clock, receptor phases, the static tables and the ASE log), and
-the protocol variants' state H when the build has it, read through the RTL's readback port. `main` then runs the golden model alone on the same arena and
-checks that ``trajectory.csv`` is identical and ``summary.json`` equal but for wall_seconds,
-timing_s and backend (and the controller stats, ASE log and grown network included).
+the protocol variants' state H when the build has it, read through the RTL's readback port.
+`main` then runs the golden model alone on the same arena and checks that ``trajectory.csv`` is
+identical and ``summary.json`` equal but for wall_seconds, timing_s and backend (and the
+controller stats, ASE log and grown network included).
 Exit status 1 on any mismatch.
 """
 

@@ -16,16 +16,16 @@ turn toward the wall when too far or facing away from it.
   active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
   layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
-  stands for the situation of layer-3 neuron i, `model.controller.situations`).
+  stands for the situation of layer-3 neuron i; `sim.perception.PerceivedSituations`).
 """
 
 from __future__ import annotations
 
-from model import topology as T
 from model.blocks.receptors import ORIENT_BACK, ORIENT_FRONT, orientation
-from model.controller import make_controller, situations
+from model.controller import make_controller
 from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
+from sim.perception import PerceivedSituations
 
 __all__ = ["wanted_move", "SituationOracle", "PerceivedOracle", "make_oracle"]
 
@@ -50,12 +50,11 @@ def wanted_move(orient: int, front: int, side: int, follow: Side) -> Move:
 class SituationOracle:
     """Backend ``oracle``: `wanted_move` of the instantaneous frame's situation.
 
-    Parameters (keyword-only): ``seed`` (unused: it draws nothing; taken for the backends'
-    common signature) and ``params``, whose `LearningParams.turn_near_m` / `turn_far_m`
+    Parameters (keyword-only): ``params``, whose `LearningParams.turn_near_m` / `turn_far_m`
     give the boundaries (the front's near one is turn_near_m)."""
     backend = "oracle"
 
-    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT):
+    def __init__(self, *, params: ControllerParams = DEFAULT):
         if not isinstance(params, ControllerParams):
             raise TypeError(f"params must be a ControllerParams, not {params!r}")
         self.near_m = params.learning.turn_near_m
@@ -85,33 +84,18 @@ class PerceivedOracle:
         if layer not in (1, 4):
             raise ValueError(f"layer must be 1 or 4, not {layer!r}")
         self.golden = make_controller("golden", seed=seed, params=params)
+        self.seen = PerceivedSituations(self.golden)
         self.layer = layer
         self.backend = "oracle-snn" if layer == 1 else "oracle-l4"
-        self._grown = None
-        self._situations: dict = {}
-
-    def _codes(self, follow: Side) -> list[int]:
-        S = self.golden.state
-        if self.layer == 1:
-            side_c = T.C_LEFT if follow == Side.LEFT else T.C_RIGHT
-            return [int(S.active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
-        grown = (int(S.cnt2.sum()), int(S.cnt3.sum()))
-        if grown != self._grown:
-            self._grown = grown
-            self._situations = situations(self.golden.stats()["network"])
-        c = T.C_L4[int(follow)]
-        name = self._situations.get((follow.name.lower(), int(S.active[c]) - T.CLUSTER_BASE[c]))
-        if name is None or "?" in name:
-            return [-1]
-        sides = "ABC" if follow == Side.LEFT else "FGH"
-        return ["IJK".index(name[0]), "DE".index(name[1]), sides.index(name[2])]
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         self.golden.run(frame, n_ticks)
-        codes = self._codes(frame.follow)
-        if min(codes) < 0:
+        name = self.seen.of_layer(self.layer, frame.follow)
+        if name is None:
             return Move.FORWARD
-        return wanted_move(*codes, frame.follow)
+        sides = "ABC" if frame.follow == Side.LEFT else "FGH"
+        return wanted_move("IJK".index(name[0]), "DE".index(name[1]), sides.index(name[2]),
+                           frame.follow)
 
     def stats(self) -> dict:
         return self.golden.stats()
@@ -120,7 +104,7 @@ class PerceivedOracle:
 def make_oracle(backend: str, *, seed: int = 0, params: ControllerParams = DEFAULT):
     """The reference named ``backend``: "oracle", "oracle-snn" or "oracle-l4"."""
     if backend == "oracle":
-        return SituationOracle(seed=seed, params=params)
+        return SituationOracle(params=params)
     if backend in ("oracle-snn", "oracle-l4"):
         return PerceivedOracle(seed=seed, params=params, layer=1 if backend == "oracle-snn" else 4)
     raise ValueError(f"unknown reference {backend!r}; known: oracle, oracle-snn, oracle-l4")

@@ -16,14 +16,58 @@ import sys
 from collections import Counter
 
 from model import topology as T
-from model.controller import make_controller, situations
-from model.frame import Move, SensorFrame
+from model.controller import Controller, make_controller, situations
+from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
 from sim.loop import run_experiment
 
-__all__ = ["PerceptionProbe", "main"]
+__all__ = ["PerceivedSituations", "PerceptionProbe", "main"]
 
 _KEYS = ("l2", "l3", "l4", "l4_vs_l3")
+_LAYER_CLUSTERS = {2: T.C_L2, 3: T.C_L3, 4: T.C_L4}
+
+
+class PerceivedSituations:
+    """What a golden model's active neurons stand for, in the paper's letters: orientation
+    I/J/K, front D/E, side A-C (left) or F-H (right); the grown network's part is re-read when
+    it has grown."""
+
+    def __init__(self, golden: Controller):
+        self.golden = golden
+        self._grown = None
+        self._l2: dict = {}
+        self._l3: dict = {}   # (cluster, index) -> situation of layer-3 (and layer-4) neuron i
+
+    def winner(self, layer: int, follow: Side) -> int:
+        """Index within its cluster of the follow side's active layer-2, -3 or -4 neuron (-1:
+        none)."""
+        c = _LAYER_CLUSTERS[layer][int(follow)]
+        return int(self.golden.state.active[c]) - T.CLUSTER_BASE[c]
+
+    def of_layer(self, layer: int, follow: Side) -> str | None:
+        """The situation of the follow side's active neurons of layer 1 ("IEF"), 2 (its front
+        and side, "EF"), 3 or 4 ("IEF"); None while there is none or it is not yet grown."""
+        side = int(follow)
+        if layer == 1:
+            active = self.golden.state.active
+            side_c = (T.C_LEFT, T.C_RIGHT)[side]
+            codes = [int(active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
+            if min(codes) < 0:
+                return None
+            return "IJK"[codes[0]] + "DE"[codes[1]] + ("ABC", "FGH")[side][codes[2]]
+        self._network()
+        table = self._l2 if layer == 2 else self._l3
+        name = table.get((("left", "right")[side], self.winner(layer, follow)))
+        return None if name is None or "?" in name else name
+
+    def _network(self) -> None:
+        S = self.golden.state
+        grown = (int(S.cnt2.sum()), int(S.cnt3.sum()))
+        if grown != self._grown:
+            self._grown = grown
+            net = self.golden.stats()["network"]
+            self._l2 = {(e["cluster"], e["index"]): e["front"] + e["side"] for e in net["l2"]}
+            self._l3 = situations(net)
 
 
 class PerceptionProbe:
@@ -38,40 +82,23 @@ class PerceptionProbe:
         if isinstance(warmup_s, bool) or not isinstance(warmup_s, (int, float)) or warmup_s < 0:
             raise ValueError(f"warmup_s must be a non-negative number of seconds, not {warmup_s!r}")
         self.golden = make_controller("golden", seed=seed, params=params)
+        self.seen = PerceivedSituations(self.golden)
         self.warmup_ticks = int(round(warmup_s * 1000))
         self.counts: Counter = Counter()
-        self._grown = None
-        self._l2: dict = {}
-        self._l3: dict = {}   # (cluster, index) -> situation of layer-3 (and layer-4) neuron i
-
-    def _network(self) -> None:
-        S = self.golden.state
-        grown = (int(S.cnt2.sum()), int(S.cnt3.sum()))
-        if grown != self._grown:
-            self._grown = grown
-            net = self.golden.stats()["network"]
-            self._l2 = {(e["cluster"], e["index"]): e["front"] + e["side"] for e in net["l2"]}
-            self._l3 = situations(net)
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         move = self.golden.run(frame, n_ticks)
         if self.golden.ticks <= self.warmup_ticks:
             return move
-        self._network()
-        side = int(frame.follow)
-        cluster = ("left", "right")[side]
-        active = self.golden.state.active
-        side_c = (T.C_LEFT, T.C_RIGHT)[side]
-        l1 = [int(active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
-        if min(l1) < 0:
+        follow, seen = frame.follow, self.seen
+        situation = seen.of_layer(1, follow)
+        if situation is None:
             return move
-        situation = "IJK"[l1[0]] + "DE"[l1[1]] + ("ABC", "FGH")[side][l1[2]]
-        w2, w3, w4 = (int(active[c[side]]) - T.CLUSTER_BASE[c[side]]
-                      for c in (T.C_L2, T.C_L3, T.C_L4))
+        w3, w4 = seen.winner(3, follow), seen.winner(4, follow)
         self.counts["steps"] += 1
-        self.counts["l2"] += self._l2.get((cluster, w2)) == situation[1:]
-        self.counts["l3"] += self._l3.get((cluster, w3)) == situation
-        self.counts["l4"] += self._l3.get((cluster, w4)) == situation
+        self.counts["l2"] += seen.of_layer(2, follow) == situation[1:]
+        self.counts["l3"] += seen.of_layer(3, follow) == situation
+        self.counts["l4"] += seen.of_layer(4, follow) == situation
         self.counts["l4_vs_l3"] += w4 == w3 and w4 >= 0
         return move
 
