@@ -3,7 +3,8 @@ place and route.
 
     python -m hdl.fit                      # iCE40UP5K at P=1 and ECP5-85F at P=8
     python -m hdl.fit ecp5:8 ice40:1       # chosen (device, P) pairs
-    python -m hdl.fit --units              # per-unit cells (the four per-lane units), both parts
+    python -m hdl.fit --units              # per-unit cells (the four per-lane units), both parts,
+                                           # and the multiplier bound on cycles per tick
 
 For each pair the controller (default parameters, seed 0) goes through Amaranth -> RTLIL ->
 ``synth_ice40 -dsp`` or ``synth_ecp5`` (from P = 4 on with its LUT mapping by ABC:
@@ -125,12 +126,30 @@ def check(device: Device, lanes: int) -> bool:
 
 
 UNIT_CELLS = {"ecp5": ("MULT18X18D", "LUT4", "CCU2C"), "ice40": ("SB_MAC16", "SB_LUT4", "SB_CARRY")}
+UNIT_BOARD = {"ecp5": "ulx3s", "ice40": "icebreaker"}
+
+
+def multiplier_bound(blocks: dict[str, int], capacity: int) -> tuple[int, int]:
+    """(block uses, cycles) of a fully grown tick with every product of the four units
+    time-shared on the part's ``capacity`` multiplier blocks, ``blocks`` holding each unit's own
+    count (by class name): each live terminal takes a SynapseUnit's blocks once, each live neuron
+    a MembraneUnit's, each layer-4 neuron a GateInput's and each of the 3 n_l5 layer-5 items a
+    Layer5Input's. A lower bound on the cycles per tick of any core built from these units."""
+    from hdl import schedule
+    from model import topology as T
+    if not (isinstance(capacity, int) and capacity > 0):
+        raise ValueError(f"capacity must be a positive number of blocks, not {capacity!r}")
+    n, t, c = schedule.FULL_NETWORK
+    uses = (t * blocks["SynapseUnit"] + n * blocks["MembraneUnit"] + T.N_L4 * blocks["GateInput"]
+            + schedule.L5_SLOTS * c * blocks["Layer5Input"])
+    return uses, -(-uses // capacity)
 
 
 def unit_table() -> None:
     """Yosys cells (and FF) of each per-lane arithmetic unit alone, default parameters."""
     from amaranth.back import rtlil
 
+    from fpga import boards
     from hdl.neuron import GateInput, Layer5Input, MembraneUnit
     from hdl.synapse import SynapseUnit
     from model.fixed import derive
@@ -141,13 +160,22 @@ def unit_table() -> None:
         print(f"{device.name} ({device.synth}):")
         print(f"  {'unit':14s}" + "".join(f"{c:>12s}" for c in cols + ("FF",)))
         total = [0] * (len(cols) + 1)
+        blocks = {}
         for unit in (SynapseUnit, MembraneUnit, GateInput, Layer5Input):
             cells = synthesize_rtlil(device, rtlil.convert(unit(fixed=fx), name="top"),
                                      BUILD / "units" / f"{dev}_{unit.__name__}")
             row = [cells.get(c, 0) for c in cols] + [resources(device, cells)["FF"]]
+            blocks[unit.__name__] = row[0]
             total = [t + n for t, n in zip(total, row)]
             print(f"  {unit.__name__:14s}" + "".join(f"{n:12d}" for n in row), flush=True)
         print(f"  {'per lane':14s}" + "".join(f"{n:12d}" for n in total))
+        board = boards.board(UNIT_BOARD[dev])
+        clock_hz = float(board.platform().default_clk_frequency)
+        uses, cycles = multiplier_bound(blocks, device.capacity["DSP"])
+        print(f"  every product time-shared on the part's {device.capacity['DSP']} {cols[0]}: a "
+              f"fully grown tick uses them {uses} times, so at least {cycles} cycles per tick, "
+              f"{clock_hz / cycles / 1000:.1f}x real time at the {board.name}'s "
+              f"{clock_hz / 1e6:g} MHz")
 
 
 def main(argv: list[str]) -> int:
