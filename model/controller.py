@@ -186,25 +186,6 @@ class Controller:
         ase = self.ase_na()
         counts = {"l2_left": int(S.cnt2[0]), "l2_right": int(S.cnt2[1]),
                   "l3_left": int(S.cnt3[0]), "l3_right": int(S.cnt3[1])}
-        learned = []
-        for side, name in enumerate(("left", "right")):
-            lo, hi = side * T.N_L3, side * T.N_L3 + int(S.cnt3[side])
-            counts[f"l4_{name}"] = {"connected": hi - lo,
-                                   "fired": int(S.l5_conn[lo:hi].sum()),
-                                   "completed": int(S.complete[lo:hi].sum())}
-            for j in range(lo, hi):
-                if not S.l5_conn[j]:
-                    continue
-                move = Move.NONE
-                if S.complete[j]:
-                    for m, flag in enumerate((Move.FORWARD, Move.LEFT, Move.RIGHT)):
-                        if not S.cut[j, m]:
-                            move |= flag
-                learned.append({"cluster": name, "index": j - lo, "move": move.label,
-                                "ase": [float(a) for a in ase[j]],
-                                "cut": [bool(c) for c in S.cut[j]],
-                                "epochs": [int(e) for e in S.epoch[j]],
-                                "complete": bool(S.complete[j])})
         network = {"l2": [], "l3": []}
         for side, name in enumerate(("left", "right")):
             for pair, i in enumerate(S.map2[side]):
@@ -220,6 +201,27 @@ class Controller:
         network["l2"].sort(key=lambda e: (e["cluster"], e["index"]))
         network["l3"].sort(key=lambda e: (e["cluster"], e["index"]))
         situation = situations(network)
+        learned = []
+        for side, name in enumerate(("left", "right")):
+            lo, hi = side * T.N_L3, side * T.N_L3 + int(S.cnt3[side])
+            counts[f"l4_{name}"] = {"connected": hi - lo,
+                                   "fired": int(S.l5_conn[lo:hi].sum()),
+                                   "completed": int(S.complete[lo:hi].sum())}
+            for j in range(lo, hi):
+                if not S.l5_conn[j]:
+                    continue
+                move = Move.NONE
+                if S.complete[j]:
+                    for m, flag in enumerate((Move.FORWARD, Move.LEFT, Move.RIGHT)):
+                        if not S.cut[j, m]:
+                            move |= flag
+                learned.append({"cluster": name, "index": j - lo,
+                                "situation": situation.get((name, j - lo), "?"),
+                                "move": move.label,
+                                "ase": [float(a) for a in ase[j]],
+                                "cut": [bool(c) for c in S.cut[j]],
+                                "epochs": [int(e) for e in S.epoch[j]],
+                                "complete": bool(S.complete[j])})
         ase_scale = 1.0 if self.backend == "float" else 2.0 ** -F_ASE
         r_scale = 1.0 if self.backend == "float" else 2.0 ** -F_TD
         log = []

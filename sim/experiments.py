@@ -79,6 +79,7 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
                     moves[e["move"]] = moves.get(e["move"], 0) + 1
             lines.append(f"- {name}: learned movements of the {s['follow']} cluster: "
                          + (", ".join(f"{k} {v}" for k, v in sorted(moves.items())) or "none")
+                         + f"; {_as_wanted(s['learned_as_wanted'])}"
                          + f"; plots in `out/experiments/{name}-{backend}/`.")
         lines.append("")
     lines += ["Paper (Sec. V): exp1 learned 2 forward, 4 left, 3 forward-left, 3 forward-right; "
@@ -87,6 +88,14 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
               "references (`make sim BACKEND=oracle`, `oracle-snn`, `oracle-l4`): "
               "[learning.md](learning.md).", ""]
     return "\n".join(lines)
+
+
+def _as_wanted(w: dict) -> str:
+    text = f"{w['as_wanted']} of {w['completed']} as the reward rules want (learning.md)"
+    if w["differ"]:
+        text += " (not: " + ", ".join(f"{d['situation']} {d['move']} for {d['wanted']}"
+                                      for d in w["differ"]) + ")"
+    return text
 
 
 def main(argv=None) -> None:

@@ -28,6 +28,7 @@ from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions
                          region_visit)
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
+from sim.wanted import learned_as_wanted
 from sim.world import World
 
 __all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng", "BACKENDS"]
@@ -139,6 +140,7 @@ class RunResult:
                         for name, box in self.arena.regions.items()},
             "layer_counts": self.stats["layer_counts"],
             "learned": self.stats["learned"],
+            "learned_as_wanted": learned_as_wanted(self.stats["learned"], self.arena.follow),
         }
 
 

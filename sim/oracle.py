@@ -1,13 +1,8 @@
 """Rule-based reference controllers: each situation's wanted movement, applied without learning.
 
 They measure what the robot's movements and the SNN's perception allow, apart from learning
-(docs/learning.md). A situation is the paper's triple of layer-1 classes for the follow side:
-orientation I/J/K of (8) (facing the wall / alongside / facing away), front D/E (near / far)
-and side F/G/H (near / target / far; Sec. III-A). The wanted movement of each is the one the
-reward rules (12), (13) keep when it is learned from that situation (the table of
-docs/learning.md): with the front near, the turn away from the follow side alone; otherwise
-forward, with the turn away when too close or facing the wall at the target distance, and the
-turn toward the wall when too far or facing away from it.
+(docs/learning.md). Each drives with the wanted movement of a situation (`sim.wanted`: the
+movement the reward rules keep when it is learned from that situation), read from:
 
 * backend ``oracle`` (`SituationOracle`): the situation of the instantaneous sensor frame,
   against the paper's boundaries (0.9 m front, 0.9 / 1.1 m side, `LearningParams.turn_near_m`
@@ -21,30 +16,15 @@ turn toward the wall when too far or facing away from it.
 
 from __future__ import annotations
 
-from model.blocks.receptors import ORIENT_BACK, ORIENT_FRONT, orientation
+from model.blocks.receptors import orientation
 from model.controller import make_controller
-from model.frame import Move, SensorFrame, Side
+from model.frame import Move, SensorFrame
 from model.params import DEFAULT, ControllerParams
 from sim.perception import PerceivedSituations
+from sim.wanted import (FRONT_FAR, FRONT_NEAR, SIDE_FAR, SIDE_NEAR, SIDE_TARGET, wanted_for,
+                        wanted_move)
 
-__all__ = ["wanted_move", "SituationOracle", "PerceivedOracle", "make_oracle"]
-
-FRONT_NEAR, FRONT_FAR = 0, 1                     # D, E
-SIDE_NEAR, SIDE_TARGET, SIDE_FAR = 0, 1, 2       # F, G, H (A, B, C on the left)
-
-
-def wanted_move(orient: int, front: int, side: int, follow: Side) -> Move:
-    """The movement the reward rules keep in situation (orient, front, side) (docs/learning.md):
-    orient as `model.blocks.receptors.orientation`, front FRONT_NEAR/FAR, side SIDE_*."""
-    away, toward = (Move.LEFT, Move.RIGHT) if follow == Side.RIGHT else (Move.RIGHT, Move.LEFT)
-    if front == FRONT_NEAR:
-        return away
-    if side == SIDE_NEAR:
-        return Move.FORWARD if orient == ORIENT_BACK else Move.FORWARD | away
-    if side == SIDE_TARGET:
-        return {ORIENT_FRONT: Move.FORWARD | away,
-                ORIENT_BACK: Move.FORWARD | toward}.get(orient, Move.FORWARD)
-    return Move.FORWARD if orient == ORIENT_FRONT else Move.FORWARD | toward
+__all__ = ["SituationOracle", "PerceivedOracle", "make_oracle"]
 
 
 class SituationOracle:
@@ -91,11 +71,7 @@ class PerceivedOracle:
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         self.golden.run(frame, n_ticks)
         name = self.seen.of_layer(self.layer, frame.follow)
-        if name is None:
-            return Move.FORWARD
-        sides = "ABC" if frame.follow == Side.LEFT else "FGH"
-        return wanted_move("IJK".index(name[0]), "DE".index(name[1]), sides.index(name[2]),
-                           frame.follow)
+        return Move.FORWARD if name is None else wanted_for(name, frame.follow)
 
     def stats(self) -> dict:
         return self.golden.stats()
