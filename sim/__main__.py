@@ -39,7 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{run_dir}: {s['model_seconds']:.0f} model s in {s['wall_seconds']:.1f} s; "
           f"in band {s['in_band_fraction']:.1%} "
           f"(last 500 s {s['in_band_fraction_last_500s']:.1%}); "
-          f"collisions {s['collisions']}; min clearance {s['min_clearance_m']:.3f} m")
+          f"collisions {s['collisions']}; min clearance {s['min_clearance_m']:.3f} m"
+          + ("; learned as wanted {as_wanted} of {completed}".format(**s["learned_as_wanted"])
+             if s["learned_as_wanted"]["completed"] else ""))
     return 0
 
 

@@ -7,6 +7,11 @@ stands for the front/side pair that grew it, a layer-3 neuron for an orientation
 neuron, and layer-4 neuron i is fed by layer-3 neuron i (`Controller.stats()["network"]`). The
 learned movements act on the layer-4 winner, so its agreement bounds how well any learned
 policy can follow the situation (docs/learning.md).
+
+With ``--frames-of BACKEND`` another backend drives the robot instead (e.g. ``oracle``, the
+wanted policy) and its frames are then replayed into a fresh golden model, open loop: the same
+network rules measured on another trajectory. Also counted: how often the layer-1 situation
+changes (per minute of counted time).
 """
 
 from __future__ import annotations
@@ -19,9 +24,11 @@ from model import topology as T
 from model.controller import Controller, make_controller, situations
 from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
-from sim.loop import run_experiment
+from sim.laser import Laser
+from sim.loop import controller_for, run_experiment
+from sim.sensors import Sensors
 
-__all__ = ["PerceivedSituations", "PerceptionProbe", "main"]
+__all__ = ["PerceivedSituations", "PerceptionProbe", "FrameRecorder", "replay", "main"]
 
 _KEYS = ("l2", "l3", "l4", "l4_vs_l3")
 _LAYER_CLUSTERS = {2: T.C_L2, 3: T.C_L3, 4: T.C_L4}
@@ -85,6 +92,7 @@ class PerceptionProbe:
         self.seen = PerceivedSituations(self.golden)
         self.warmup_ticks = int(round(warmup_s * 1000))
         self.counts: Counter = Counter()
+        self._last_l1: str | None = None
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         move = self.golden.run(frame, n_ticks)
@@ -94,6 +102,8 @@ class PerceptionProbe:
         situation = seen.of_layer(1, follow)
         if situation is None:
             return move
+        self.counts["l1_changes"] += self._last_l1 is not None and situation != self._last_l1
+        self._last_l1 = situation
         w3, w4 = seen.winner(3, follow), seen.winner(4, follow)
         self.counts["steps"] += 1
         self.counts["l2"] += seen.of_layer(2, follow) == situation[1:]
@@ -104,13 +114,38 @@ class PerceptionProbe:
 
     def agreement(self) -> dict[str, float]:
         """Fraction of the counted steps on which each layer names the layer-1 situation
-        (``l4_vs_l3``: the layer-4 winner is the active layer-3 neuron's partner), and the
-        number of counted steps."""
+        (``l4_vs_l3``: the layer-4 winner is the active layer-3 neuron's partner), the number
+        of counted steps and ``l1_changes``, the layer-1 situation's changes per step."""
         n = self.counts["steps"]
-        return {"steps": n, **{k: (self.counts[k] / n if n else 0.0) for k in _KEYS}}
+        return {"steps": n, **{k: (self.counts[k] / n if n else 0.0)
+                               for k in _KEYS + ("l1_changes",)}}
 
     def stats(self) -> dict:
         return self.golden.stats()
+
+
+class FrameRecorder:
+    """A loop controller that drives with ``controller`` and keeps every frame it was given."""
+
+    def __init__(self, controller):
+        self.controller = controller
+        self.backend = controller.backend
+        self.frames: list[SensorFrame] = []
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        self.frames.append(frame)
+        return self.controller.run(frame, n_ticks)
+
+    def stats(self) -> dict:
+        return self.controller.stats()
+
+
+def replay(frames: list[SensorFrame], probe: PerceptionProbe, *, period_ms: int) -> PerceptionProbe:
+    """Feed recorded frames to ``probe``, ``period_ms`` ticks each (open loop: its movements
+    are not used)."""
+    for frame in frames:
+        probe.run(frame, period_ms)
+    return probe
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -120,13 +155,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=float, default=900.0, help="model seconds (default 900)")
     p.add_argument("--warmup", type=float, default=300.0, help="seconds not counted (default 300)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--frames-of", metavar="BACKEND",
+                   help="drive with this backend and replay its frames into the golden model")
+    p.add_argument("--front-offset", type=float, default=0.0,
+                   help="metres off the front laser region (sim.laser; 0.192: from the body)")
     args = p.parse_args(argv)
     probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)
-    run_experiment(args.arena, probe, duration_s=args.duration, seed=args.seed, progress=True)
+    sensors = Sensors(laser=Laser(front_offset_m=args.front_offset))
+    driver = probe if args.frames_of is None else FrameRecorder(
+        controller_for(args.frames_of, seed=args.seed))
+    r = run_experiment(args.arena, driver, duration_s=args.duration, seed=args.seed,
+                       sensors=sensors, progress=True)
+    if driver is not probe:
+        replay(driver.frames, probe, period_ms=r.period_ms)
     a = probe.agreement()
-    print(f"{args.arena}, seed {args.seed}, {a['steps']} steps after {args.warmup:.0f} s: the "
-          "active neuron names the layer-1 situation: "
-          + ", ".join(f"{k} {a[k]:.1%}" for k in _KEYS))
+    trajectory = "its own" if driver is probe else f"{args.frames_of}'s (replayed)"
+    print(f"{args.arena}, seed {args.seed}, {trajectory} trajectory, in band "
+          f"{r.summary()['in_band_fraction_last_500s']:.1%} of the last 500 s; "
+          f"{a['steps']} steps after {args.warmup:.0f} s: the active neuron names the layer-1 "
+          "situation: " + ", ".join(f"{k} {a[k]:.1%}" for k in _KEYS)
+          + f"; the layer-1 situation changes {a['l1_changes'] * 60000 / r.period_ms:.1f} "
+          "times a minute")
     return 0
 
 
