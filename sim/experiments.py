@@ -91,10 +91,10 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
 
 
 def _as_wanted(w: dict) -> str:
-    text = f"{w['as_wanted']} of {w['completed']} as the reward rules want (learning.md)"
+    text = f"{w['as_wanted']} of {w['completed']} as the reward rules want (learning.md's table)"
     if w["differ"]:
-        text += " (not: " + ", ".join(f"{d['situation']} {d['move']} for {d['wanted']}"
-                                      for d in w["differ"]) + ")"
+        text += "; learned otherwise: " + ", ".join(
+            f"{d['situation']} {d['move']} (wanted: {d['wanted']})" for d in w["differ"])
     return text
 
 
