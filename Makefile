@@ -12,7 +12,7 @@ SEED ?= 0
 # metres subtracted from the front laser region (0.192: from the front of the body; sim/laser.py)
 FRONT_OFFSET ?= 0
 
-.PHONY: test cocotb curves bench-model sim bench-sim experiments clean cosim compare bench-rtl bench-hdl fit bitstream
+.PHONY: test cocotb curves bench-model sim bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -48,6 +48,14 @@ sim: $(STAMP)
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
+
+# a parameter change judged on make experiments' sequence at several seeds, golden backend
+# (sim/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
+SET ?=
+SEEDS ?= 0,1,2
+evaluate: $(STAMP)
+	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
+		--front-offset $(FRONT_OFFSET)
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)

@@ -11,8 +11,10 @@ import argparse
 from pathlib import Path
 
 from model.controller import make_controller
+from model.params import DEFAULT, ControllerParams
 from sim.loop import run_experiment
 from sim.output import write_run
+from sim.sensors import Sensors
 
 PAPER = {
     "exp1": {"l2": "6 + 6", "l3": "23 (10 left, 13 right)", "l4": "13 fired, 12 completed (right)",
@@ -23,12 +25,15 @@ PAPER = {
 }
 
 
-def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True) -> dict:
+def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True, *,
+            params: ControllerParams = DEFAULT, sensors: Sensors | None = None) -> dict:
+    """The sequence's summaries by experiment name; each run's files under ``out``."""
     results = {}
-    shared = make_controller(backend, seed=seed)
+    shared = make_controller(backend, seed=seed, params=params)
     for name, ctrl in (("exp1", shared), ("exp2", shared),
-                       ("exp3", make_controller(backend, seed=seed))):
-        r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress)
+                       ("exp3", make_controller(backend, seed=seed, params=params))):
+        r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress,
+                           sensors=sensors)
         write_run(r, out)
         results[name] = r.summary()
     return results

@@ -1,0 +1,187 @@
+"""`make evaluate`: judge a parameter change on `make experiments`' sequence at several seeds.
+
+A learned run moves by up to 40 points between seeds at the same setting (docs/learning.md), so
+one run says little about a change. This runs the golden model through exp1, exp2 (continuing
+exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per run, the time in
+band over the last 500 s, the collisions and how many completed layer-4 neurons learned the
+wanted movement (`sim.wanted`); then the means over all runs. Each run's files go to
+``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json``.
+
+    python -m sim.evaluate                                   # the defaults
+    python -m sim.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
+    python -m sim.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
+
+``--set section.field=value`` changes one field of `model.params.ControllerParams` (``activity``,
+``learning``, ``neuron``, ``receptors``, ``motor``; ``synapse.<class>.<field>`` for a synapse
+class); the value is read as JSON (``7``, ``0.5``, ``true``, ``null``) and checked by the
+parameter classes themselves.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import fields, is_dataclass, replace
+from multiprocessing import get_context
+from pathlib import Path
+
+from tqdm import tqdm
+
+from model.params import DEFAULT, ControllerParams, paper_protocol
+from sim.experiments import run_all
+from sim.laser import Laser
+from sim.sensors import Sensors
+
+__all__ = ["override", "evaluate", "main"]
+
+EXPERIMENTS = ("exp1", "exp2", "exp3")
+
+
+def override(params: ControllerParams, assignment: str) -> ControllerParams:
+    """``params`` with one ``section.field=value`` (or ``synapse.<class>.<field>=value``)
+    changed; anything that does not name a field, or a value its class refuses, raises
+    ValueError naming it."""
+    key, eq, text = assignment.partition("=")
+    if not eq or not key:
+        raise ValueError(f"expected section.field=value, not {assignment!r}")
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        raise ValueError(f"{key}: the value {text!r} is not JSON (7, 0.5, true, null)") from None
+    path = key.split(".")
+    if path[0] == "synapse":
+        if len(path) != 3:
+            raise ValueError(f"expected synapse.<class>.<field>=value, not {assignment!r}")
+        try:
+            cls = params.synapse(path[1])
+        except KeyError as e:
+            raise ValueError(e.args[0]) from None
+        _check_field(cls, path[2], key)
+        return params.with_synapse(path[1], **{path[2]: value})
+    sections = {f.name for f in fields(params) if f.name != "synapses"}
+    if len(path) != 2 or path[0] not in sections:
+        raise ValueError(f"{key!r} does not name a parameter: expected one of "
+                         f"{sorted(sections)} and a field, or synapse.<class>.<field>")
+    section = getattr(params, path[0])
+    _check_field(section, path[1], key)
+    return replace(params, **{path[0]: replace(section, **{path[1]: value})})
+
+
+def _check_field(obj, name: str, key: str) -> None:
+    names = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+    if name not in names:
+        raise ValueError(f"{key!r}: {type(obj).__name__} has no field {name!r}; known: {names}")
+
+
+def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
+              out: Path) -> tuple[int, dict]:
+    sensors = Sensors(laser=Laser(front_offset_m=front_offset_m))
+    return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
+                         params=params, sensors=sensors)
+
+
+def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
+             front_offset_m: float = 0.0, jobs: int = 2, out: Path,
+             progress: bool = True) -> dict[int, dict[str, dict]]:
+    """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend); ``jobs``
+    seeds at a time, each in its own process (1: in this one)."""
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
+    args = [(params, s, duration_s, front_offset_m, out) for s in seeds]
+    bar = tqdm(total=len(seeds), desc="seeds", unit="seed", disable=not progress)
+    results = {}
+    if jobs == 1:
+        for a in args:
+            seed, r = _run_seed(*a)
+            results[seed] = r
+            bar.update()
+    else:
+        with ProcessPoolExecutor(min(jobs, len(seeds)), mp_context=get_context("spawn")) as pool:
+            for f in as_completed([pool.submit(_run_seed, *a) for a in args]):
+                seed, r = f.result()
+                results[seed] = r
+                bar.update()
+    bar.close()
+    return {s: results[s] for s in seeds}
+
+
+def figures(results: dict[int, dict[str, dict]]) -> dict:
+    """Per run and over all runs: in band over the last 500 s, collisions, learned as wanted."""
+    runs = [{"seed": seed, "arena": name,
+             "in_band_last_500s": s["in_band_fraction_last_500s"],
+             "collisions": s["collisions"],
+             "as_wanted": s["learned_as_wanted"]["as_wanted"],
+             "completed": s["learned_as_wanted"]["completed"],
+             "escaped": [k for k, v in s["regions"].items() if v["escaped"]],
+             "regions": sorted(s["regions"])}
+            for seed, by_name in results.items() for name, s in by_name.items()]
+    n = len(runs)
+    return {"runs": runs,
+            "mean_in_band_last_500s": sum(r["in_band_last_500s"] for r in runs) / n,
+            "collisions": sum(r["collisions"] for r in runs),
+            "as_wanted": sum(r["as_wanted"] for r in runs),
+            "completed": sum(r["completed"] for r in runs),
+            "escaped": sum(len(r["escaped"]) for r in runs),
+            "regions": sum(len(r["regions"]) for r in runs)}
+
+
+def _label(sets: list[str], paper: bool, front_offset_m: float) -> str:
+    parts = (["paper"] if paper else []) + sets + ([f"front{front_offset_m:g}"]
+                                                   if front_offset_m else [])
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.evaluate",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="change one parameter (repeatable)")
+    p.add_argument("--paper-protocol", action="store_true",
+                   help="start from model.params.paper_protocol() (every protocol variant off)")
+    p.add_argument("--seeds", default="0,1,2", help="comma-separated (default 0,1,2)")
+    p.add_argument("--duration", type=float, default=1500.0, help="model s per run")
+    p.add_argument("--front-offset", type=float, default=0.0, help="m (sim.laser)")
+    p.add_argument("--jobs", type=int, default=2, help="seeds run at once (default 2)")
+    p.add_argument("--out", type=Path, default=Path("out/evaluate"))
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    params = paper_protocol() if args.paper_protocol else DEFAULT
+    for assignment in args.set:
+        params = override(params, assignment)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        raise SystemExit(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
+    label = _label(args.set, args.paper_protocol, args.front_offset)
+    out = args.out / label
+    results = evaluate(params, seeds=seeds, duration_s=args.duration,
+                       front_offset_m=args.front_offset, jobs=args.jobs, out=out,
+                       progress=not args.no_progress)
+    fig = figures(results)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "evaluate.json").write_text(json.dumps({"label": label, "sets": args.set,
+                                                   "paper_protocol": args.paper_protocol,
+                                                   "duration_s": args.duration,
+                                                   "front_offset_m": args.front_offset,
+                                                   **fig}, indent=2) + "\n")
+    print(f"{label}: golden, {args.duration:g} s per run; in band over the last 500 s, "
+          "collisions, completed layer-4 neurons that learned the wanted movement")
+    print("seed  " + "".join(f"{e:<22s}" for e in EXPERIMENTS))
+    for seed in seeds:
+        cells = [r for r in fig["runs"] if r["seed"] == seed]
+        print(f"{seed:<6d}" + "".join(
+            f"{r['in_band_last_500s']:6.1%}, {r['collisions']:3d}, {r['as_wanted']:2d}/"
+            f"{r['completed']:<2d}     " for r in cells))
+    print(f"mean in band {fig['mean_in_band_last_500s']:.1%} over {len(fig['runs'])} runs; "
+          f"{fig['collisions']} collisions; {fig['as_wanted']} of {fig['completed']} as wanted; "
+          f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

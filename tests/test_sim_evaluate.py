@@ -1,0 +1,61 @@
+"""sim.evaluate: parameter overrides, and the experiment sequence at several seeds."""
+
+import json
+
+import pytest
+
+from model.controller import make_controller
+from model.params import DEFAULT, paper_protocol
+from sim.evaluate import evaluate, main, override
+from sim.loop import run_experiment
+
+
+def test_override_changes_one_field():
+    p = override(DEFAULT, "activity.decay_shift=7")
+    assert p.activity.decay_shift == 7 and p.activity.hysteresis == DEFAULT.activity.hysteresis
+    assert override(DEFAULT, "learning.regime_from_start=false").learning.regime_from_start is False
+    assert override(DEFAULT, "synapse.layer4.ase_na=2.5").synapse("layer4").ase_na == 2.5
+    assert override(paper_protocol(), "activity.hysteresis=1024").activity.hysteresis == 1024
+    assert DEFAULT.activity.decay_shift == 9          # the defaults are not touched
+
+
+@pytest.mark.parametrize("assignment, message", [
+    ("activity.decay_shift", "expected section.field=value"),
+    ("=7", "expected section.field=value"),
+    ("activity.decay_shift=seven", "'seven' is not JSON"),
+    ("optics.gain=1", "'optics.gain' does not name a parameter"),
+    ("activity=1", "'activity' does not name a parameter"),
+    ("activity.nope=1", "has no field 'nope'"),
+    ("synapse.layer9.ase_na=1", "unknown synapse class 'layer9'"),
+    ("synapse.layer4.gain=1", "has no field 'gain'"),
+    ("synapse.layer4=1", "expected synapse.<class>.<field>"),
+    ("activity.decay_shift=99", "decay_shift must be 1-16, not 99"),   # the class's own check
+])
+def test_override_refuses_what_is_not_a_parameter(assignment, message):
+    with pytest.raises(ValueError, match=message):
+        override(DEFAULT, assignment)
+
+
+def test_evaluate_runs_the_sequence_per_seed(tmp_path):
+    p = override(DEFAULT, "activity.decay_shift=8")
+    results = evaluate(p, seeds=[1], duration_s=8.0, jobs=1, out=tmp_path, progress=False)
+    assert list(results) == [1] and list(results[1]) == ["exp1", "exp2", "exp3"]
+    alone = run_experiment("exp1", make_controller("golden", seed=1, params=p),
+                           duration_s=8.0, seed=1).summary()
+    for key in ("in_band_fraction_last_500s", "collisions", "layer_counts"):
+        assert results[1]["exp1"][key] == alone[key]
+    assert (tmp_path / "seed1" / "exp3-golden" / "summary.json").exists()
+    with pytest.raises(ValueError, match="seeds"):
+        evaluate(p, seeds=[1, 1], out=tmp_path)
+    with pytest.raises(ValueError, match="jobs"):
+        evaluate(p, seeds=[1], jobs=0, out=tmp_path)
+
+
+def test_cli_prints_and_writes_the_figures(tmp_path, capsys):
+    assert main(["--set", "learning.start_hold_ms=0", "--seeds", "2", "--duration", "5",
+                 "--jobs", "1", "--out", str(tmp_path), "--no-progress"]) == 0
+    out = capsys.readouterr().out
+    assert "learning.start_hold_ms=0" in out and "mean in band" in out
+    fig = json.loads((tmp_path / "learning.start_hold_ms=0" / "evaluate.json").read_text())
+    assert fig["sets"] == ["learning.start_hold_ms=0"] and len(fig["runs"]) == 3
+    assert fig["regions"] == 2          # exp3's two cul-de-sacs
