@@ -151,12 +151,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     params = paper_protocol() if args.paper_protocol else DEFAULT
-    for assignment in args.set:
-        params = override(params, assignment)
+    try:
+        for assignment in args.set:
+            params = override(params, assignment)
+    except ValueError as e:
+        p.error(f"--set: {e}")
     try:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
-        raise SystemExit(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
+        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
     label = _label(args.set, args.paper_protocol, args.front_offset)
     out = args.out / label
     results = evaluate(params, seeds=seeds, duration_s=args.duration,

@@ -59,3 +59,9 @@ def test_cli_prints_and_writes_the_figures(tmp_path, capsys):
     fig = json.loads((tmp_path / "learning.start_hold_ms=0" / "evaluate.json").read_text())
     assert fig["sets"] == ["learning.start_hold_ms=0"] and len(fig["runs"]) == 3
     assert fig["regions"] == 2          # exp3's two cul-de-sacs
+
+
+def test_cli_refuses_a_bad_assignment_naming_it(capsys):
+    with pytest.raises(SystemExit):
+        main(["--set", "activity.nope=1", "--no-progress"])
+    assert "has no field 'nope'" in capsys.readouterr().err
