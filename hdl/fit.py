@@ -126,7 +126,6 @@ def check(device: Device, lanes: int) -> bool:
 
 
 UNIT_CELLS = {"ecp5": ("MULT18X18D", "LUT4", "CCU2C"), "ice40": ("SB_MAC16", "SB_LUT4", "SB_CARRY")}
-UNIT_BOARD = {"ecp5": "ulx3s", "ice40": "icebreaker"}
 
 
 def multiplier_bound(blocks: dict[str, int], capacity: int) -> tuple[int, int]:
@@ -169,7 +168,7 @@ def unit_table() -> None:
             total = [t + n for t, n in zip(total, row)]
             print(f"  {unit.__name__:14s}" + "".join(f"{n:12d}" for n in row), flush=True)
         print(f"  {'per lane':14s}" + "".join(f"{n:12d}" for n in total))
-        board = boards.board(UNIT_BOARD[dev])
+        board = next(b for b in boards.BOARDS.values() if b.family == dev)
         clock_hz = float(board.platform().default_clk_frequency)
         uses, cycles = multiplier_bound(blocks, device.capacity["DSP"])
         print(f"  every product time-shared on the part's {device.capacity['DSP']} {cols[0]}: a "

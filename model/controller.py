@@ -191,12 +191,12 @@ class Controller:
             for pair, i in enumerate(S.map2[side]):
                 if i >= 0:
                     network["l2"].append({"cluster": name, "index": int(i),
-                                          "front": "DE"[pair // 3],
-                                          "side": "ABCFGH"[side * 3 + pair % 3]})
+                                          "front": T.FRONT_LETTERS[pair // 3],
+                                          "side": T.SIDE_LETTERS[side][pair % 3]})
             for code, i in enumerate(S.map3[side]):
                 if i >= 0:
                     network["l3"].append({"cluster": name, "index": int(i),
-                                          "orient": "IJK"[code // T.N_L2],
+                                          "orient": T.ORIENT_LETTERS[code // T.N_L2],
                                           "l2": int(code % T.N_L2)})
         network["l2"].sort(key=lambda e: (e["cluster"], e["index"]))
         network["l3"].sort(key=lambda e: (e["cluster"], e["index"]))

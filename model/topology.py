@@ -43,6 +43,10 @@ L1_WIRING = (
 FRONT_NEURONS = (0, 1)
 SIDE_NEURONS = ((2, 3, 4), (5, 6, 7))   # left, right
 ORIENT_NEURONS = (8, 9, 10)
+# the paper's letters of each layer-1 class, in code order: "DE", ("ABC", "FGH"), "IJK"
+FRONT_LETTERS = "".join(L1_NAMES[n] for n in FRONT_NEURONS)
+SIDE_LETTERS = tuple("".join(L1_NAMES[n] for n in side) for side in SIDE_NEURONS)
+ORIENT_LETTERS = "".join(L1_NAMES[n] for n in ORIENT_NEURONS)
 
 # ---- synapse terminals -----------------------------------------------------------------------
 T_L1 = 0          # 11: receptor -> L1 neuron k

@@ -24,7 +24,7 @@ import json
 import re
 import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import fields, is_dataclass, replace
+from dataclasses import fields, replace
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -36,9 +36,6 @@ from sim.laser import Laser
 from sim.sensors import Sensors
 
 __all__ = ["override", "evaluate", "main"]
-
-EXPERIMENTS = ("exp1", "exp2", "exp3")
-
 
 def override(params: ControllerParams, assignment: str) -> ControllerParams:
     """``params`` with one ``section.field=value`` (or ``synapse.<class>.<field>=value``)
@@ -71,7 +68,7 @@ def override(params: ControllerParams, assignment: str) -> ControllerParams:
 
 
 def _check_field(obj, name: str, key: str) -> None:
-    names = [f.name for f in fields(obj)] if is_dataclass(obj) else []
+    names = [f.name for f in fields(obj)]
     if name not in names:
         raise ValueError(f"{key!r}: {type(obj).__name__} has no field {name!r}; known: {names}")
 
@@ -174,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
                                                    **fig}, indent=2) + "\n")
     print(f"{label}: golden, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
-    print("seed  " + "".join(f"{e:<22s}" for e in EXPERIMENTS))
+    print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
     for seed in seeds:
         cells = [r for r in fig["runs"] if r["seed"] == seed]
         print(f"{seed:<6d}" + "".join(

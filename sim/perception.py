@@ -57,11 +57,8 @@ class PerceivedSituations:
         side = int(follow)
         if layer == 1:
             active = self.golden.state.active
-            side_c = (T.C_LEFT, T.C_RIGHT)[side]
-            codes = [int(active[c]) - T.CLUSTER_BASE[c] for c in (T.C_ORIENT, T.C_FRONT, side_c)]
-            if min(codes) < 0:
-                return None
-            return "IJK"[codes[0]] + "DE"[codes[1]] + ("ABC", "FGH")[side][codes[2]]
+            neurons = [int(active[c]) for c in (T.C_ORIENT, T.C_FRONT, (T.C_LEFT, T.C_RIGHT)[side])]
+            return None if min(neurons) < 0 else "".join(T.L1_NAMES[n] for n in neurons)
         self._network()
         table = self._l2 if layer == 2 else self._l3
         name = table.get((("left", "right")[side], self.winner(layer, follow)))

@@ -12,6 +12,7 @@ compares a run's learned movements with it.
 
 from __future__ import annotations
 
+from model import topology as T
 from model.blocks.receptors import ORIENT_BACK, ORIENT_FRONT
 from model.frame import Move, Side
 
@@ -20,7 +21,6 @@ __all__ = ["FRONT_NEAR", "FRONT_FAR", "SIDE_NEAR", "SIDE_TARGET", "SIDE_FAR", "w
 
 FRONT_NEAR, FRONT_FAR = 0, 1                     # D, E
 SIDE_NEAR, SIDE_TARGET, SIDE_FAR = 0, 1, 2       # F, G, H (A, B, C on the left)
-_SIDE_LETTERS = {Side.LEFT: "ABC", Side.RIGHT: "FGH"}
 
 
 def wanted_move(orient: int, front: int, side: int, follow: Side) -> Move:
@@ -40,13 +40,13 @@ def wanted_move(orient: int, front: int, side: int, follow: Side) -> Move:
 def wanted_for(situation: str, follow: Side) -> Move:
     """`wanted_move` of a situation in the paper's letters ("JEG"; A-C when following on the
     left, F-H on the right). Anything else is refused, naming it."""
-    sides = _SIDE_LETTERS[follow]
-    if not (isinstance(situation, str) and len(situation) == 3 and situation[0] in "IJK"
-            and situation[1] in "DE" and situation[2] in sides):
+    letters = (T.ORIENT_LETTERS, T.FRONT_LETTERS, T.SIDE_LETTERS[int(follow)])
+    if not (isinstance(situation, str) and len(situation) == 3
+            and all(c in allowed for c, allowed in zip(situation, letters))):
         raise ValueError(f"not a situation of the {follow.name.lower()} side: {situation!r} "
-                         f"(orientation I/J/K, front D/E, side {'/'.join(sides)})")
-    return wanted_move("IJK".index(situation[0]), "DE".index(situation[1]),
-                       sides.index(situation[2]), follow)
+                         f"(orientation, front, side: "
+                         + ", ".join("/".join(allowed) for allowed in letters) + ")")
+    return wanted_move(*(allowed.index(c) for c, allowed in zip(situation, letters)), follow)
 
 
 def learned_as_wanted(learned: list[dict], follow: Side) -> dict:
