@@ -116,16 +116,19 @@ CONFIGS["variants"] = replace(
 # The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
 # exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
 # case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus
-# seed 1)
+# seed 1). It also scores the turn rewards against the layer-1 regime (regime_from_layer1, off
+# in the best combination, docs/learning.md)
 CONFIGS["variants_boundary"] = replace(
-    CONFIGS["variants"], activity=replace(CONFIGS["variants"].activity, hysteresis=8))
+    CONFIGS["variants"], activity=replace(CONFIGS["variants"].activity, hysteresis=8),
+    learning=replace(CONFIGS["variants"].learning, regime_from_layer1=True))
 VARIANT_CONFIGS = ("variants", "variants_boundary")
 VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "25000"))
 VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
 BOUNDARY_TICKS = int(os.environ.get("SNN_CTRL_BOUNDARY_TICKS", "10000"))
 # what the golden model's variants did in a stream (`VariantEvents`)
 EVENTS = ("hysteresis_kept", "winner_marked", "winner_interrupted", "hold_delayed",
-          "relearned", "regime_latched", "hysteresis_boundary")
+          "relearned", "regime_latched", "regime_layer1", "hysteresis_boundary")
+VARIANTS_BEST = EVENTS[:-2]   # those of the best combination, which the `variants` build runs
 
 
 def config_name() -> str:
@@ -217,7 +220,8 @@ class VariantEvents:
     an episode interrupted where the paper's rule (layer-1 change) would not have; a start
     blocked by the hold (no episode after the tick, a firing unfinished connected winner that
     had not held long enough); a completed neuron relearned; a turn epoch ending with a latched
-    regime that differs from this tick's."""
+    regime that differs from this tick's; an episode started on a layer-1 regime that differs
+    from its distances'."""
 
     def __init__(self, g: GoldenController):
         self.g = g
@@ -257,6 +261,8 @@ class VariantEvents:
                                            != turn_regime(frame, g.consts))
             if not S.ep[0] or S.ep[3] == 0:
                 self.l1_flag = False
+        if not self.ep[0] and S.ep[0]:
+            c["regime_layer1"] += int(g.hold[HOLD_REGIME] != turn_regime(frame, g.consts))
         if not S.ep[0]:
             for side in range(2):
                 n = S.active[T.C_L4[side]]
@@ -691,7 +697,7 @@ async def learning_stress(dut):
                      seed=stimulus_seed())
 
 
-def check_events(events: dict[str, int], need=EVENTS[:-1]):
+def check_events(events: dict[str, int], need=VARIANTS_BEST):
     """Every variant acted in the stream (`VariantEvents`, from the golden model)."""
     idle = [k for k in need if events[k] == 0]
     assert not idle, f"the stream is too short for these variants to act: {idle} ({events})"
@@ -718,7 +724,8 @@ async def variants_boundary(dut):
     run = Run(dut)
     await run.reset(first=True)
     check_events(await run.stream("random", BOUNDARY_TICKS, "variants, hysteresis 8",
-                                  seed=stimulus_seed()), need=("hysteresis_boundary",))
+                                  seed=stimulus_seed()),
+                 need=("hysteresis_boundary", "regime_layer1"))
 
 
 @cocotb.test(skip=DEFAULT_ONLY)

@@ -931,7 +931,26 @@ class Controller(wiring.Component):
         d_min = Signal.like(d_front, name="turn_distance")
         m.d.comb += d_min.eq(Mux(d_front < d_side, d_front, d_side))
         m.d.comb += regime.eq(Mux(d_min < fx.turn_near_mm, 0, Mux(d_min > fx.turn_far_mm, 2, 1)))
-        reg = regime
+        l1_now = [active[c] for c in T.L1_CLUSTERS]
+        regime_now = regime                 # the regime a starting episode scores against
+        if fx.regime_from_layer1:
+            # learning.layer1_regime: front near (D) or follow side near -> 0, side far -> 2,
+            # side at the target -> 1, no follow-side neuron active -> the distances'
+            regime_now = Signal(2, name="turn_regime_layer1")
+            l1_side = Mux(f_follow, l1_now[1 + 1], l1_now[1 + 0])
+            near = Mux(f_follow, T.SIDE_NEURONS[1][0], T.SIDE_NEURONS[0][0])
+            far = Mux(f_follow, T.SIDE_NEURONS[1][2], T.SIDE_NEURONS[0][2])
+            with m.If(l1_now[0] == T.FRONT_NEURONS[0]):
+                m.d.comb += regime_now.eq(0)
+            with m.Elif(l1_side < 0):
+                m.d.comb += regime_now.eq(regime)
+            with m.Elif(l1_side == near):
+                m.d.comb += regime_now.eq(0)
+            with m.Elif(l1_side == far):
+                m.d.comb += regime_now.eq(2)
+            with m.Else():
+                m.d.comb += regime_now.eq(1)
+        reg = regime_now
         if fx.regime_from_start:
             # the regime latched at the episode's start while one runs at the start of the tick
             # (``ran``: ep_run does not change before CTRL4), else this tick's
@@ -939,7 +958,7 @@ class Controller(wiring.Component):
             with m.If(s["idle"] & self.tick):
                 m.d.sync += ran.eq(ep_run)
             reg = Signal(2, name="turn_regime_used")
-            m.d.comb += reg.eq(Mux(ran, hold["regime"], regime))
+            m.d.comb += reg.eq(Mux(ran, hold["regime"], regime_now))
         r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
                      width=r_bits)
         r_fwd = Signal(r_bits, name="reward_forward")
@@ -950,7 +969,6 @@ class Controller(wiring.Component):
         def reward(mv):
             return Mux(mv == LP.FORWARD, r_fwd, r_turn)
 
-        l1_now = [active[c] for c in T.L1_CLUSTERS]
 
         # -- CTRL0: winner-take-all gate, growth, TD operands ------------------------------------
         winner = [active[T.C_L4[side]] for side in range(2)]
@@ -1286,7 +1304,7 @@ class Controller(wiring.Component):
                          motor_latch.eq(1 << s_m), motor_win.eq(0)]
             m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
             if hold:
-                m.d.sync += hold["regime"].eq(regime)
+                m.d.sync += hold["regime"].eq(regime_now)
 
         # -- CTRL6: motor latch (motor.step), connect_layer5, tick counter --------------------
         fired = spk[T.L5_BASE:T.L5_BASE + N_MOVES]

@@ -99,7 +99,8 @@ def _shared_constants(fx) -> dict:
                 motor_window=fx.motor_window, epoch_ticks=fx.epoch_ticks, epochs=fx.epochs,
                 turn_ideal_offset=fx.turn_ideal_offset, winner_interrupt=fx.winner_interrupt,
                 start_hold_ticks=fx.start_hold_ticks, turn_epoch_ticks=fx.turn_epoch_ticks,
-                regime_from_start=fx.regime_from_start, relearn_ticks=fx.relearn_ticks)
+                regime_from_start=fx.regime_from_start,
+                regime_from_layer1=fx.regime_from_layer1, relearn_ticks=fx.relearn_ticks)
 
 
 def _golden_constants(fx):

@@ -119,6 +119,7 @@ class FixedParams:
     start_hold_ticks: int
     turn_epoch_ticks: int
     regime_from_start: int
+    regime_from_layer1: int
     relearn_ticks: int
     # activity and motor
     act_shift: int
@@ -207,7 +208,8 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         turn_small_difference=round(lp.turn_small_difference_na * 2 ** F_ASE),
         winner_interrupt=int(lp.interrupt_on_winner_change), start_hold_ticks=lp.start_hold_ms,
         turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,
-        regime_from_start=int(lp.regime_from_start), relearn_ticks=lp.relearn_after_ms,
+        regime_from_start=int(lp.regime_from_start),
+        regime_from_layer1=int(lp.regime_from_layer1), relearn_ticks=lp.relearn_after_ms,
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
         act_hysteresis=act.hysteresis,
         motor_window=p.motor.window_ms,

@@ -177,6 +177,9 @@ class LearningParams:
                                     # held this long (a saturating counter per cluster)
     turn_epoch_ms: int = 0          # epoch of the turn movements; 0: epoch_ms
     regime_from_start: bool = True  # turn reward regime (13) latched when the episode starts
+    regime_from_layer1: bool = False  # turn reward regime (13) read from the active layer-1
+                                      # front and follow-side neurons (D or A/F: too close,
+                                      # C/H: too far), the distances only while none is active
     relearn_after_ms: int = 10000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
@@ -247,4 +250,5 @@ def paper_protocol(p: ControllerParams = DEFAULT) -> ControllerParams:
     """p with every protocol variant off: the learning protocol of Sec. III-F as written."""
     return replace(p, activity=replace(p.activity, hysteresis=0),
                    learning=replace(p.learning, interrupt_on_winner_change=False, start_hold_ms=0,
-                                    turn_epoch_ms=0, regime_from_start=False, relearn_after_ms=0))
+                                    turn_epoch_ms=0, regime_from_start=False,
+                                    regime_from_layer1=False, relearn_after_ms=0))

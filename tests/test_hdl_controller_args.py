@@ -56,6 +56,7 @@ def _default_rtlil(lanes):
     ("learning", "interrupt_on_winner_change", True, None, False),
     ("learning", "start_hold_ms", 300, "hold_ticks", True),
     ("learning", "regime_from_start", True, "turn_regime_used", True),
+    ("learning", "regime_from_layer1", True, "turn_regime_layer1", False),
     ("learning", "relearn_after_ms", 10000, "relearn_item", True),
 ])
 def test_elaborates_each_variant(section, field, value, signal, hold, lanes=2):

@@ -17,7 +17,8 @@ Variants (LearningParams; on by default except the turn epochs, all off in
 turn movements' epochs last C.turn_epoch_ticks; an epoch in which the layer-4 winner of the
 episode's cluster changed interrupts the episode (C.winner_interrupt); an episode starts only
 once that winner has held for C.start_hold_ticks; the turn reward regime is latched when the
-episode starts (C.regime_from_start); once the robot has been out of the target distance for
+episode starts (C.regime_from_start); the turn reward regime is read from the active layer-1
+neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the target distance for
 C.relearn_ticks with no episode running, the completed follow-side winner is learned again.
 """
 
@@ -108,9 +109,32 @@ def _track_winners(S, H, C, follow, regime):
 
 
 @njit(inline="always")
+def layer1_regime(S, follow, regime):
+    """C.regime_from_layer1: the turn reward regime of the situation layer 1 names: too close
+    (-1) with the front near (D) or the follow side near (A/F), too far (+1) with it far (C/H),
+    the target distance (0) with it at the target (B/G); `regime` (the distances') while no
+    follow-side neuron is active."""
+    if S.active[T.C_FRONT] == T.FRONT_NEURONS[0]:
+        return -1
+    side = S.active[T.L1_CLUSTERS[1 + follow]]
+    near, _, far = T.SIDE_NEURONS[follow]
+    if side < 0:
+        return regime
+    if side == near:
+        return -1
+    if side == far:
+        return 1
+    return 0
+
+
+@njit(inline="always")
 def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, turn_cut):
     _track_winners(S, H, C, follow, regime)
-    reg = H[HOLD_REGIME] if S.ep[0] and C.regime_from_start else regime
+    if C.regime_from_layer1:
+        regime_now = layer1_regime(S, follow, regime)
+    else:
+        regime_now = regime
+    reg = H[HOLD_REGIME] if S.ep[0] and C.regime_from_start else regime_now
     value = turn_value(sonar, follow, reg, C.turn_ideal_offset)
     if S.ep[0]:
         j, m = S.ep[1], S.ep[2]
@@ -155,7 +179,7 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                         m = perm[k]
                 if S.epoch[j, m] == 0:
                     td_start(S, j, m, frame, value, C)
-                H[HOLD_REGIME] = regime
+                H[HOLD_REGIME] = regime_now
                 S.ep[0] = 1
                 S.ep[1] = j
                 S.ep[2] = m
