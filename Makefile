@@ -20,13 +20,16 @@ $(STAMP): pyproject.toml
 	$(VENV)/bin/pip install --quiet -e .
 	touch $@
 
+# the tests on TEST_JOBS processes (pytest-xdist; a module whose tests share a module fixture
+# runs in one of them: its xdist_group mark)
+TEST_JOBS ?= 2
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_JOBS) --dist loadgroup
 
 # RTL against the golden model under cocotb + Verilator (builds in build/cocotb/<block>/).
 # WAVES=1 records waveforms there, SEED=n changes the stimulus, OPT_FAST=-O.. the C++ flags.
 cocotb: $(STAMP)
-	$(PY) -m pytest cocotb_tests
+	$(PY) -m pytest -n $(TEST_JOBS) --dist loadgroup cocotb_tests
 
 # cycles/tick, ceil(updates / P), efficiency and Verilator ticks/s at P = 1, 2, 4, 8 (fully grown)
 bench-hdl: $(STAMP)

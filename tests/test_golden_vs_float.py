@@ -5,6 +5,9 @@ import pytest
 
 from model.compare import compare
 
+# the module fixture is built once: every test of this module in one xdist process
+pytestmark = pytest.mark.xdist_group("test_golden_vs_float")
+
 
 @pytest.fixture(scope="module")
 def report():

@@ -8,6 +8,9 @@ from model.controller import make_controller
 from model.frame import Move, SensorFrame
 from model.grown import grow_fully
 
+# the module fixture is built once: every test of this module in one xdist process
+pytestmark = pytest.mark.xdist_group("test_protocol")
+
 STILL = SensorFrame(d_left=1.6, d_front=0.85, d_right=1.0, closest_sonar=7, follow="right")
 
 

@@ -14,6 +14,9 @@ import pytest
 
 from model.frame import SensorFrame
 
+# the module fixture is built once: every test of this module in one xdist process
+pytestmark = pytest.mark.xdist_group("test_rtl_loop")
+
 DURATION_S = 60.0
 
 

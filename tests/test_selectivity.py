@@ -6,6 +6,9 @@ import pytest
 from model.curves import ISI_RANGE, CLUSTERS, selectivity
 from model.sweep import Bench
 
+# the module fixture is built once: every test of this module in one xdist process
+pytestmark = pytest.mark.xdist_group("test_selectivity")
+
 PAPER = {"D": (160, 177), "E": (178, 320),
          "A": (160, 177), "B": (178, 182), "C": (183, 320),
          "F": (160, 177), "G": (178, 182), "H": (183, 320),
