@@ -1,27 +1,16 @@
+# amaranth: UnusedElaboratable=no
 """The RTL controller refuses what it does not implement, naming it (no elaboration needed), and
 elaborates the protocol variants it does implement."""
 
 import functools
-import gc
-import warnings
 from dataclasses import replace
 
 import pytest
 from amaranth.back import rtlil
-from amaranth.hdl import UnusedElaboratable
 
 from hdl.controller import Controller, has_hold
 from model.fixed import derive
 from model.params import DEFAULT, paper_protocol
-
-
-@pytest.fixture(autouse=True)
-def _discard_controllers():
-    """The controllers built here are never elaborated (on purpose): collect them now, quietly."""
-    yield
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UnusedElaboratable)
-        gc.collect()
 
 
 PAPER = paper_protocol()          # every variant off
