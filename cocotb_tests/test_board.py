@@ -32,7 +32,7 @@ from cocotb.clock import Clock
 from cocotb.triggers import Event, FallingEdge, Timer, with_timeout
 from cocotb.utils import get_sim_time
 
-from cocotb_tests.runner import BUILD_ROOT, _environ, run_cocotb, stimulus_seed
+from cocotb_tests.runner import BUILD_ROOT, run_cocotb, stimulus_seed
 from hdl.link import protocol as P
 
 CLK_HZ = 25_000_000          # the ULX3S oscillator
@@ -274,8 +274,5 @@ def test_board():
     path.write_text(json.dumps(schedule))
     top = BoardLink(fixed=derive(DEFAULT), seed=SEED, clk_hz=CLK_HZ, baud=BAUD,
                     timeout_ms=TIMEOUT_MS)
-    # see test_controller.test_controller: the PyPI verilated.mk's missing PCH flag
-    opt = os.environ.get("OPT_FAST", "-O2")
-    with _environ(OPT_FAST=f"{opt} CFG_CXXFLAGS_PCH_I=-include"):
-        run_cocotb(top, name=NAME, test_module="cocotb_tests.test_board",
-                   extra_env={"SNN_BOARD_SCHEDULE": str(path)})
+    run_cocotb(top, name=NAME, test_module="cocotb_tests.test_board",
+               extra_env={"SNN_BOARD_SCHEDULE": str(path)})
