@@ -59,6 +59,15 @@ def _new_state(num, one, seed: int) -> State:
     )
 
 
+def check_run(frame: SensorFrame, n_ticks) -> int:
+    """The arguments of every backend's ``run_trace``, checked; n_ticks as an int."""
+    if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
+        raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
+    if not isinstance(frame, SensorFrame):
+        raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
+    return int(n_ticks)
+
+
 def new_hold() -> np.ndarray:
     """State of the protocol variants of `LearningParams` (model.blocks.learning.HOLD_*),
     kept out of `State` (the RTL has it only in a build with such a variant on: readback region
@@ -148,11 +157,8 @@ class Controller:
 
         actives, if given, an int64 array (n_ticks, N_CLUSTERS) that receives each tick's
         active neuron of every cluster (-1: none)."""
-        if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
-            raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
-        if not isinstance(frame, SensorFrame):
-            raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
-        out = np.zeros(int(n_ticks), np.int64)
+        n_ticks = check_run(frame, n_ticks)
+        out = np.zeros(n_ticks, np.int64)
         if actives is None:
             actives = _NO_RECORD
         elif actives.shape != (n_ticks, T.N_CLUSTERS) or actives.dtype != np.int64:

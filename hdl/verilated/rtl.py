@@ -27,9 +27,9 @@ import numpy as np
 from hdl import schedule
 from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
 from model import controller as golden_controller
-from model.controller import LOG_CAPACITY, GoldenController, State, _new_state
+from model.controller import LOG_CAPACITY, GoldenController, State, _new_state, check_run
 from model.fixed import F_ASE, ONE, derive
-from model.frame import Move, SensorFrame
+from model.frame import SensorFrame
 from model.kernel import N_LOG_FIELDS
 from model.params import ControllerParams, DEFAULT
 
@@ -119,11 +119,7 @@ class RtlController:
     def run_trace(self, frame: SensorFrame, n_ticks: int) -> np.ndarray:
         """Advance n_ticks with the same frame; the motor command after every tick. The cycle
         count of every tick (request to ``done``) is left in ``last_cycles``."""
-        if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
-            raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
-        if not isinstance(frame, SensorFrame):
-            raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
-        n = int(n_ticks)
+        n = check_run(frame, n_ticks)
         # an epoch's ASE is read once per call: two epoch ends of one (j, m) in a call need
         # shorter calls
         step = n if self.fixed.epoch_ticks > n else 1
@@ -163,11 +159,8 @@ class RtlController:
         self._ticks += n
         self._cached = None
 
-    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
-        return Move(int(self.run_trace(frame, n_ticks)[-1]))
-
-    def tick(self, frame: SensorFrame) -> Move:
-        return self.run(frame, 1)
+    run = golden_controller.Controller.run              # the last motor command of run_trace
+    tick = golden_controller.Controller.tick
 
     # -- reading ---------------------------------------------------------------------------------
     @property
