@@ -16,6 +16,7 @@ from __future__ import annotations
 import time
 
 from hdl.link import protocol as P
+from model.controller import check_run
 from model.frame import Move, SensorFrame
 
 __all__ = ["BoardController", "DEFAULT_BAUD"]
@@ -69,8 +70,7 @@ class BoardController:
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         """Send the frame for ``n_ticks`` ticks (1-255 per request; more are split)."""
-        if isinstance(n_ticks, bool) or not isinstance(n_ticks, int) or n_ticks < 1:
-            raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
+        n_ticks = check_run(frame, n_ticks)
         while n_ticks > 0:
             chunk = min(n_ticks, P.N_TICKS_MAX)
             self.last = self._exchange(frame, chunk)
