@@ -934,8 +934,8 @@ class Controller(wiring.Component):
         l1_now = [active[c] for c in T.L1_CLUSTERS]
         regime_now = regime                 # the regime a starting episode scores against
         if fx.regime_from_layer1:
-            # learning.layer1_regime: front near (D) or follow side near -> 0, side far -> 2,
-            # side at the target -> 1, no follow-side neuron active -> the distances'
+            # learning.layer1_regime, + 1 as `regime`: front near (D) or follow side near -> 0,
+            # side far -> 2, side at the target -> 1, no follow-side neuron active -> `regime`
             regime_now = Signal(2, name="turn_regime_layer1")
             l1_side = Mux(f_follow, l1_now[1 + 1], l1_now[1 + 0])
             near = Mux(f_follow, T.SIDE_NEURONS[1][0], T.SIDE_NEURONS[0][0])
@@ -968,7 +968,6 @@ class Controller(wiring.Component):
 
         def reward(mv):
             return Mux(mv == LP.FORWARD, r_fwd, r_turn)
-
 
         # -- CTRL0: winner-take-all gate, growth, TD operands ------------------------------------
         winner = [active[T.C_L4[side]] for side in range(2)]

@@ -18,8 +18,9 @@ turn movements' epochs last C.turn_epoch_ticks; an epoch in which the layer-4 wi
 episode's cluster changed interrupts the episode (C.winner_interrupt); an episode starts only
 once that winner has held for C.start_hold_ticks; the turn reward regime is latched when the
 episode starts (C.regime_from_start); the turn reward regime is read from the active layer-1
-neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the target distance for
-C.relearn_ticks with no episode running, the completed follow-side winner is learned again.
+neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the
+target distance for C.relearn_ticks with no episode running, the completed follow-side winner
+is learned again.
 """
 
 from numba import njit
