@@ -37,6 +37,7 @@ from sim.sensors import Sensors
 
 __all__ = ["override", "evaluate", "main"]
 
+
 def override(params: ControllerParams, assignment: str) -> ControllerParams:
     """``params`` with one ``section.field=value`` (or ``synapse.<class>.<field>=value``)
     changed; anything that does not name a field, or a value its class refuses, raises

@@ -9,6 +9,7 @@ import pytest
 
 from model import topology as T
 from model.blocks.learning import HOLD_REGIME
+from model.blocks.receptors import turn_regime
 from model.controller import make_controller
 from model.frame import SensorFrame, Side
 from model.params import DEFAULT
@@ -42,12 +43,6 @@ def named_regime(active, follow: int, distance_regime: int) -> int:
     return {near: -1, target: 0, far: 1}[T.L1_NAMES[n]]
 
 
-def distance_regime(frame: SensorFrame, params) -> int:
-    d = min(frame.d_right if frame.follow == Side.RIGHT else frame.d_left, frame.d_front)
-    lp = params.learning
-    return -1 if d < lp.turn_near_m else 1 if d > lp.turn_far_m else 0
-
-
 @pytest.mark.parametrize("backend", ["golden", "float"])
 def test_movements_start_on_the_layer1_regime(backend):
     c = make_controller(backend, params=PARAMS, seed=0)
@@ -58,7 +53,7 @@ def test_movements_start_on_the_layer1_regime(backend):
             c.tick(frame)
             if not running and c.state.ep[0]:
                 starts += 1
-                by_distance = distance_regime(frame, PARAMS)
+                by_distance = turn_regime(c.encode(frame), c.consts)
                 want = named_regime(c.state.active, int(frame.follow), by_distance)
                 assert c.hold[HOLD_REGIME] == want, (c.ticks, c.state.active[:4], frame)
                 differ += want != by_distance
