@@ -35,7 +35,7 @@ cocotb: $(STAMP)
 bench-hdl: $(STAMP)
 	$(PY) -m hdl.bench
 
-# Yosys fit checks: iCE40UP5K at P=1, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
+# Yosys fit checks: iCE40UP5K the sequencer, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
 fit: $(STAMP)
 	$(PY) -m hdl.fit $(FIT)
 

@@ -1,7 +1,10 @@
 # amaranth: UnusedElaboratable=no
 """The board top (`hdl.link.BoardLink`: UART, parser, tick runner, controller, responder) under
-cocotb + Verilator, driven through its UART pins at the real baud rate and clock (ULX3S:
-25 MHz, 115200 baud), against the golden model.
+cocotb + Verilator, driven through its UART pins at the real baud rate and clock, against the
+golden model: the lane controller at the ULX3S's 25 MHz, and the sequencer
+(`hdl.seq.SequencerController`) at the iCEBreaker's 12 MHz, both at 115200 baud (`CASES`; the
+sequencer's ticks are 8 384 cycles, so its schedule is 48 frames of a few ticks, every
+injection among them).
 
 The schedule is built here, outside the simulator (`build_schedule`): the sensor frames of a
 closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 250 ms), sent as
@@ -28,23 +31,30 @@ import random
 from pathlib import Path
 
 import cocotb
+import pytest
 from cocotb.clock import Clock
 from cocotb.triggers import Event, FallingEdge, Timer, with_timeout
 from cocotb.utils import get_sim_time
 
 from cocotb_tests.runner import BUILD_ROOT, run_cocotb, stimulus_seed
+from hdl.schedule import FULL_NETWORK, cycles_per_tick
 from hdl.link import protocol as P
 
-CLK_HZ = 25_000_000          # the ULX3S oscillator
 BAUD = 115_200
 TIMEOUT_MS = 2
 SEED = 0                      # controller seed
-N_FRAMES = int(os.environ.get("SNN_BOARD_FRAMES", "60"))    # ~4 ms of UART per frame
-PERIOD_MS = 250               # ticks per recorded frame (exp1 run of N_FRAMES * 0.25 s)
-REALTIME_FRAMES = 3           # the first requests run one tick per real millisecond
-REALTIME_TICKS = 10
+PERIOD_MS = 250               # ms per recorded frame (an exp1 run of frames * 0.25 s)
+REALTIME_TICKS = 10           # ticks of a real-time request, one per real millisecond
 INJECT_EVERY = 4             # an injection before every 4th frame
-NAME = "board"
+# core -> the board it stands for: clock, frames (~4 ms of UART each), the first `realtime`
+# requests in real-time mode, the ticks of the others (by frame index mod 50), the name
+CASES = {
+    "lanes": dict(clk_hz=25_000_000, frames=int(os.environ.get("SNN_BOARD_FRAMES", "60")),
+                  realtime=3, ticks={7: 1, 13: 255}, default_ticks=PERIOD_MS, name="board"),
+    "sequencer": dict(clk_hz=12_000_000, frames=48, realtime=2, ticks={7: 1, 13: 20},
+                      default_ticks=4, name="board_sequencer"),
+}
+CLK_HZ = int(os.environ.get("SNN_BOARD_CLK_HZ", CASES["lanes"]["clk_hz"]))
 
 _PS_PER_BIT = 1e12 / BAUD
 
@@ -72,7 +82,7 @@ def _flip(data: bytes, rng: random.Random) -> bytes:
     return bytes(b)
 
 
-def build_schedule(seed: int) -> dict:
+def build_schedule(seed: int, case: dict) -> dict:
     """Actions for the simulator and the expected responses (see the module docstring)."""
     from model.controller import GoldenController
     from model.fixed import derive
@@ -81,8 +91,8 @@ def build_schedule(seed: int) -> dict:
     from sim.loop import run_experiment
 
     d_max = derive(DEFAULT).d_max_mm
-    rec = run_experiment("exp1", "golden", duration_s=N_FRAMES * PERIOD_MS / 1000, seed=SEED,
-                         period_ms=PERIOD_MS)
+    rec = run_experiment("exp1", "golden", duration_s=case["frames"] * PERIOD_MS / 1000,
+                         seed=SEED, period_ms=PERIOD_MS)
     frames = [SensorFrame(float(rec.d_left[k]), float(rec.d_front[k]), float(rec.d_right[k]),
                           int(rec.closest_sonar[k]), rec.arena.follow) for k in range(rec.steps)]
     rng = random.Random(seed)
@@ -92,8 +102,9 @@ def build_schedule(seed: int) -> dict:
              "garbage_sync", "break_outside", "break_inside", "flip", "truncated"]
     injections = {}
     for k, frame in enumerate(frames):
-        realtime = k < REALTIME_FRAMES
-        n_ticks = REALTIME_TICKS if realtime else {7: 1, 13: 255}.get(k % 50, PERIOD_MS)
+        realtime = k < case["realtime"]
+        n_ticks = REALTIME_TICKS if realtime else case["ticks"].get(k % 50,
+                                                                    case["default_ticks"])
         req = P.Request.from_frame(frame, seq=k % 256, n_ticks=n_ticks, burst=not realtime,
                                    d_max_mm=d_max)
         good = req.encode()
@@ -144,7 +155,7 @@ def build_schedule(seed: int) -> dict:
         actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": n_ticks,
                         "realtime": realtime, "after": after, "expect": expect})
     return {"actions": actions, "injections": injections, "frames": len(frames),
-            "ticks": int(golden.ticks)}
+            "ticks": int(golden.ticks), "tick_ms": case["tick_ms"]}
 
 
 # ---- simulation side ---------------------------------------------------------------------------
@@ -231,7 +242,7 @@ async def board_link(dut):
         end_ps = uart.sent_end_ps
         for extra in act["after"]:
             await uart.send(bytes.fromhex(extra))
-        run_ms = act["n_ticks"] * (1.0 if act["realtime"] else 0.02)
+        run_ms = act["n_ticks"] * (1.0 if act["realtime"] else 2 * schedule["tick_ms"])
         got = await uart.response(start, (run_ms + P.RESPONSE_LENGTH * byte_ms + 5) * 1e3)
         resp = P.decode_response(bytes(b for b, _ in got), seq=act["seq"])
         if act["realtime"]:
@@ -257,22 +268,33 @@ async def board_link(dut):
     assert uart.framing_errors == 0, f"{uart.framing_errors} response bytes without a stop bit"
     assert extra == 0, f"{extra} response bytes beyond one response per good frame"
     assert not mismatches, f"{len(mismatches)} of {frames} responses differ from golden"
-    # the real-time frames: n ticks, one per millisecond strobe, the first within 1 ms
+    # the real-time frames: n ticks, one per millisecond strobe, the first within 1 ms, the
+    # response after the last one's tick
+    tick_ms = schedule["tick_ms"]
     for lat in latencies:
-        assert REALTIME_TICKS - 1 <= lat <= REALTIME_TICKS + 0.2, f"latency {lat} ms"
+        assert REALTIME_TICKS - 1 + tick_ms <= lat <= REALTIME_TICKS + tick_ms + 0.2, \
+            f"latency {lat} ms"
 
 
-def test_board():
+@pytest.mark.parametrize("core", sorted(CASES))
+def test_board(core):
     from hdl.link import BoardLink
     from model.fixed import derive
     from model.params import DEFAULT
 
-    build_dir = BUILD_ROOT / NAME
+    case = CASES[core]
+    top = BoardLink(fixed=derive(DEFAULT), seed=SEED, core=core, clk_hz=case["clk_hz"],
+                    baud=BAUD, timeout_ms=TIMEOUT_MS)
+    # a fully grown tick's time: the lane controller's (at the controller's P = 1), the
+    # sequencer's fixed one
+    ctl = top.controller
+    cycles = ctl.cycles_per_tick if core == "sequencer" else cycles_per_tick(*FULL_NETWORK,
+                                                                            lanes=ctl.lanes)
+    tick_ms = 1e3 * cycles / case["clk_hz"]
+    build_dir = BUILD_ROOT / case["name"]
     build_dir.mkdir(parents=True, exist_ok=True)
-    schedule = build_schedule(stimulus_seed())
+    schedule = build_schedule(stimulus_seed(), dict(case, tick_ms=tick_ms))
     path = build_dir / "schedule.json"
     path.write_text(json.dumps(schedule))
-    top = BoardLink(fixed=derive(DEFAULT), seed=SEED, clk_hz=CLK_HZ, baud=BAUD,
-                    timeout_ms=TIMEOUT_MS)
-    run_cocotb(top, name=NAME, test_module="cocotb_tests.test_board",
-               extra_env={"SNN_BOARD_SCHEDULE": str(path)})
+    run_cocotb(top, name=case["name"], test_module="cocotb_tests.test_board",
+               extra_env={"SNN_BOARD_SCHEDULE": str(path), "SNN_BOARD_CLK_HZ": str(case["clk_hz"])})

@@ -12,8 +12,9 @@ class Board:
     cells: the nextpnr utilisation entries counted as logic cells, flip-flops, DSPs and block
     RAM (the keys of report.json's "resources"); synth_cells: the yosys cell names of the same
     (prefixes, summed), reported with the device's totals (datasheet) when place and route
-    produced no utilisation (the design did not fit); lanes: the controller's default P on
-    this board."""
+    produced no utilisation (the design did not fit); core: the controller on this board
+    (`hdl.link.CORES`: the lane controller, or the sequencer for a part too small for it, with
+    its data RAM ``ram``); lanes: the lane controller's default P on this board."""
     name: str
     platform_module: str
     platform_class: str
@@ -24,6 +25,8 @@ class Board:
     synth_cells: tuple[tuple[str, str], ...]
     totals: tuple[tuple[str, int], ...]
     lanes: int = 1
+    core: str = "lanes"
+    ram: str = "generic"
 
     def platform(self):
         import importlib
@@ -52,8 +55,10 @@ BOARDS = {
                ("dsp", "ICESTORM_DSP"), ("block_ram", "ICESTORM_RAM")),
         synth_cells=(("logic_cells", "SB_LUT4"), ("flip_flops", "SB_DFF"),
                      ("dsp", "SB_MAC16"), ("block_ram", "SB_RAM40_4K")),
-        # iCE40UP5K: 5 280 logic cells (LUT4 + FF), 8 SB_MAC16, 30 SB_RAM40_4K (+ 4 SPRAM)
-        totals=(("logic_cells", 5280), ("flip_flops", 5280), ("dsp", 8), ("block_ram", 30))),
+        # iCE40UP5K: 5 280 logic cells (LUT4 + FF), 8 SB_MAC16, 30 SB_RAM40_4K (+ 4 SPRAM);
+        # the lane controller does not fit it (docs/hardware.md): the sequencer
+        totals=(("logic_cells", 5280), ("flip_flops", 5280), ("dsp", 8), ("block_ram", 30)),
+        core="sequencer", ram="ice40"),
 }
 
 

@@ -20,10 +20,11 @@ class BoardTop(Elaboratable):
     Parameters
     ----------
     board : fpga.boards.Board
+        Also names the controller (``core``, ``ram``).
     seed : int
         The controller's seed.
     lanes : int
-        The controller's lanes P.
+        The lane controller's P.
     baud : int
     """
 
@@ -43,8 +44,8 @@ class BoardTop(Elaboratable):
         with m.If(por != 0):
             m.d.sync += por.eq(por - 1)
         m.d.comb += [board.clk.eq(ClockSignal("sync")), board.rst.eq(por != 0)]
-        link = BoardLink(fixed=derive(DEFAULT), seed=self.seed, lanes=self.lanes, clk_hz=clk_hz,
-                         baud=self.baud)
+        link = BoardLink(fixed=derive(DEFAULT), seed=self.seed, core=self.board.core,
+                         lanes=self.lanes, ram=self.board.ram, clk_hz=clk_hz, baud=self.baud)
         m.submodules.link = DomainRenamer("board")(link)
         uart = platform.request("uart", 0)
         m.d.comb += [link.rx.eq(uart.rx.i), uart.tx.o.eq(link.tx)]

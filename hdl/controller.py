@@ -377,6 +377,10 @@ class Controller(wiring.Component):
     def orders(self) -> tuple[int, ...]:
         return self._orders
 
+    @property
+    def rb_latency(self) -> int:
+        return RB_LATENCY
+
     @staticmethod
     def rb_address(name: str, index: int) -> int:
         r = REGION[name]

@@ -1,12 +1,14 @@
 """`make fit`: does the controller fit the target FPGAs? Yosys synthesis (YoWASP, from PyPI), no
 place and route.
 
-    python -m hdl.fit                      # iCE40UP5K at P=1 and ECP5-85F at P=8
-    python -m hdl.fit ecp5:8 ice40:1       # chosen (device, P) pairs
+    python -m hdl.fit                      # iCE40UP5K: the sequencer; ECP5-85F: P=8 lanes
+    python -m hdl.fit ecp5:8 ice40:1       # chosen (device, P) pairs; "seq" for the sequencer
     python -m hdl.fit --units              # per-unit cells (the four per-lane units), both parts,
                                            # and the multiplier bound on cycles per tick
 
-For each pair the controller (default parameters, seed 0) goes through Amaranth -> RTLIL ->
+For each pair the controller (default parameters, seed 0: the lane controller at P lanes, or
+the sequencer, `hdl.seq.SequencerController`, with its iCE40 SPRAM on the iCE40) goes through
+Amaranth -> RTLIL ->
 ``synth_ice40 -dsp`` or ``synth_ecp5`` (from P = 4 on with its LUT mapping by ABC:
 `synth_commands`), then ``stat -json``; the used cells are summed into
 LUT4, FF, DSP and block-RAM figures and printed against the part's capacity. The exit status is
@@ -63,28 +65,36 @@ ECP5_85F = Device(
     counts={"LUT4": {"LUT4": 1, "CCU2C": 2, "TRELLIS_DPR16X4": 4},
             "FF": {"TRELLIS_FF": 1}, "DSP": {"MULT18X18D": 1}, "BRAM": {"DP16KD": 1}})
 DEVICES = {"ice40": ICE40UP5K, "ecp5": ECP5_85F}
-DEFAULT_RUNS = (("ice40", 1), ("ecp5", 8))
+SEQUENCER = "seq"
+DEFAULT_RUNS = (("ice40", SEQUENCER), ("ecp5", 8))
 
 
-def rtlil_of(lanes: int) -> str:
+def rtlil_of(lanes, device: Device | None = None) -> str:
+    """The controller at P = lanes, or the sequencer (lanes = SEQUENCER; its data RAM the
+    iCE40's SPRAM on that device)."""
     from amaranth.back import rtlil
 
     from hdl.controller import Controller
+    from hdl.seq.controller import SequencerController
     from model.fixed import derive
     from model.params import DEFAULT
+    if lanes == SEQUENCER:
+        ram = "ice40" if device is ICE40UP5K else "generic"
+        return rtlil.convert(SequencerController(fixed=derive(DEFAULT), seed=0, ram=ram),
+                             name="top")
     return rtlil.convert(Controller(fixed=derive(DEFAULT), seed=0, lanes=lanes), name="top")
 
 
-def synth_commands(device: Device, lanes: int) -> tuple[str, ...]:
+def synth_commands(device: Device, lanes) -> tuple[str, ...]:
     """The Yosys synthesis commands for the controller at P = lanes (see `ABC9_MAX_LANES`)."""
-    if device is ECP5_85F and lanes > ABC9_MAX_LANES:
+    if device is ECP5_85F and lanes != SEQUENCER and lanes > ABC9_MAX_LANES:
         return ECP5_ABC_SYNTH
     return (device.synth,)
 
 
-def synthesize(device: Device, lanes: int) -> dict[str, int]:
+def synthesize(device: Device, lanes) -> dict[str, int]:
     """Cell counts of the synthesized controller (Yosys ``stat -json``)."""
-    return synthesize_rtlil(device, rtlil_of(lanes), BUILD / f"{device.name}_p{lanes}",
+    return synthesize_rtlil(device, rtlil_of(lanes, device), BUILD / f"{device.name}_p{lanes}",
                             synth_commands(device, lanes))
 
 
@@ -111,12 +121,13 @@ def resources(device: Device, cells: dict[str, int]) -> dict[str, int]:
             for res, types in device.counts.items()}
 
 
-def check(device: Device, lanes: int) -> bool:
+def check(device: Device, lanes) -> bool:
     t0 = time.perf_counter()
     cells = synthesize(device, lanes)
     used = resources(device, cells)
     fits = all(used[r] <= device.capacity[r] for r in used)
-    print(f"{device.name} P={lanes}: {'fits' if fits else 'DOES NOT FIT'} "
+    name = "the sequencer" if lanes == SEQUENCER else f"P={lanes}"
+    print(f"{device.name} {name}: {'fits' if fits else 'DOES NOT FIT'} "
           f"(yosys {time.perf_counter() - t0:.0f} s)")
     for r, n in used.items():
         cap = device.capacity[r]
@@ -184,9 +195,9 @@ def main(argv: list[str]) -> int:
     runs = []
     for a in argv or [f"{d}:{p}" for d, p in DEFAULT_RUNS]:
         dev, _, p = a.partition(":")
-        if dev not in DEVICES or not p.isdigit():
-            raise SystemExit(f"bad run {a!r}: expected <{'|'.join(DEVICES)}>:<lanes>")
-        runs.append((DEVICES[dev], int(p)))
+        if dev not in DEVICES or not (p.isdigit() or p == SEQUENCER):
+            raise SystemExit(f"bad run {a!r}: expected <{'|'.join(DEVICES)}>:<lanes|{SEQUENCER}>")
+        runs.append((DEVICES[dev], p if p == SEQUENCER else int(p)))
     ok = [check(d, p) for d, p in runs]
     return 0 if all(ok) else 1
 

@@ -7,14 +7,16 @@ from amaranth.lib.wiring import In, Out
 
 from model.fixed import FixedParams
 
-from ..controller import RB_LATENCY, Controller
+from ..controller import Controller
+from ..seq.controller import SequencerController
 from .parser import COUNTER_BITS, FrameParser
 from .responder import Responder
 from .uart import UARTRx, UARTTx, divisor_for
 
-__all__ = ["BoardLink", "TICK_HZ"]
+__all__ = ["BoardLink", "TICK_HZ", "CORES"]
 
 TICK_HZ = 1000          # one controller tick per millisecond of model time
+CORES = ("lanes", "sequencer")   # hdl.controller.Controller, hdl.seq.SequencerController
 
 
 class BoardLink(wiring.Component):
@@ -33,8 +35,13 @@ class BoardLink(wiring.Component):
     fixed : FixedParams
     seed : int
         The controller's seed (`Controller`).
+    core : "lanes" or "sequencer"
+        The lane controller (`hdl.controller.Controller`) or the sequencer
+        (`hdl.seq.SequencerController`, for small parts).
     lanes : int
-        The controller's lanes P (`Controller`).
+        The lane controller's P.
+    ram : "generic" or "ice40"
+        The sequencer's data RAM (`hdl.seq.SequencerController`).
     clk_hz : int
         Clock frequency; a multiple of 1000 (the millisecond timer).
     baud : int
@@ -60,8 +67,8 @@ class BoardLink(wiring.Component):
     overrun: Out(1)
     rejected: Out(COUNTER_BITS)
 
-    def __init__(self, *, fixed: FixedParams, seed: int = 0, lanes: int = 1, clk_hz: int,
-                 baud: int = 115200, timeout_ms: int = 2):
+    def __init__(self, *, fixed: FixedParams, seed: int = 0, core: str = "lanes", lanes: int = 1,
+                 ram: str = "generic", clk_hz: int, baud: int = 115200, timeout_ms: int = 2):
         if not isinstance(fixed, FixedParams):
             raise TypeError(f"fixed must be a FixedParams, not {fixed!r}")
         if isinstance(clk_hz, bool) or not isinstance(clk_hz, int) or clk_hz < TICK_HZ \
@@ -72,7 +79,12 @@ class BoardLink(wiring.Component):
         self._divisor = divisor_for(clk_hz, baud)
         self._fixed, self._seed = fixed, seed
         self._clk_hz, self._baud, self._timeout_ms = clk_hz, baud, timeout_ms
-        self._controller = Controller(fixed=fixed, seed=seed, lanes=lanes)
+        if core not in CORES:
+            raise ValueError(f"core must be one of {CORES}, not {core!r}")
+        if core == "lanes":
+            self._controller = Controller(fixed=fixed, seed=seed, lanes=lanes)
+        else:
+            self._controller = SequencerController(fixed=fixed, seed=seed, ram=ram)
         super().__init__()
 
     @property
@@ -92,7 +104,7 @@ class BoardLink(wiring.Component):
         return self._clk_hz // TICK_HZ
 
     @property
-    def controller(self) -> Controller:
+    def controller(self):
         return self._controller
 
     def elaborate(self, platform):
@@ -105,7 +117,7 @@ class BoardLink(wiring.Component):
             d_max_mm=self._fixed.d_max_mm, timeout=self._timeout_ms * self.cycles_per_ms)
         m.submodules.responder = resp = Responder(
             rb_address=ctl.rb_address, rb_addr_bits=len(ctl.rb_addr),
-            rb_data_bits=len(ctl.rb_data), rb_latency=RB_LATENCY)
+            rb_data_bits=len(ctl.rb_data), rb_latency=ctl.rb_latency)
 
         m.d.comb += [urx.rx.eq(self.rx), self.tx.eq(utx.tx),
                      parser.byte.eq(urx.data), parser.byte_valid.eq(urx.valid),

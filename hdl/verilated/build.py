@@ -49,8 +49,12 @@ class Library:
     build_seconds: float    # Verilog generation + (if built) verilate, compile, link
 
 
-def make_rtl(params: ControllerParams = DEFAULT, seed: int = 0, lanes: int = 1):
-    """The Amaranth controller for these parameters, on `lanes` lanes."""
+def make_rtl(params: ControllerParams = DEFAULT, seed: int = 0, lanes: int | None = 1):
+    """The Amaranth controller for these parameters, on `lanes` lanes; lanes None: the
+    sequencer (`hdl.seq.SequencerController`, same ports)."""
+    if lanes is None:
+        from hdl.seq.controller import SequencerController
+        return SequencerController(fixed=derive(params), seed=seed)
     from hdl.controller import Controller
     return Controller(fixed=derive(params), seed=seed, clock_bits=CLOCK_BITS, lanes=lanes)
 
@@ -65,15 +69,16 @@ def _run(cmd: list[str], cwd: Path, log: Path) -> None:
         raise RuntimeError(f"{cmd[0]} failed (exit {r.returncode}); log {log}:\n{tail}")
 
 
-def build_library(*, params: ControllerParams = DEFAULT, seed: int = 0, lanes: int = 1,
+def build_library(*, params: ControllerParams = DEFAULT, seed: int = 0, lanes: int | None = 1,
                   quiet: bool = False) -> Library:
-    """Generate, verilate and link (or reuse) the controller library for (params, seed)."""
+    """Generate, verilate and link (or reuse) the controller library for (params, seed) on P =
+    lanes lanes, or of the sequencer (lanes None)."""
     t0 = time.perf_counter()
     opt = os.environ.get("RTL_OPT", "-O3")
     jobs = os.environ.get("RTL_JOBS", "2")
     stage = BUILD_ROOT / "verilog"
     rtl = make_rtl(params, seed, lanes)
-    verilog = write_verilog(rtl, TOP, stage / f"s{seed}-p{lanes}")
+    verilog = write_verilog(rtl, TOP, stage / f"s{seed}-{'seq' if lanes is None else f'p{lanes}'}")
     h = hashlib.sha256()
     for part in (verilog.read_bytes(), HARNESS.read_bytes(),
                  " ".join(VERILATOR_FLAGS + VERILATOR_WAIVERS + (opt,)).encode()):

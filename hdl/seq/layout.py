@@ -1,0 +1,159 @@
+"""Where the sequencer keeps the golden model's state (RAM) and its tables (ROM).
+
+Every array of `model.controller.State` that the tick changes lives in a RAM region of its
+own, indexed as the golden array: the arrays of layer-4 neurons and of neurons by their first
+index fastest (``ase[j, m]`` at ``m * 36 + j``, ``n_in[n, i]`` at ``i * 100 + n``), so that a
+loop over j or n reads every array at one index; the growth maps row by row (``map2[side,
+pair]`` at ``side * 6 + pair``). Each region has a zero word before it: an index of -1 (no neuron, no terminal)
+reads 0 there. The tables are ROM regions built from `model.fixed`, `model.topology` and the
+golden functions themselves, and the constants too wide for an immediate are ROM words
+(`Layout.const`).
+
+`Layout.state(ram)` rebuilds the golden state arrays from the RAM's words, which is how the
+tests compare the sequencer with `model.controller.GoldenController`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model import golden
+from model import topology as T
+from model.blocks import learning as LP
+from model.blocks.receptors import orientation, turn_value
+from model.blocks.selforg import movement_orders
+from model.controller import _golden_constants, new_hold
+from model.fixed import FixedParams
+from model.frame import N_SONARS
+
+from . import isa
+from .asm import Region
+
+__all__ = ["Layout", "RAM_ARRAYS"]
+
+N_MOVES = len(T.L5_NAMES)
+# RAM arrays: name -> golden shape (the layout's order)
+RAM_ARRAYS = {
+    "frame": (5,), "rec_phase": (5,), "rsp": (5,),
+    "tx": (T.N_TERMINALS,), "ty": (T.N_TERMINALS,), "tu": (T.N_TERMINALS,),
+    "t_live": (T.N_TERMINALS,),
+    "nv": (T.N_NEURONS,), "nref": (T.N_NEURONS,), "n_live": (T.N_NEURONS,),
+    "n_in": (T.N_NEURONS, 2), "spk_out": (T.N_NEURONS,), "act": (T.N_NEURONS,),
+    "spk": (T.N_NEURONS,),
+    "active": (T.N_CLUSTERS,), "map2": (2, T.N_L2), "cnt2": (2,), "map3": (2, T.N_L3),
+    "cnt3": (2,),
+    "l5_conn": (T.N_L4,), "complete": (T.N_L4,),
+    "ase": (T.N_L4, N_MOVES), "epoch": (T.N_L4, N_MOVES), "cut": (T.N_L4, N_MOVES),
+    "r_prev": (T.N_L4, N_MOVES), "v_prev": (T.N_L4, N_MOVES),
+    "ep": (9,), "motor": (3,), "clock": (1,), "hold": (len(new_hold()),),
+}
+SCRATCH = ("frame", "rsp", "spk")     # the tick's own values, not golden state
+
+
+ROW_MAJOR = ("map2", "map3")
+
+
+def _flat(name: str, shape: tuple, index: tuple) -> int:
+    """Offset of a golden index in its region (see the module docstring)."""
+    return int(np.ravel_multi_index(index, shape, order="C" if name in ROW_MAJOR else "F"))
+
+
+class Layout:
+    """The memory map of one controller build (fixed parameters and seed)."""
+
+    def __init__(self, *, fixed: FixedParams, seed: int):
+        self.fixed = fixed
+        self.seed = seed
+        self.C = _golden_constants(fixed)
+        self.ram: dict[str, Region] = {}
+        at = 0
+        for name, shape in RAM_ARRAYS.items():
+            at += 1                                 # the zero word before the region
+            self.ram[name] = Region(name, at, int(np.prod(shape)))
+            at += self.ram[name].depth
+        self.ram_used = at
+        self.whole_ram = Region("ram", 0, at)       # absolute addresses (indirect accesses)
+        self.rom_words: list[int] = []
+        self.rom: dict[str, Region] = {}
+        self._consts: dict[int, int] = {}
+        self._tables()
+
+    # -- ROM -----------------------------------------------------------------------------------
+    def _table(self, name: str, values) -> Region:
+        values = [int(v) for v in values]
+        r = Region(name, isa.ROM_BASE + len(self.rom_words), len(values))
+        self.rom_words.extend(values)
+        self.rom[name] = r
+        return r
+
+    def const(self, value: int) -> Region:
+        """A ROM word holding value (shared by every use)."""
+        value = int(value)
+        if value not in self._consts:
+            self._consts[value] = len(self.rom_words)
+            self.rom_words.append(value)
+        return Region(f"const_{value}", isa.ROM_BASE + self._consts[value], 1)
+
+    def _tables(self) -> None:
+        fx, C = self.fixed, self.C
+        # receptor periods (model.golden.receptors.periods): orientation by (follow, sonar)
+        self._table("orient_phase", [int(fx.orient_phase[orientation(s, f)])
+                                     for f in (0, 1) for s in range(N_SONARS)])
+        self._table("decision_phase", [int(p) for p in fx.decision_phase])
+        # a terminal's spike: this tick's receptor spike (rsp) or last tick's gated output
+        tables = T.static_tables()
+        self._table("spk_addr", [self.ram["rsp"].base - 1 - src if src < 0
+                                 else self.ram["spk_out"].base + src
+                                 for src in tables["t_src"]])
+        cls = tables["n_cls"]
+        self._table("theta_m1", [int(fx.theta[c]) - 1 for c in cls])   # fire: theta - 1 < v
+        self.reset_zero = not any(int(fx.reset[c]) for c in cls)   # the reset need not be read
+        if not self.reset_zero:
+            self._table("reset", [int(fx.reset[c]) for c in cls])
+        # (13): the turn reward of the closest sonar, by (regime, follow, sonar)
+        frame = np.zeros(5, np.int64)
+        self._table("turn_reward", [
+            int(golden.td.reward(LP.LEFT, frame, turn_value(s, f, regime, C.turn_ideal_offset), C))
+            for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)])
+        orders = movement_orders(self.seed, T.N_L4)
+        self._table("order", orders)
+        self._table("permutations", [m for perm in LP.PERMUTATIONS for m in perm])
+        self._table("bit", [1 << m for m in range(N_MOVES)])
+        # the receptor-driven terminals (layer 1, decision) in one loop: their classes' (k, s)
+        # at one shift per product, k << (S - s), which leaves mulc exact
+        shared = range(T.T_L2)
+        classes = [int(tables["t_cls"][k]) for k in shared]
+        if not all(fx.facil[c] for c in classes):
+            raise ValueError("the receptor-driven synapse classes must all be facilitating")
+        self.shared_terminals = shared
+        self.shared_shift = {}
+        for col in ("rec", "in", "fac"):
+            k, sh = getattr(fx, f"k_{col}"), getattr(fx, f"s_{col}")
+            top = max(int(sh[c]) for c in classes)
+            self.shared_shift[col] = top
+            ks = [int(k[c]) << (top - int(sh[c])) for c in classes]
+            if max(ks) >= 1 << 31:
+                raise ValueError(f"k_{col} << (shift) leaves MUL's 32-bit operand: {max(ks)}")
+            self._table(f"syn_k_{col}", ks)
+        self._table("syn_use", [int(fx.use[c]) for c in classes])
+        self._table("v_coef", [int(fx.v_coef[t, i]) for i in (0, 1) for t in range(fx.epochs)])
+
+    # -- addresses -----------------------------------------------------------------------------
+    def address(self, name: str, *index: int) -> int:
+        shape = RAM_ARRAYS[name]
+        if len(index) != len(shape) or not all(0 <= i < n for i, n in zip(index, shape)):
+            raise ValueError(f"index {index} outside {name}{shape}")
+        return self.ram[name].base + _flat(name, shape, index)
+
+    def state(self, ram) -> dict[str, np.ndarray]:
+        """The golden-shaped arrays held in ``ram`` (the RAM words from address 0, at least
+        `ram_used` of them), scratch left out."""
+        ram = np.asarray(ram, np.int64)
+        out = {}
+        for name, shape in RAM_ARRAYS.items():
+            if name in SCRATCH:
+                continue
+            r = self.ram[name]
+            out[name] = ram[r.base:r.base + r.depth].reshape(
+                shape, order="C" if name in ROW_MAJOR else "F")
+        return out
