@@ -106,8 +106,7 @@ def _track_winners(g, regime, follow) -> None:
     with b.when(reset):
         b.st(R["hold"], ZERO, LP.HOLD_OUT)
         b.st(R["complete"], ZERO, -T.L4_BASE[0], j)
-        b.li(t, int(C.ase_init)) if -(1 << 19) <= int(C.ase_init) < 1 << 19 else b.ld(
-            t, g.L.const(int(C.ase_init)))
+        g.set_k(t, int(C.ase_init))
         for m in range(3):
             b.st(R["ase"], t, m * J36 - T.L4_BASE[0], j)
             b.st(R["epoch"], ZERO, m * J36 - T.L4_BASE[0], j)
@@ -243,7 +242,7 @@ def _finish(g, j, m, a_new) -> None:
     b, R, C = g.b, g.R, g.L.C
     fwd, t, e1, e2, al, ar = b.regs("fwd", "t", "e1", "e2", "al", "ar")
     b.seq(fwd, m, LP.FORWARD)
-    b.ld(t, g.L.const(int(C.ase_init)))
+    g.set_k(t, int(C.ase_init))
     b.slt(t, a_new, t)
     b.and_(t, t, fwd)
     with b.when(t):
@@ -323,8 +322,7 @@ def _episode_start(g, r_fwd, r_turn, regime) -> None:
                 b.seq(p, mv, LP.FORWARD)
                 b.cmov(t, r_fwd, p)
                 b.st(R["r_prev"], t, 0, e)
-                b.li(t, int(C.v0)) if -(1 << 19) <= int(C.v0) < 1 << 19 else b.ld(
-                    t, g.L.const(int(C.v0)))
+                g.set_k(t, int(C.v0))
                 b.st(R["v_prev"], t, 0, e)
             b.st(R["hold"], regime, LP.HOLD_REGIME)
             b.li(t, 1)
@@ -344,7 +342,7 @@ def connect_layer5(g) -> None:
     (only a cluster's active neuron has output spikes, activity.gate_layer4)."""
     b, R, C = g.b, g.R, g.L.C
     n, j, go, t, a0 = b.regs("n", "j", "go", "t", "ase0")
-    b.ld(a0, g.L.const(int(C.ase_init)))
+    g.set_k(a0, int(C.ase_init))
     with b.loop(2):                                       # INDEX = side
         b.ld(n, R["active"], T.C_L4[0], INDEX)
         b.ld(go, R["spk_out"], 0, n)

@@ -12,7 +12,7 @@ turn epochs other than the epoch are refused, as the lane controller refuses the
 from __future__ import annotations
 
 from model import topology as T
-from model.fixed import F_SYN, MEM_MAX, ONE, TD_ONE, Y_TO_MEM, L5_PRODUCT_SHIFT, FixedParams
+from model.fixed import F_SYN, L5_PRODUCT_SHIFT, MEM_MAX, ONE, Y_TO_MEM, FixedParams
 
 from . import isa
 from .asm import INDEX, ZERO, Builder, Program, Reg
@@ -36,13 +36,16 @@ class _Gen:
         self._held: list[Reg] = []
 
     def k(self, value: int, name: str = "") -> Reg:
-        """A new register holding value (an immediate, or a ROM word if too wide)."""
-        r = self.b.reg(name)
+        """A new register holding value (`set_k`)."""
+        return self.set_k(self.b.reg(name), value)
+
+    def set_k(self, rd: Reg, value: int) -> Reg:
+        """rd = value: an immediate, or a ROM word if too wide."""
         if IMM_LO <= value < IMM_HI:
-            self.b.li(r, value)
+            self.b.li(rd, value)
         else:
-            self.b.ld(r, self.L.const(value))
-        return r
+            self.b.ld(rd, self.L.const(value))
+        return rd
 
     def k_reg(self, value: int) -> Reg:
         """`k`, the register freed by the next `free_k`."""
