@@ -3,16 +3,17 @@
 cycle: the port protocol.
 
 One Verilator build (default parameters, controller seed 0). For every tick the motor output
-must equal the golden model's and ``done`` must come exactly
-`SequencerController.cycles_per_tick` cycles after the request (``busy`` high in between);
-every CHECK_EVERY ticks, at the start and at the end, the whole RAM is read from the simulator
-and compared with every golden state array (`Layout.state`), at the start and the end also
-through the readback port ``rb_addr`` / ``rb_data``. The streams are short (a tick is 8 384
-cycles, and cocotb wakes Python on every clock edge): the first ticks of the closed-loop frames
-of exp1 and of the random frames of `cocotb_tests.test_controller`; then requests during the
-init run and during a tick (ignored, sticky ``overrun``) and a reset in the middle of a tick
-(the init run again, the initial state). The long streams (20 000 ticks each, the learning
-stress configuration too) run through the Verilator harness: tests/test_seq_rtl.py.
+must equal the golden model's and ``done`` must be high, ``busy`` low, exactly
+`SequencerController.cycles_per_tick` cycles after the request; every CHECK_EVERY ticks, at
+the start and at the end, the whole RAM is read from the simulator and compared with every
+golden state array (`Layout.state`), at the start and the end also through the readback port
+``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 384 cycles, counted with
+ClockCycles, which wakes Python on every edge (about 50 000 cycles/s). They are the first ticks
+of the closed-loop frames of exp1 and of the random frames of `cocotb_tests.test_controller`;
+then requests during the init run and during a tick (ignored, sticky ``overrun``) and a reset
+in the middle of a tick (the init run again, the initial state). The long streams (20 000 ticks
+each, the learning stress configuration too) run through the Verilator harness:
+tests/test_seq_rtl.py.
 
 Environment: SNN_SEQ_LOOP_TICKS, SNN_SEQ_RANDOM_TICKS (default 60 each), SNN_SEQ_CHECK_EVERY
 (10).
