@@ -15,7 +15,7 @@ from amaranth.lib.wiring import In, Out
 from model.fixed import FixedParams
 
 from . import isa
-from .core import FRAME_WIDTHS, RAM_KINDS, SequencerCore
+from .core import FRAME_WIDTHS, MOTOR_BITS, RAM_KINDS, SequencerCore
 from .layout import RAM_ARRAYS, Layout
 from .program import build
 
@@ -82,7 +82,8 @@ class SequencerController(wiring.Component):
         self._program, self._layout = build(fixed=fixed, seed=seed)
         super().__init__({
             **{name: In(width) for name, width in FRAME_WIDTHS.items()},
-            "tick": In(1), "busy": Out(1), "done": Out(1), "overrun": Out(1), "motor": Out(3),
+            "tick": In(1), "busy": Out(1), "done": Out(1), "overrun": Out(1),
+            "motor": Out(MOTOR_BITS),
             "rb_addr": In(isa.ADDR_BITS), "rb_data": Out(isa.WORD),
         })
 

@@ -36,14 +36,21 @@ from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
+from model import topology as T
+from model.frame import D_MAX_M, N_SONARS
+
+from ..consts import bits_for
 from . import isa
 from .isa import Op
 
-__all__ = ["SequencerCore", "FRAME_WIDTHS", "RAM_KINDS"]
+__all__ = ["SequencerCore", "FRAME_WIDTHS", "MOTOR_BITS", "RAM_KINDS"]
 
-FRAME_WIDTHS = {"d_left": 11, "d_front": 11, "d_right": 11, "closest_sonar": 4, "follow": 1}
+# the frame's fields (model.frame: distances in whole mm up to D_MAX_M, a sonar index, a side)
+_DISTANCE_BITS = bits_for(round(D_MAX_M * 1000))
+FRAME_WIDTHS = {"d_left": _DISTANCE_BITS, "d_front": _DISTANCE_BITS, "d_right": _DISTANCE_BITS,
+                "closest_sonar": bits_for(N_SONARS - 1), "follow": 1}
 RAM_KINDS = ("generic", "ice40")
-MOTOR_BITS = 3
+MOTOR_BITS = len(T.L5_NAMES)                    # forward, left, right
 COUNT_BITS = isa.IMM_BITS - 1                   # a LOOP count is a positive imm: < 2^19
 STEP_BITS = 6                                   # the index step is sh
 INDEX_BITS = (COUNT_BITS + STEP_BITS)           # (count - 1) * step < 2^25

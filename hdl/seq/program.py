@@ -57,9 +57,6 @@ class _Gen:
         self.b.free(*self._held)
         self._held.clear()
 
-    def tmp(self, *names):
-        return self.b.regs(*names)
-
     def not_(self, rd: Reg, a: Reg) -> Reg:
         return self.b.seq(rd, a, 0)
 
@@ -84,14 +81,14 @@ def frame_and_receptors(g: _Gen) -> None:
         b.mul(p, d[port], int(fx.phase_per_mm))
         b.add(p, p, int(fx.phase_at_zero))
         periods.append(p)
-    idx, p3, p4 = g.tmp("idx", "p_orient", "p_decision")
+    idx, p3, p4 = b.regs("idx", "p_orient", "p_decision")
     b.mul(idx, d["follow"], 16)
     b.add(idx, idx, d["closest_sonar"])
     b.ld(p3, g.ROM["orient_phase"], 0, idx)
     b.ld(p4, g.ROM["decision_phase"], 0, d["follow"])
     periods += [p3, p4]
     b.free(idx, *d.values())
-    ph, ns, ph2, keep, res, res2, sp = g.tmp("ph", "ns", "ph2", "keep", "res", "res2", "sp")
+    ph, ns, ph2, keep, res, res2, sp = b.regs("ph", "ns", "ph2", "keep", "res", "res2", "sp")
     for r, p in enumerate(periods):
         b.ld(ph, R["rec_phase"], r)
         b.add(ph, ph, int(fx.phase_step))
@@ -126,7 +123,7 @@ def membrane(g: _Gen, K: _Neuron, I: Reg, n: int, base: Reg = ZERO) -> None:
     """golden.neuron.step and activity.update_trace for neuron n (+ base), input current I:
     its v, refractory count, trace and this tick's spike stored."""
     b, R, fx = g.b, g.R, g.fx
-    v, r, th, a, refr, v1, fire, rn = g.tmp(
+    v, r, th, a, refr, v1, fire, rn = b.regs(
         "v", "nref", "theta_m1", "act", "refr", "v1", "fire", "rn")
     rs = None if g.L.reset_zero else b.reg("reset")
     b.ld(v, R["nv"], n, base)
@@ -168,7 +165,7 @@ def layer5_inputs(g: _Gen, sums: list[Reg]) -> None:
     episode's own connection (its neuron is never complete while it runs, but its term is
     weighted by that too). A connection never made has ASE 0, so l5_conn need not be read."""
     b, R = g.b, g.R
-    y, comp, c, a = g.tmp("y", "comp", "cut", "ase")
+    y, comp, c, a = b.regs("y", "comp", "cut", "ase")
     with b.loop(T.N_L4):
         b.ld(y, R["ty"], T.T_L5, INDEX)
         b.ld(comp, R["complete"], 0, INDEX)
@@ -179,7 +176,7 @@ def layer5_inputs(g: _Gen, sums: list[Reg]) -> None:
             b.slt(c, c, comp)                 # completed and not cut
             b.mul(a, a, c)
             b.add(sums[m], sums[m], a)
-    e0, j, mj, t = g.tmp("run", "ep_j", "mj", "t")
+    e0, j, mj, t = b.regs("run", "ep_j", "mj", "t")
     b.ld(e0, R["ep"], 0)
     b.ld(j, R["ep"], 1)
     b.ld(mj, R["ep"], 2)
@@ -213,7 +210,7 @@ def neurons(g: _Gen) -> None:
         membrane(g, K, sums[m], T.L5_BASE + m)
     b.free(*sums)
     # layers 1-4 and the decision neurons: two inputs (-1: the zero word before ty)
-    i0, i1, y0, y1 = g.tmp("in0", "in1", "y0", "y1")
+    i0, i1, y0, y1 = b.regs("in0", "in1", "y0", "y1")
     k_gate = g.k(int(fx.k_gate) << Y_TO_MEM, "k_gate")
     for lo, hi, gate in ((0, T.L4_BASE[0], False), (T.L4_BASE[0], T.L5_BASE, True)):
         with b.loop(hi - lo):
@@ -251,12 +248,12 @@ def terminals(g: _Gen) -> None:
             runs[-1][1] = kk + 1
         else:
             runs.append([kk, kk + 1, c])
-    x, y, u, sp, z, rec, yin, rel, fac = g.tmp(
+    x, y, u, sp, z, rec, yin, rel, fac = b.regs(
         "x", "y", "u", "sp", "z", "rec", "y_in", "rel", "fac")
     for lo, hi, c in runs:
         if c is None:
             facil = True
-            k_rec, k_in, use, k_fac = g.tmp("k_rec", "k_in", "use", "k_fac")
+            k_rec, k_in, use, k_fac = b.regs("k_rec", "k_in", "use", "k_fac")
             s_rec, s_in, s_fac = (L.shared_shift[k] for k in ("rec", "in", "fac"))
         else:
             facil = bool(fx.facil[c])
@@ -316,7 +313,7 @@ def find_active(g: _Gen) -> None:
     """activity.find_active: each cluster's argmax trace (lowest index on a tie), then the
     hysteresis against last tick's active neuron."""
     b, R, fx = g.b, g.R, g.fx
-    best, ba, a, gt, n, inc, ai, d, keep = g.tmp(
+    best, ba, a, gt, n, inc, ai, d, keep = b.regs(
         "best", "best_a", "a", "gt", "n", "inc", "a_inc", "d", "keep")
     for c, (base, size) in enumerate(zip(T.CLUSTER_BASE, T.CLUSTER_SIZE)):
         b.li(best, -1)
@@ -342,7 +339,7 @@ def gate_and_output(g: _Gen) -> None:
     """spk_out = this tick's spikes, layer 4 only from its cluster's active neuron
     (activity.gate_layer4)."""
     b, R = g.b, g.R
-    s, w, n, e = g.tmp("s", "winner", "n", "e")
+    s, w, n, e = b.regs("s", "winner", "n", "e")
     for lo, hi in ((0, T.L4_BASE[0]), (T.L5_BASE, T.N_NEURONS)):
         with b.loop(hi - lo):
             b.ld(s, R["spk"], lo, INDEX)
@@ -410,7 +407,7 @@ def grow(g: _Gen) -> None:
     b, R = g.b, g.R
     o0 = T.ORIENT_NEURONS[0]
     one = g.k(1, "one")
-    front, sd, ok, pair, safe, mp, cnt, t, n, s3, s6, s18 = g.tmp(
+    front, sd, ok, pair, safe, mp, cnt, t, n, s3, s6, s18 = b.regs(
         "front", "side", "ok", "pair", "safe", "map", "cnt", "t", "n", "side3", "side6",
         "side18")
     with b.loop(2):
