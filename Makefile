@@ -9,8 +9,9 @@ ARENA ?= exp1
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
-# metres subtracted from the front laser region (0.192: from the front of the body; sim/laser.py)
-FRONT_OFFSET ?= 0
+# metres subtracted from the front laser region (unset: sim.laser.FRONT_OFFSET_M, 0.4; 0.192:
+# from the front of the body; 0: from the laser)
+FRONT_OFFSET ?=
 
 .PHONY: test cocotb curves bench-model sim bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
 
@@ -47,7 +48,7 @@ bench-model: $(STAMP)
 
 sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
-		--front-offset $(FRONT_OFFSET) --out out/sim
+		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) --out out/sim
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
@@ -58,7 +59,7 @@ SET ?=
 SEEDS ?= 0,1,2
 evaluate: $(STAMP)
 	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
-		--front-offset $(FRONT_OFFSET)
+		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET))
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)

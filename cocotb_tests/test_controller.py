@@ -105,14 +105,18 @@ STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
 # The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change
 # interruption, 300-ms hold, regime from the start, relearning), with 500-ms epochs, eta 120 nA
 # and relearning after 200 ms, so that every variant acts within 25 000 ticks of either stream
-# (golden counts at seed 0 / stimulus seed 1: closed loop 2 winner-change marks, 1 interruption,
-# 24 delayed starts, 1 relearning, 2 latched regimes; random 6, 3, 13, 1, 2). With 40-ms epochs
+# (golden counts at seed 0 / stimulus seed 1: closed loop 3 winner-change marks, 1 interruption,
+# 7 delayed starts, 1 relearning, 2 latched regimes; random 6, 3, 13, 1, 2). With 40-ms epochs
 # a layer-4 winner never changes within an episode; longer ones complete no neuron to relearn.
+# (15) and the turn regimes are the paper's (160 ms at zero, 0.9 / 1.1 m): with the defaults'
+# (159 ms, 0.95 / 1.15 m) no turn epoch of the closed-loop stream ends on a regime other than
+# its latched one, in 45 000 ticks.
 CONFIGS["variants"] = replace(
     DEFAULT, activity=replace(DEFAULT.activity, hysteresis=2048),
+    receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
     learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
                      interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
-                     relearn_after_ms=200))
+                     relearn_after_ms=200, turn_near_m=0.9, turn_far_m=1.1))
 # The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
 # exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
 # case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus

@@ -110,12 +110,14 @@ class NeuronParams:
 class ReceptorParams:
     """Receptors: distance (15), orientation (8), decision (Fig. 11). ISIs in ms."""
     isi_per_m: float = 20.0        # (15): ISI = 20 d + 160
-    isi_at_zero_ms: float = 160.0  # (15)
+    isi_at_zero_ms: float = 159.0  # CHOICE: (15)'s 160 less 1 ms, so that the layer-1 classes'
+                                   # boundaries lie 5 cm farther out (near < 0.95 m <= target
+                                   # <= 1.15 m < far) against the lag (docs/learning.md)
     d_max_m: float = 2.0           # Sec. IV: readings above 2 m are 2 m
     orient_isi_ms: tuple = (160.0, 180.0, 200.0)  # (8): front, wall-follow side, back
     decision_isi_ms: tuple = (160.0, 200.0)       # Fig. 11: follow left, follow right
     # Fixed-point receptors count time in 1/ticks_per_ms_unit ms: the ISI of (15) is then the
-    # exact integer (8000 + d_mm) / 50 ms -> 8000 + d_mm units (see model.fixed).
+    # exact integer (7950 + d_mm) / 50 ms -> 7950 + d_mm units (see model.fixed).
     phase_units_per_ms: int = 50
 
     def __post_init__(self):
@@ -164,8 +166,9 @@ class LearningParams:
     epochs: int = 3                 # a movement lasts 3 epochs (Sec. III-F: 3 s)
     front_far_m: float = 0.9        # (12): full reward when dfront >= 0.9 m
     forward_offset: float = 0.1     # (12): r = 0.1 + dfront
-    turn_near_m: float = 0.9        # CHOICE: closer than this -> ideal is facing away
-    turn_far_m: float = 1.1         # CHOICE: farther than this -> ideal is facing toward
+    turn_near_m: float = 0.95       # CHOICE: closer than this -> ideal is facing away
+    turn_far_m: float = 1.15        # CHOICE: farther than this -> ideal is facing toward (both
+                                    # at the layer-1 side classes' boundaries, isi_at_zero_ms)
     turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
     # CHOICE (docs/learning.md): protocol variants that start each movement from its own

@@ -7,7 +7,7 @@ import argparse
 import sys
 
 from sim.arena import known_arenas
-from sim.laser import FRONT_OF_BODY_M, Laser
+from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
 from sim.loop import BACKENDS, run_experiment
 from sim.output import write_run
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -25,9 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--period-ms", type=int, default=10, help="physics/sensing period (default 10)")
     p.add_argument("--forward-speed", type=float, default=FORWARD_SPEED_M_S, help="m/s")
     p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S, help="rad/s")
-    p.add_argument("--front-offset", type=float, default=0.0,
-                   help=f"m subtracted from the front laser region ({FRONT_OF_BODY_M:.3f}: from the "
-                        f"front of the body; default 0: from the laser)")
+    p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
+                   help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}; "
+                        f"{FRONT_OF_BODY_M:.3f}: from the front of the body; 0: from the laser)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     result = run_experiment(args.arena, args.backend, duration_s=args.duration, seed=args.seed,

@@ -33,7 +33,7 @@ from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim.experiments import run_all
-from sim.laser import Laser
+from sim.laser import FRONT_OFFSET_M, Laser
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
 
@@ -85,7 +85,7 @@ def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offs
 
 
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
-             front_offset_m: float = 0.0, forward_speed: float = FORWARD_SPEED_M_S,
+             front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
              turn_rate: float = TURN_RATE_RAD_S, jobs: int = 2, out: Path,
              progress: bool = True) -> dict[int, dict[str, dict]]:
     """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend, the robot
@@ -137,7 +137,7 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
 def _label(sets: list[str], paper: bool, front_offset_m: float,
            speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
     parts = (["paper"] if paper else []) + sets + ([f"front{front_offset_m:g}"]
-                                                   if front_offset_m else [])
+                                                   if front_offset_m != FRONT_OFFSET_M else [])
     if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
         parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
@@ -152,7 +152,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="start from model.params.paper_protocol() (every protocol variant off)")
     p.add_argument("--seeds", default="0,1,2", help="comma-separated (default 0,1,2)")
     p.add_argument("--duration", type=float, default=1500.0, help="model s per run")
-    p.add_argument("--front-offset", type=float, default=0.0, help="m (sim.laser)")
+    p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
+                   help=f"m (sim.laser; default {FRONT_OFFSET_M})")
     p.add_argument("--forward-speed", type=float, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S,

@@ -11,8 +11,10 @@ boundaries; ours are two bearings, by default -30 and +30 degrees::
 and each region reports its smallest range, clamped at 2 m (Sec. IV; ``model.frame.D_MAX_M``).
 The front region can report the distance from the front of the body instead of from the laser
 (``front_offset_m``, subtracted before the clamp; ``FRONT_OF_BODY_M`` = 0.192 m): the paper's
-0.9 m is "an acceptable distance from the front of the robot" (Sec. III-A). Off by default
-(docs/learning.md: it helps the rule-based references, not yet the learned controller).
+0.9 m is "an acceptable distance from the front of the robot" (Sec. III-A). The default,
+``FRONT_OFFSET_M`` = 0.4 m, is that plus about 0.2 m: the robot's travel at 0.1 m/s during the
+2-s lag of the SNN's perception, so that the turn at an inner corner starts in time
+(docs/learning.md, "The front measured ahead of the body").
 With these, a wall 1 m to the side (the band centre) is seen at 2 m or more by the edge beam of
 the front region, so the front region does not see the wall being followed.
 """
@@ -26,10 +28,11 @@ import numpy as np
 from model.frame import D_MAX_M
 from sim import pioneer
 
-__all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M"]
+__all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M"]
 
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
 FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
+FRONT_OFFSET_M = 0.4   # CHOICE (docs/learning.md): the body's 0.192 m and about 2 s of travel
 
 
 def _non_negative(name: str, value) -> float:
@@ -47,13 +50,14 @@ class Laser:
     boundaries_deg : (right_front, front_left) bearings, -90 < a < b < 90; default (-30, 30).
     range_noise_m : half-width of the uniform range noise, default 0.005 (MobileSim).
     angle_noise_rad : half-width of the uniform bearing noise, default 0.0007 (MobileSim).
-    front_offset_m : subtracted from the front region's minimum (floored at 0), default 0;
-        ``FRONT_OF_BODY_M`` gives the distance from the front of the body."""
+    front_offset_m : subtracted from the front region's minimum (floored at 0), default
+        ``FRONT_OFFSET_M``; ``FRONT_OF_BODY_M`` gives the distance from the front of the body,
+        0 the distance from the laser."""
 
     def __init__(self, *, boundaries_deg: tuple[float, float] = REGION_BOUNDARIES_DEG,
                  range_noise_m: float = pioneer.LASER_RANGE_NOISE_M,
                  angle_noise_rad: float = pioneer.LASER_ANGLE_NOISE_RAD,
-                 front_offset_m: float = 0.0):
+                 front_offset_m: float = FRONT_OFFSET_M):
         try:
             lo, hi = (float(b) for b in boundaries_deg)
         except (TypeError, ValueError):

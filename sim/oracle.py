@@ -5,8 +5,9 @@ They measure what the robot's movements and the SNN's perception allow, apart fr
 movement the reward rules keep when it is learned from that situation), read from:
 
 * backend ``oracle`` (`SituationOracle`): the situation of the instantaneous sensor frame,
-  against the paper's boundaries (0.9 m front, 0.9 / 1.1 m side, `LearningParams.turn_near_m`
-  and `turn_far_m`: the layer-1 ranges of Sec. III-A);
+  against the boundaries of the turn reward's regimes (`LearningParams.turn_near_m` for the
+  front, `turn_near_m` / `turn_far_m` for the side: by default 0.95 / 1.15 m, where the
+  layer-1 classes lie, `ReceptorParams.isi_at_zero_ms`; the paper's 0.9 / 1.1 m, Sec. III-A);
 * backend ``oracle-snn`` (`PerceivedOracle`): the situation the golden model perceives, its
   active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's

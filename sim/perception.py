@@ -24,7 +24,7 @@ from model import topology as T
 from model.controller import Controller, make_controller, situations
 from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
-from sim.laser import Laser
+from sim.laser import FRONT_OFFSET_M, Laser
 from sim.loop import controller_for, run_experiment
 from sim.sensors import Sensors
 
@@ -154,8 +154,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--frames-of", metavar="BACKEND",
                    help="drive with this backend and replay its frames into the golden model")
-    p.add_argument("--front-offset", type=float, default=0.0,
-                   help="metres off the front laser region (sim.laser; 0.192: from the body)")
+    p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
+                   help=f"metres off the front laser region (sim.laser; default {FRONT_OFFSET_M}, "
+                        f"0.192: from the body)")
     args = p.parse_args(argv)
     probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)
     sensors = Sensors(laser=Laser(front_offset_m=args.front_offset))

@@ -28,7 +28,7 @@ from sim.perception import PerceivedSituations
 
 __all__ = ["Step", "step_responses", "steady_spikes", "main"]
 
-# CHOICE: one distance per side class of layer 1 (near < 0.9 m <= target <= 1.1 m < far), away
+# CHOICE: one distance per side class of layer 1 (near < 0.95 m <= target <= 1.15 m < far), away
 # from the class boundaries; the front at the 2-m clamp (E); the sonar beside the follow side
 # (orientation J)
 SIDE_M = {"near": 0.6, "target": 1.0, "far": 1.4}

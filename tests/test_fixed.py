@@ -29,7 +29,8 @@ def test_receptor_period_is_exact_isi():
     fx = derive(DEFAULT)
     for d_mm in range(0, 2001):
         period = fx.phase_at_zero + fx.phase_per_mm * d_mm
-        assert period / fx.phase_step == pytest.approx(160 + 20 * d_mm / 1000, abs=1e-12)  # (15)
+        # (15), with the default's 159 ms at zero for the paper's 160 (ReceptorParams)
+        assert period / fx.phase_step == pytest.approx(159 + 20 * d_mm / 1000, abs=1e-12)
     assert list(fx.orient_phase // fx.phase_step) == [160, 180, 200]                       # (8)
 
 

@@ -1,8 +1,11 @@
 """The rule-based references (sim.oracle): the wanted movement of every situation, and a run."""
 
+from dataclasses import replace
+
 import pytest
 
 from model.frame import Move, SensorFrame, Side
+from model.params import DEFAULT
 from sim.loop import controller_for, run_experiment
 from sim.oracle import PerceivedOracle, SituationOracle
 
@@ -31,10 +34,13 @@ def test_situation_oracle_mirrors_for_the_left_wall():
     assert SituationOracle().run(SensorFrame(1.0, 0.5, 2.0, 2, Side.LEFT), 1) == R
 
 
-def test_boundaries_are_the_paper_s():
-    o = SituationOracle()
+@pytest.mark.parametrize("near, far", [(DEFAULT.learning.turn_near_m, DEFAULT.learning.turn_far_m),
+                                       (0.9, 1.1)])   # the defaults', and the paper's
+def test_boundaries_are_the_turn_regimes(near, far):
+    params = replace(DEFAULT, learning=replace(DEFAULT.learning, turn_near_m=near, turn_far_m=far))
+    o = SituationOracle(params=params)
     at = lambda d: o.situation(SensorFrame(2.0, 2.0, d, 7, Side.RIGHT))[2]  # noqa: E731
-    assert (at(0.899), at(0.9), at(1.1), at(1.101)) == (0, 1, 1, 2)
+    assert (at(near - 0.001), at(near), at(far), at(far + 0.001)) == (0, 1, 1, 2)
 
 
 def test_oracles_drive_a_short_run_without_collision():

@@ -17,7 +17,9 @@ BOX = Walls([[0, 0, 4, 0], [4, 0, 4, 2.5], [4, 2.5, 0, 2.5], [0, 2.5, 0, 0]])
 
 
 def _exact() -> Sensors:
-    return Sensors(laser=Laser(range_noise_m=0, angle_noise_rad=0), sonar=SonarRing(noise_m=0))
+    # the raw laser geometry: the front measured from the laser (no front offset)
+    return Sensors(laser=Laser(range_noise_m=0, angle_noise_rad=0, front_offset_m=0),
+                   sonar=SonarRing(noise_m=0))
 
 
 def test_laser_regions_and_closest_sonar_heading_east():
@@ -80,7 +82,7 @@ def test_sensor_settings_are_validated():
 
 
 def test_region_boundaries_are_configurable():
-    laser = Laser(boundaries_deg=(-60, 60), range_noise_m=0, angle_noise_rad=0)
+    laser = Laser(boundaries_deg=(-60, 60), range_noise_m=0, angle_noise_rad=0, front_offset_m=0)
     r = Sensors(laser=laser, sonar=SonarRing(noise_m=0)).read(BOX, (2.0, 1.0, 0.0),
                                                               np.random.default_rng(0))
     # the front region now reaches -60 degrees, whose beam meets the right wall at 1/sin(60)

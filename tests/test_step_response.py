@@ -6,6 +6,7 @@ import pytest
 from model import topology as T
 from model.controller import make_controller
 from model.frame import Side
+from model.params import DEFAULT
 from sim.step_response import (GROW, SIDE_M, STEPS, _frame, _settled, main, steady_spikes,
                                step_responses)
 
@@ -46,9 +47,11 @@ def test_layer1_latency_and_spikes_match_a_second_run_recorded_by_the_kernel():
 
 def test_steady_spikes_count_each_side_neuron_of_a_held_distance():
     # at a distance in the middle of a class its own neuron fires on every receptor spike:
-    # 4 s / (20 d + 160) ms of ISI (15), give or take the window's edge
+    # 4 s / ISI of (15), give or take the window's edge
+    r = DEFAULT.receptors
+    isi = {d: r.isi_at_zero_ms + r.isi_per_m * d for d in (0.6, 1.4)}
     counts = steady_spikes((0.6, 1.4), follow=Side.LEFT, settle_s=5.0, count_s=4.0)
-    assert abs(counts[0.6][0] - 4000 / 172) <= 1 and abs(counts[1.4][2] - 4000 / 188) <= 1
+    assert abs(counts[0.6][0] - 4000 / isi[0.6]) <= 1 and abs(counts[1.4][2] - 4000 / isi[1.4]) <= 1
     assert counts[0.6][2] == 0 and counts[1.4][0] == 0     # the far end's neuron stays silent
 
 

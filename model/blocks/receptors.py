@@ -60,7 +60,7 @@ def advance(phase, r, period, C):
 
 @njit(inline="always")
 def turn_regime(frame, C):
-    """Distance regime of the turn reward: min(d_side, d_front) against the 0.9 / 1.1 m bounds;
+    """Distance regime of the turn reward: min(d_side, d_front) against turn_near_m / turn_far_m;
     frame = [d_left, d_front, d_right, sonar, follow]."""
     d = frame[0] if frame[4] == 0 else frame[2]
     if frame[1] < d:

@@ -1,6 +1,7 @@
 """Receptor periods in fixed point: time in 1/50 ms phase units, so the ISI of (15) for a
-distance of d mm is exactly 8000 + d units (160 ms + d/50 ms) and no division is needed; the
-spike timing itself is `model.blocks.receptors.advance` (one tick = 50 units)."""
+distance of d mm is exactly at_zero + d units (7950 + d by default: 159 ms + d/50 ms) and no
+division is needed; the spike timing itself is `model.blocks.receptors.advance` (one tick =
+50 units)."""
 
 import numpy as np
 from numba import njit
