@@ -12,6 +12,8 @@ SEED ?= 0
 # metres subtracted from the front laser region (unset: sim.laser.FRONT_OFFSET_M, 0.4; 0.192:
 # from the front of the body; 0: from the laser)
 FRONT_OFFSET ?=
+# LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/limiter.py)
+LIMITER ?=
 
 .PHONY: test cocotb curves bench-model sim bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
 
@@ -48,7 +50,8 @@ bench-model: $(STAMP)
 
 sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
-		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) --out out/sim
+		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
+		--out out/sim
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
@@ -59,7 +62,7 @@ SET ?=
 SEEDS ?= 0,1,2
 evaluate: $(STAMP)
 	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
-		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET))
+		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter)
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)

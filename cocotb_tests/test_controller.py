@@ -182,7 +182,8 @@ def encode(g: GoldenController, mm, sonar: int, follow: int) -> SensorFrame:
 
 
 # the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, the speeds it was first
-# recorded at (twice sim.robot's defaults now): more changes of situation per tick to compare
+# recorded at (twice sim.robot's defaults now), without the safety limiter (sim.limiter, which
+# came later): more changes of situation per tick to compare
 STIMULUS_SPEEDS = {"forward_speed": 0.2, "turn_rate": 0.3}
 
 
@@ -192,7 +193,7 @@ def closed_loop_frames(n_ticks: int, name: str = "default"):
     from sim.loop import run_experiment
     steps = -(-n_ticks // FRAME_TICKS)
     r = run_experiment("exp1", golden(name), duration_s=steps * FRAME_TICKS / 1000.0, seed=SEED,
-                       period_ms=FRAME_TICKS, **STIMULUS_SPEEDS)
+                       period_ms=FRAME_TICKS, limiter=False, **STIMULUS_SPEEDS)
     g = GoldenController(seed=SEED)
     follow = int(r.arena.follow)
     for k in range(r.steps):

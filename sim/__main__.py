@@ -28,18 +28,22 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
                    help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}; "
                         f"{FRONT_OF_BODY_M:.3f}: from the front of the body; 0: from the laser)")
+    p.add_argument("--no-limiter", action="store_true",
+                   help="drive the controller's command as it is (no sim.limiter)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     result = run_experiment(args.arena, args.backend, duration_s=args.duration, seed=args.seed,
                             period_ms=args.period_ms, forward_speed=args.forward_speed,
                             turn_rate=args.turn_rate, progress=not args.no_progress,
-                            sensors=Sensors(laser=Laser(front_offset_m=args.front_offset)))
+                            sensors=Sensors(laser=Laser(front_offset_m=args.front_offset)),
+                            limiter=not args.no_limiter)
     run_dir = write_run(result, args.out)
     s = result.summary()
     print(f"{run_dir}: {s['model_seconds']:.0f} model s in {s['wall_seconds']:.1f} s; "
           f"in band {s['in_band_fraction']:.1%} "
           f"(last 500 s {s['in_band_fraction_last_500s']:.1%}); "
-          f"collisions {s['collisions']}; min clearance {s['min_clearance_m']:.3f} m"
+          f"collisions {s['collisions']} (limiter vetoed {s['limiter']['vetoed_steps']} steps); "
+          f"min clearance {s['min_clearance_m']:.3f} m"
           + ("; learned as wanted {as_wanted} of {completed}".format(**s["learned_as_wanted"])
              if s["learned_as_wanted"]["completed"] else ""))
     return 0

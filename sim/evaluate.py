@@ -77,26 +77,27 @@ def _check_field(obj, name: str, key: str) -> None:
 
 
 def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
-              speeds: tuple[float, float], out: Path) -> tuple[int, dict]:
+              speeds: tuple[float, float], limiter: bool, out: Path) -> tuple[int, dict]:
     sensors = Sensors(laser=Laser(front_offset_m=front_offset_m))
     return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
                          params=params, sensors=sensors, forward_speed=speeds[0],
-                         turn_rate=speeds[1])
+                         turn_rate=speeds[1], limiter=limiter)
 
 
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
              front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
-             turn_rate: float = TURN_RATE_RAD_S, jobs: int = 2, out: Path,
+             turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int = 2, out: Path,
              progress: bool = True) -> dict[int, dict[str, dict]]:
     """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend, the robot
-    at ``forward_speed`` m/s and ``turn_rate`` rad/s); ``jobs`` seeds at a time, each in its own
+    at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
+    is False); ``jobs`` seeds at a time, each in its own
     process (1: in this one)."""
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
     speeds = (forward_speed, turn_rate)
-    args = [(params, s, duration_s, front_offset_m, speeds, out) for s in seeds]
+    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out) for s in seeds]
     bar = tqdm(total=len(seeds), desc="seeds", unit="seed", disable=not progress)
     results = {}
     if jobs == 1:
@@ -115,10 +116,13 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
 
 
 def figures(results: dict[int, dict[str, dict]]) -> dict:
-    """Per run and over all runs: in band over the last 500 s, collisions, learned as wanted."""
+    """Per run and over all runs: in band over the last 500 s, collisions, steps the limiter
+    vetoed, learned as wanted."""
     runs = [{"seed": seed, "arena": name,
              "in_band_last_500s": s["in_band_fraction_last_500s"],
              "collisions": s["collisions"],
+             "vetoed_steps": s["limiter"]["vetoed_steps"],
+             "vetoed_steps_last_500s": s["limiter"]["vetoed_steps_last_500s"],
              "as_wanted": s["learned_as_wanted"]["as_wanted"],
              "completed": s["learned_as_wanted"]["completed"],
              "escaped": [k for k, v in s["regions"].items() if v["escaped"]],
@@ -128,18 +132,22 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
     return {"runs": runs,
             "mean_in_band_last_500s": sum(r["in_band_last_500s"] for r in runs) / n,
             "collisions": sum(r["collisions"] for r in runs),
+            "vetoed_steps": sum(r["vetoed_steps"] for r in runs),
+            "vetoed_steps_last_500s": sum(r["vetoed_steps_last_500s"] for r in runs),
             "as_wanted": sum(r["as_wanted"] for r in runs),
             "completed": sum(r["completed"] for r in runs),
             "escaped": sum(len(r["escaped"]) for r in runs),
             "regions": sum(len(r["regions"]) for r in runs)}
 
 
-def _label(sets: list[str], paper: bool, front_offset_m: float,
+def _label(sets: list[str], paper: bool, front_offset_m: float, limiter: bool,
            speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
     parts = (["paper"] if paper else []) + sets + ([f"front{front_offset_m:g}"]
                                                    if front_offset_m != FRONT_OFFSET_M else [])
     if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
         parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
+    if not limiter:
+        parts.append("nolimiter")
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
 
 
@@ -158,6 +166,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S,
                    help=f"rad/s (default {TURN_RATE_RAD_S})")
+    p.add_argument("--no-limiter", action="store_true",
+                   help="drive the controller's command as it is (no sim.limiter)")
     p.add_argument("--jobs", type=int, default=2, help="seeds run at once (default 2)")
     p.add_argument("--out", type=Path, default=Path("out/evaluate"))
     p.add_argument("--no-progress", action="store_true")
@@ -173,11 +183,11 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
     speeds = (args.forward_speed, args.turn_rate)
-    label = _label(args.set, args.paper_protocol, args.front_offset, speeds)
+    label = _label(args.set, args.paper_protocol, args.front_offset, not args.no_limiter, speeds)
     out = args.out / label
     results = evaluate(params, seeds=seeds, duration_s=args.duration,
                        front_offset_m=args.front_offset, forward_speed=speeds[0],
-                       turn_rate=speeds[1], jobs=args.jobs, out=out,
+                       turn_rate=speeds[1], limiter=not args.no_limiter, jobs=args.jobs, out=out,
                        progress=not args.no_progress)
     fig = figures(results)
     out.mkdir(parents=True, exist_ok=True)
@@ -187,6 +197,7 @@ def main(argv: list[str] | None = None) -> int:
                                                    "front_offset_m": args.front_offset,
                                                    "forward_speed_m_s": speeds[0],
                                                    "turn_rate_rad_s": speeds[1],
+                                                   "limiter": not args.no_limiter,
                                                    **fig}, indent=2) + "\n")
     print(f"{label}: golden, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
@@ -197,7 +208,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['in_band_last_500s']:6.1%}, {r['collisions']:3d}, {r['as_wanted']:2d}/"
             f"{r['completed']:<2d}     " for r in cells))
     print(f"mean in band {fig['mean_in_band_last_500s']:.1%} over {len(fig['runs'])} runs; "
-          f"{fig['collisions']} collisions; {fig['as_wanted']} of {fig['completed']} as wanted; "
+          f"{fig['collisions']} collisions; {fig['vetoed_steps']} steps vetoed by the limiter "
+          f"({fig['vetoed_steps_last_500s']} in the last 500 s); {fig['as_wanted']} of {fig['completed']} as wanted; "
           f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
     return 0
 

@@ -28,14 +28,17 @@ PAPER = {
 
 def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True, *,
             params: ControllerParams = DEFAULT, sensors: Sensors | None = None,
-            forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S) -> dict:
-    """The sequence's summaries by experiment name; each run's files under ``out``."""
+            forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S,
+            limiter: bool = True) -> dict:
+    """The sequence's summaries by experiment name; each run's files under ``out``; ``limiter``
+    as ``sim.loop.run_experiment`` takes it."""
     results = {}
     shared = make_controller(backend, seed=seed, params=params)
     for name, ctrl in (("exp1", shared), ("exp2", shared),
                        ("exp3", make_controller(backend, seed=seed, params=params))):
         r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress,
-                           sensors=sensors, forward_speed=forward_speed, turn_rate=turn_rate)
+                           sensors=sensors, forward_speed=forward_speed, turn_rate=turn_rate,
+                           limiter=limiter)
         write_run(r, out)
         results[name] = r.summary()
     return results
@@ -75,6 +78,8 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
             f"{e2['in_band_fraction_last_500s']:.1%}", PAPER["exp2"]["band"],
             f"{e3['in_band_fraction_last_500s']:.1%}", "-")
         row("collisions", e1["collisions"], "-", e2["collisions"], "-", e3["collisions"], "-")
+        row("steps the safety limiter vetoed (last 500 s)", *(
+            v for e in (e1, e2, e3) for v in (_vetoed(e), "-")))
         escapes = ", ".join(f"{k}: {'escaped' if v['escaped'] else 'entered' if v['entered'] else 'not entered'}"
                             for k, v in e3["regions"].items())
         row("cul-de-sacs", "-", "-", "-", "-", escapes or "-", PAPER["exp3"]["collisions"])
@@ -95,6 +100,11 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
               "references (`make sim BACKEND=oracle`, `oracle-snn`, `oracle-l4`): "
               "[learning.md](learning.md).", ""]
     return "\n".join(lines)
+
+
+def _vetoed(s: dict) -> str:
+    lim = s["limiter"]
+    return f"{lim['vetoed_steps']} ({lim['vetoed_steps_last_500s']})" if lim["on"] else "off"
 
 
 def _as_wanted(w: dict) -> str:

@@ -24,6 +24,7 @@ from tqdm import tqdm
 from model.frame import Move, SensorFrame, Side
 from sim.arena import Arena, load_arena
 from sim.clearance import MinClearance
+from sim.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -74,9 +75,11 @@ def sensor_rng(seed: int) -> np.random.Generator:
 class RunResult:
     """A finished run: the per-step trajectory, its measures and the controller's stats.
 
-    Arrays have one entry per physics step; ``heading_rad`` is unwrapped, ``move`` holds ``Move``
-    codes. ``timing_s`` splits ``wall_seconds`` into sensing (ray casts and noise), controller,
-    physics (pymunk) and the rest (clearance, bookkeeping)."""
+    Arrays have one entry per physics step; ``heading_rad`` is unwrapped, ``move`` holds the
+    controller's ``Move`` codes, ``driven`` what the wheels drove (``move`` less what the safety
+    limiter, ``sim.limiter``, vetoed). ``timing_s`` splits ``wall_seconds`` into sensing (ray
+    casts and noise), controller, limiter, physics (pymunk) and the rest (clearance,
+    bookkeeping)."""
     arena: Arena
     backend: str
     seed: int
@@ -88,12 +91,14 @@ class RunResult:
     y: np.ndarray
     heading_rad: np.ndarray
     move: np.ndarray
+    driven: np.ndarray
     d_left: np.ndarray
     d_front: np.ndarray
     d_right: np.ndarray
     closest_sonar: np.ndarray
     collisions: int
     min_clearance_m: float
+    limiter: bool
     front_offset_m: float
     wall_seconds: float
     timing_s: dict[str, float]
@@ -132,6 +137,10 @@ class RunResult:
             "in_band_fraction": in_band_fraction(self.d_follow),
             "in_band_fraction_last_500s": in_band_fraction(self.d_follow[last]),
             "collisions": self.collisions,
+            "limiter": {"on": self.limiter,
+                        "vetoed_steps": int(np.count_nonzero(self.move != self.driven)),
+                        "vetoed_steps_last_500s": int(np.count_nonzero(
+                            (self.move != self.driven)[last]))},
             "min_clearance_m": self.min_clearance_m,
             "path_length_m": path_length(self.x, self.y),
             "move_fractions": move_fractions(self.move),
@@ -154,12 +163,14 @@ def _period(period_ms) -> int:
 def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, duration_s: float,
                    seed: int, period_ms: int = 10, forward_speed: float = FORWARD_SPEED_M_S,
                    turn_rate: float = TURN_RATE_RAD_S, sensors: Sensors | None = None,
-                   progress: bool = False) -> RunResult:
+                   limiter: bool | Limiter = True, progress: bool = False) -> RunResult:
     """Run the robot in ``arena`` (an ``Arena``, a name or a path) for ``duration_s`` model seconds.
 
     ``controller`` is a backend name ("float", "golden", "rtl": made by ``controller_for`` with
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
-    stats must hold "layer_counts" and "learned". ``seed`` also seeds the sensor noise."""
+    stats must hold "layer_counts" and "learned". ``seed`` also seeds the sensor noise. ``limiter``:
+    True, a ``sim.limiter.Limiter`` at the robot's speeds between the command and the wheels; a
+    ``Limiter`` of the caller's; False, none (the command drives the wheels)."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
@@ -176,6 +187,10 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         backend = getattr(controller, "backend", type(controller).__name__)
     sensors = sensors if sensors is not None else Sensors()
     world = World(arena, forward_speed=forward_speed, turn_rate=turn_rate)
+    if limiter is True:
+        limiter = Limiter(forward_speed=forward_speed, turn_rate=turn_rate)
+    elif limiter is not False and not isinstance(limiter, Limiter):
+        raise TypeError(f"limiter must be True, False or a sim.limiter.Limiter, not {limiter!r}")
     rng = sensor_rng(seed)
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
     clearance = MinClearance(walls)
@@ -184,7 +199,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     sense_log = np.empty((n_steps, 3))
     sonar_log = np.empty(n_steps, dtype=np.int8)
     move_log = np.empty(n_steps, dtype=np.uint8)
-    spent = dict.fromkeys(("sensing", "controller", "physics"), 0.0)
+    driven_log = np.empty(n_steps, dtype=np.uint8)
+    spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
     clock = time.perf_counter
     start = clock()
     with tqdm(total=n_steps, disable=not progress, unit="step", desc=f"{arena.name}-{backend}",
@@ -197,17 +213,21 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
             move = controller.run(SensorFrame(reading.d_left, reading.d_front, reading.d_right,
                                               reading.closest_sonar, follow), period_ms)
             t2 = clock()
-            robot.drive(move)
-            world.step(dt)
+            driven = limiter.apply(move, reading.laser, reading.sonar) if limiter else move
             t3 = clock()
+            robot.drive(driven)
+            world.step(dt)
+            t4 = clock()
             spent["sensing"] += t1 - t0
             spent["controller"] += t2 - t1
-            spent["physics"] += t3 - t2
+            spent["limiter"] += t3 - t2
+            spent["physics"] += t4 - t3
             clearance.update(pose)
             pose_log[k] = pose
             sense_log[k] = reading.d_left, reading.d_front, reading.d_right
             sonar_log[k] = reading.closest_sonar
             move_log[k] = move
+            driven_log[k] = driven
             if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
                 bar.update(_PROGRESS_EVERY)
         bar.update(n_steps - bar.n)
@@ -223,7 +243,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         arena=arena, backend=backend, seed=seed, period_ms=period_ms,
         forward_speed=robot.forward_speed, turn_rate=robot.turn_rate,
         time_s=np.arange(n_steps) * dt, x=pose_log[:, 0], y=pose_log[:, 1],
-        heading_rad=pose_log[:, 2], move=move_log, d_left=sense_log[:, 0], d_front=sense_log[:, 1],
+        heading_rad=pose_log[:, 2], move=move_log, driven=driven_log, d_left=sense_log[:, 0], d_front=sense_log[:, 1],
         d_right=sense_log[:, 2], closest_sonar=sonar_log, collisions=world.collisions,
-        min_clearance_m=clearance.minimum, front_offset_m=sensors.laser.front_offset_m,
+        min_clearance_m=clearance.minimum, limiter=bool(limiter), front_offset_m=sensors.laser.front_offset_m,
         wall_seconds=wall_seconds, timing_s=spent, stats=stats)

@@ -1,8 +1,9 @@
 """A run's files, in ``<out>/<arena>-<backend>/``: ``summary.json``, ``trajectory.csv``, plots.
 
 ``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
-[-180, 180)), ``move`` (``Move.label``), the three laser region minima ``d_left_m, d_front_m,
-d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row per TD update of a layer-4 ->
+[-180, 180)), ``move`` (the controller's command, ``Move.label``), ``driven`` (what the wheels
+drove: ``move`` less what the safety limiter vetoed, ``sim.limiter``), the three laser region
+minima ``d_left_m, d_front_m, d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row per TD update of a layer-4 ->
 layer-5 efficacy (Sec. III-F, one per learning epoch): when, which layer-4 neuron and the
 situation it stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
 the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
@@ -23,7 +24,7 @@ from sim.loop import RunResult
 
 __all__ = ["write_run"]
 
-_HEADER = "time_s,x_m,y_m,heading_deg,move,d_left_m,d_front_m,d_right_m,closest_sonar\n"
+_HEADER = "time_s,x_m,y_m,heading_deg,move,driven,d_left_m,d_front_m,d_right_m,closest_sonar\n"
 
 
 def write_run(result: RunResult, out: str | Path) -> Path:
@@ -42,15 +43,15 @@ def write_run(result: RunResult, out: str | Path) -> Path:
 
 
 def _write_trajectory(result: RunResult, path: Path) -> None:
-    labels = {code: Move(int(code)).label for code in np.unique(result.move)}
+    labels = {code: Move(int(code)).label for code in range(8)}
     heading = (np.degrees(result.heading_rad) + 180.0) % 360.0 - 180.0
     with path.open("w") as f:
         f.write(_HEADER)
-        columns = (result.time_s, result.x, result.y, heading, result.move, result.d_left,
-                   result.d_front, result.d_right, result.closest_sonar)
+        columns = (result.time_s, result.x, result.y, heading, result.move, result.driven,
+                   result.d_left, result.d_front, result.d_right, result.closest_sonar)
         for row in zip(*(c.tolist() for c in columns)):
             f.write(f"{row[0]:.3f},{row[1]:.4f},{row[2]:.4f},{row[3]:.2f},{labels[row[4]]},"
-                    f"{row[5]:.4f},{row[6]:.4f},{row[7]:.4f},{row[8]}\n")
+                    f"{labels[row[5]]},{row[6]:.4f},{row[7]:.4f},{row[8]:.4f},{row[9]}\n")
 
 
 def _write_episodes(result: RunResult, path: Path) -> None:

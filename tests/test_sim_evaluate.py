@@ -73,6 +73,12 @@ def test_cli_prints_and_writes_the_figures(tmp_path, capsys):
                  "2", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]) == 0
     fig = json.loads((tmp_path / "speeds0.2_0.3" / "evaluate.json").read_text())
     assert (fig["forward_speed_m_s"], fig["turn_rate_rad_s"]) == (0.2, 0.3)
+    assert fig["limiter"] is True
+    assert main(["--no-limiter", "--seeds", "2", "--duration", "2", "--jobs", "1", "--out",
+                 str(tmp_path), "--no-progress"]) == 0
+    fig = json.loads((tmp_path / "nolimiter" / "evaluate.json").read_text())
+    assert fig["limiter"] is False and fig["vetoed_steps"] == 0
+    assert all(r["vetoed_steps"] == 0 for r in fig["runs"])
 
 
 def test_cli_refuses_a_bad_assignment_naming_it(capsys):

@@ -10,7 +10,9 @@ import pytest
 import sim.loop
 from model.frame import Move, Side
 from sim.__main__ import main
+from sim.limiter import CLEARANCE_M, HORIZON_S
 from sim.loop import run_experiment
+from sim.sonar import SONAR_NOISE_M
 from sim.output import write_run
 from sim.robot import FORWARD_SPEED_M_S
 
@@ -59,7 +61,7 @@ def test_loop_ticks_and_trajectory_shape():
     # exp1 starts at (2.5, 1.0) heading east; the pose of step k is the one before it moved
     assert (r.x[0], r.y[0]) == (2.5, 1.0)
     assert r.x[-1] == pytest.approx(2.5 + FORWARD_SPEED_M_S * (2.0 - 0.005))
-    assert set(r.timing_s) == {"sensing", "controller", "physics", "other"}
+    assert set(r.timing_s) == {"sensing", "controller", "limiter", "physics", "other"}
 
 
 def test_same_seed_same_run_other_seed_other_noise():
@@ -71,12 +73,32 @@ def test_same_seed_same_run_other_seed_other_noise():
     assert not np.array_equal(a.d_right, c.d_right)
 
 
-def test_driving_straight_into_a_wall_collides():
+def test_driving_straight_into_a_wall_collides_without_the_limiter():
     # exp1: the middle wall stands 3.45 m ahead of the start; 25 s at 0.2 m/s reach it
-    r = run_experiment("exp1", Forward(), duration_s=25.0, seed=0, forward_speed=0.2)
+    r = run_experiment("exp1", Forward(), duration_s=25.0, seed=0, forward_speed=0.2,
+                       limiter=False)
     assert r.collisions == 1
     assert r.min_clearance_m < 0.005
     assert r.summary()["collisions"] == 1
+    assert r.summary()["limiter"] == {"on": False, "vetoed_steps": 0, "vetoed_steps_last_500s": 0}
+    np.testing.assert_array_equal(r.driven, r.move)
+
+
+def test_the_limiter_stops_the_robot_short_of_the_wall():
+    r = run_experiment("exp1", Forward(), duration_s=25.0, seed=0, forward_speed=0.2)
+    s = r.summary()
+    assert s["collisions"] == 0 and s["limiter"]["on"]
+    # it stops where 1 s more (the horizon) would bring it within the clearance of the wall,
+    # to within the sonars' +-10 mm noise
+    stop = CLEARANCE_M + 0.2 * HORIZON_S
+    assert stop - 0.002 < s["min_clearance_m"] < stop + SONAR_NOISE_M + 0.001
+    assert (r.move == Move.FORWARD).all()
+    vetoed = r.driven != r.move
+    assert (r.driven[vetoed] == Move.NONE).all()
+    # from the first veto on it stands but for the odd step the noise lets through
+    first = int(np.argmax(vetoed))
+    assert 0 < first and vetoed[first:].mean() > 0.99
+    assert s["limiter"]["vetoed_steps"] == np.count_nonzero(vetoed)
 
 
 def test_closed_loop_wall_following_stays_in_band():
@@ -104,6 +126,8 @@ def test_run_files(tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == r.steps
     assert rows[0]["move"] in {"forward", "forward+left", "forward+right", "left", "right"}
+    assert rows[0]["driven"] == rows[0]["move"]     # nothing within the limiter's reach
+    assert summary["limiter"]["on"] and summary["limiter"]["vetoed_steps"] == 0
     assert float(rows[0]["heading_deg"]) == -180.0      # exp2 starts heading west
     assert (run_dir / "proximity.png").stat().st_size > 0 and (run_dir / "path.png").exists()
     assert (run_dir / "learned_ase.png").exists()

@@ -1,0 +1,135 @@
+"""The host's safety limiter: the part of a movement that would bring the body too close to
+something the range sensors see is not driven.
+
+A Pioneer's host software runs limiter actions under whatever steers it (ARIA's
+``ArActionLimiterForwards`` stops forward motion when its range devices see an obstacle ahead);
+here one runs under the SNN, between the controller's command and the wheels. Each physics step
+it takes the laser's 361 beam ends and the 16 sonar readings (each at the end of its axis) as
+obstacle points in the robot's frame, and predicts the body's motion over the next
+``horizon_s`` for the commanded movement, then for the movement without its forward part, then
+without its turn, then for standing still. It drives the first of these that keeps every point
+``clearance_m`` or more from the body or, when a point is nearer than that already, no nearer
+than the nearest is now (so the robot can still leave a wall it is close to); otherwise it stands.
+
+The controller is not told. It sees the consequence in its sensors, as it would see a wheel
+that slips, and its TD rewards (12)-(14) score what the robot did. The sonars see behind the
+laser only at 16 points, so a wall that the turning rear of the body meets between two sonar
+axes can still be touched: the limiter makes collisions rarer, it does not rule them out, and
+the summary counts both (``collisions``, ``limiter.vetoed_steps``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from model.frame import Move
+from sim import pioneer
+
+__all__ = ["Limiter", "CLEARANCE_M", "HORIZON_S"]
+
+# CHOICE: 2 cm, twice the sonars' noise. 5 cm trapped the robot where it could have turned
+# clear (the rear swings out 0.368 m from the axle and there is no reverse; docs/learning.md).
+# 1 s of motion ahead: 0.1 m at the forward speed, 8.6 degrees at the turning rate.
+CLEARANCE_M = 0.02
+HORIZON_S = 1.0
+_SAMPLES = 5            # predicted poses over the horizon
+_STILL = Move.NONE
+BODY_REAR_M, BODY_FRONT_M, HALF_WIDTH_M = pioneer.BODY_REAR_M, pioneer.BODY_FRONT_M, pioneer.BODY_WIDTH_M / 2
+_TOLERANCE_M = 0.001  # a movement along a wall keeps its gap to within rounding
+
+
+@njit(cache=True)
+def _nearest(pts, v, w, times):
+    """The smallest distance from the points (n, 2) to the body at each pose the robot reaches at
+    ``times`` (s) driving at (v, w) from the origin; 0 for a point inside the body."""
+    best = np.inf
+    for t in times:
+        th = w * t
+        if w != 0.0:
+            x, y = v / w * np.sin(th), v / w * (1.0 - np.cos(th))
+        else:
+            x, y = v * t, 0.0
+        c, s = np.cos(th), np.sin(th)
+        for i in range(pts.shape[0]):
+            dx, dy = pts[i, 0] - x, pts[i, 1] - y
+            px, py = c * dx + s * dy, -s * dx + c * dy
+            ex = max(-BODY_REAR_M - px, px - BODY_FRONT_M, 0.0)
+            ey = max(abs(py) - HALF_WIDTH_M, 0.0)
+            best = min(best, np.sqrt(ex * ex + ey * ey))
+    return best
+
+
+def _positive(name: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+            or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, not {value!r}")
+    return float(value)
+
+
+class Limiter:
+    """Vetoes the parts of a movement that would take the body within ``clearance_m`` of a sensed
+    point within ``horizon_s`` (or, with a point already nearer, any nearer than it is now).
+
+    Parameters (keyword-only)
+    -------------------------
+    forward_speed, turn_rate : the robot's, m/s and rad/s (``sim.robot.Robot``).
+    clearance_m : margin around the body, default ``CLEARANCE_M``.
+    horizon_s : how far ahead the motion is predicted, default ``HORIZON_S``."""
+
+    def __init__(self, *, forward_speed: float, turn_rate: float, clearance_m: float = CLEARANCE_M,
+                 horizon_s: float = HORIZON_S):
+        self.forward_speed = _positive("forward_speed", forward_speed)
+        self.turn_rate = _positive("turn_rate", turn_rate)
+        self.clearance_m = _positive("clearance_m", clearance_m)
+        self.horizon_s = _positive("horizon_s", horizon_s)
+        reach = math.hypot(pioneer.BODY_REAR_M, pioneer.BODY_WIDTH_M / 2)
+        self._reach = reach + self.clearance_m + self.forward_speed * self.horizon_s
+        bearings = np.radians(np.linspace(pioneer.LASER_FIRST_DEG, pioneer.LASER_LAST_DEG,
+                                          pioneer.LASER_BEAMS))
+        self._laser_dir = np.column_stack([np.cos(bearings), np.sin(bearings)])
+        heading = np.radians(pioneer.SONAR_POSES[:, 2])
+        self._sonar_origin = pioneer.SONAR_POSES[:, :2]
+        self._sonar_dir = np.column_stack([np.cos(heading), np.sin(heading)])
+        self._t = np.linspace(self.horizon_s / _SAMPLES, self.horizon_s, _SAMPLES)
+        self._sonar_reach = self._reach + float(np.hypot(*self._sonar_origin.T).max())
+
+    def points(self, laser: np.ndarray, sonar: np.ndarray) -> np.ndarray:
+        """The sensed points (n, 2) in the robot's frame that a movement over the horizon could
+        reach: laser beam ends and sonar axis ends, ranges as ``sim.sensors.Reading`` holds them."""
+        laser_pts = self._laser_dir * np.asarray(laser, dtype=float)[:, None]
+        laser_pts[:, 0] += pioneer.LASER_X_M
+        sonar_pts = self._sonar_origin + self._sonar_dir * np.asarray(sonar, dtype=float)[:, None]
+        pts = np.concatenate([laser_pts, sonar_pts])
+        return pts[np.hypot(pts[:, 0], pts[:, 1]) <= self._reach]
+
+    def gap(self, pts: np.ndarray) -> float:
+        """The smallest distance (m) from the points (n, 2), robot frame, to the body; 0 inside."""
+        return _nearest(pts, 0.0, 0.0, np.zeros(1))
+
+    def _nearest_ahead(self, move: Move, pts: np.ndarray) -> float:
+        """The smallest gap to any point over the predicted motion of ``move``."""
+        v = self.forward_speed * bool(move & Move.FORWARD)
+        w = self.turn_rate * (bool(move & Move.LEFT) - bool(move & Move.RIGHT))
+        return _nearest(pts, v, w, self._t)
+
+    def apply(self, move: Move, laser: np.ndarray, sonar: np.ndarray) -> Move:
+        """The movement to drive for the controller's ``move`` given this step's ranges: the
+        first of ``move``, ``move`` without FORWARD, ``move`` without its turn, that keeps the
+        nearest point ``clearance_m`` away, or no nearer than it is now; else none."""
+        move = Move(move)
+        if move == _STILL:
+            return move
+        if laser.min() > self._reach + pioneer.LASER_X_M and sonar.min() > self._sonar_reach:
+            return move                 # nothing within reach: the common case, decided fast
+        pts = self.points(laser, sonar)
+        if pts.shape[0] == 0:
+            return move
+        floor = min(self.clearance_m, self.gap(pts)) - _TOLERANCE_M
+        for candidate in (move, move & ~Move.FORWARD, move & Move.FORWARD):
+            candidate = Move(candidate)
+            if candidate != _STILL and self._nearest_ahead(candidate, pts) >= floor:
+                return candidate
+        return _STILL
