@@ -209,7 +209,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['completed']:<2d}     " for r in cells))
     print(f"mean in band {fig['mean_in_band_last_500s']:.1%} over {len(fig['runs'])} runs; "
           f"{fig['collisions']} collisions; {fig['vetoed_steps']} steps vetoed by the limiter "
-          f"({fig['vetoed_steps_last_500s']} in the last 500 s); {fig['as_wanted']} of {fig['completed']} as wanted; "
+          f"({fig['vetoed_steps_last_500s']} in the last 500 s); "
+          f"{fig['as_wanted']} of {fig['completed']} as wanted; "
           f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
     return 0
 

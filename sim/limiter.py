@@ -27,6 +27,7 @@ from numba import njit
 
 from model.frame import Move
 from sim import pioneer
+from sim.robot import positive_finite
 
 __all__ = ["Limiter", "CLEARANCE_M", "HORIZON_S"]
 
@@ -37,7 +38,8 @@ CLEARANCE_M = 0.02
 HORIZON_S = 1.0
 _SAMPLES = 5            # predicted poses over the horizon
 _STILL = Move.NONE
-BODY_REAR_M, BODY_FRONT_M, HALF_WIDTH_M = pioneer.BODY_REAR_M, pioneer.BODY_FRONT_M, pioneer.BODY_WIDTH_M / 2
+_REAR_M, _FRONT_M = pioneer.BODY_REAR_M, pioneer.BODY_FRONT_M   # the body outline, for numba
+_HALF_WIDTH_M = pioneer.BODY_WIDTH_M / 2
 _TOLERANCE_M = 0.001  # a movement along a wall keeps its gap to within rounding
 
 
@@ -56,17 +58,10 @@ def _nearest(pts, v, w, times):
         for i in range(pts.shape[0]):
             dx, dy = pts[i, 0] - x, pts[i, 1] - y
             px, py = c * dx + s * dy, -s * dx + c * dy
-            ex = max(-BODY_REAR_M - px, px - BODY_FRONT_M, 0.0)
-            ey = max(abs(py) - HALF_WIDTH_M, 0.0)
+            ex = max(-_REAR_M - px, px - _FRONT_M, 0.0)
+            ey = max(abs(py) - _HALF_WIDTH_M, 0.0)
             best = min(best, np.sqrt(ex * ex + ey * ey))
     return best
-
-
-def _positive(name: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-            or value <= 0:
-        raise ValueError(f"{name} must be a positive finite number, not {value!r}")
-    return float(value)
 
 
 class Limiter:
@@ -81,11 +76,11 @@ class Limiter:
 
     def __init__(self, *, forward_speed: float, turn_rate: float, clearance_m: float = CLEARANCE_M,
                  horizon_s: float = HORIZON_S):
-        self.forward_speed = _positive("forward_speed", forward_speed)
-        self.turn_rate = _positive("turn_rate", turn_rate)
-        self.clearance_m = _positive("clearance_m", clearance_m)
-        self.horizon_s = _positive("horizon_s", horizon_s)
-        reach = math.hypot(pioneer.BODY_REAR_M, pioneer.BODY_WIDTH_M / 2)
+        self.forward_speed = positive_finite("forward_speed", forward_speed)
+        self.turn_rate = positive_finite("turn_rate", turn_rate)
+        self.clearance_m = positive_finite("clearance_m", clearance_m)
+        self.horizon_s = positive_finite("horizon_s", horizon_s)
+        reach = math.hypot(_REAR_M, _HALF_WIDTH_M)   # the rear corners, farthest from the axle
         self._reach = reach + self.clearance_m + self.forward_speed * self.horizon_s
         bearings = np.radians(np.linspace(pioneer.LASER_FIRST_DEG, pioneer.LASER_LAST_DEG,
                                           pioneer.LASER_BEAMS))

@@ -243,7 +243,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         arena=arena, backend=backend, seed=seed, period_ms=period_ms,
         forward_speed=robot.forward_speed, turn_rate=robot.turn_rate,
         time_s=np.arange(n_steps) * dt, x=pose_log[:, 0], y=pose_log[:, 1],
-        heading_rad=pose_log[:, 2], move=move_log, driven=driven_log, d_left=sense_log[:, 0], d_front=sense_log[:, 1],
-        d_right=sense_log[:, 2], closest_sonar=sonar_log, collisions=world.collisions,
-        min_clearance_m=clearance.minimum, limiter=bool(limiter), front_offset_m=sensors.laser.front_offset_m,
+        heading_rad=pose_log[:, 2], move=move_log, driven=driven_log, d_left=sense_log[:, 0],
+        d_front=sense_log[:, 1], d_right=sense_log[:, 2], closest_sonar=sonar_log,
+        collisions=world.collisions, min_clearance_m=clearance.minimum, limiter=bool(limiter),
+        front_offset_m=sensors.laser.front_offset_m,
         wall_seconds=wall_seconds, timing_s=spent, stats=stats)

@@ -24,7 +24,8 @@ import pymunk
 from model.frame import Move
 from sim import pioneer
 
-__all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYPE"]
+__all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYPE",
+           "positive_finite"]
 
 # The paper drives the wheels at one constant speed but does not give it; these are our choice,
 # well inside MobileSim's limits of 1.0 m/s and 1.74 rad/s. Slow, because a change of the side
@@ -36,7 +37,9 @@ TURN_RATE_RAD_S = 0.15
 ROBOT_COLLISION_TYPE = 1
 
 
-def _speed(name: str, value) -> float:
+def positive_finite(name: str, value) -> float:
+    """``value`` as a float, or a ValueError naming ``name`` and the value if it is not a positive
+    finite number."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
             or value <= 0:
         raise ValueError(f"{name} must be a positive finite number, not {value!r}")
@@ -54,8 +57,8 @@ class Robot:
 
     def __init__(self, space: pymunk.Space, *, pose: tuple[float, float, float],
                  forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S):
-        self._forward_speed = _speed("forward_speed", forward_speed)
-        self._turn_rate = _speed("turn_rate", turn_rate)
+        self._forward_speed = positive_finite("forward_speed", forward_speed)
+        self._turn_rate = positive_finite("turn_rate", turn_rate)
         self._twist = {code: (self._forward_speed * bool(code & Move.FORWARD),
                               self._turn_rate * (bool(code & Move.LEFT) - bool(code & Move.RIGHT)))
                        for code in range(8)}
