@@ -42,11 +42,12 @@ against 26 us in a plain interpreter (measured; cause not identified).
 Environment: SNN_CTRL_LOOP_TICKS (default 40000: the first completed neuron and cut rules come
 after 20.8 s and 36.7 s of exp1), SNN_CTRL_RANDOM_TICKS (default 20000), SNN_CTRL_FULL_TICKS /
 SNN_CTRL_FULL_EVERY (full state every tick for the first FULL_TICKS ticks, then every
-FULL_EVERY-th; defaults: every tick).
+FULL_EVERY-th; defaults: every tick at P = 1, every 4th at P = 4, `BUILDS`).
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import random
@@ -374,14 +375,26 @@ class Golden:
 
 # ---- RTL side ----------------------------------------------------------------------------------
 
-def _unpack(value: int, width: int, count: int, signed: bool) -> list[int]:
-    w = width // count
-    assert w * count == width, (width, count)
-    mask = (1 << w) - 1
-    out = [(value >> (w * i)) & mask for i in range(count)]
+@functools.cache
+def _weights(w: int) -> np.ndarray:
+    return np.int64(1) << np.arange(w, dtype=np.int64)
+
+
+def _fields(bits: str, count: int, signed: bool) -> np.ndarray:
+    """A vector's binary string (MSB first, as the simulator gives it) as ``count`` equal
+    fields, field 0 in the least significant bits."""
+    b = np.frombuffer(bits.encode(), np.uint8)[::-1] - ord("0")
+    w = len(b) // count
+    assert w * count == len(b), (len(b), count)
+    v = b.reshape(count, w) @ _weights(w)
     if signed:
-        out = [v - (1 << w) if v >> (w - 1) else v for v in out]
-    return out
+        v -= (v >> (w - 1)) << w
+    return v
+
+
+def _wide(handle) -> int:
+    """A word wider than get_signal_val_long's 32 bits, unsigned."""
+    return int(handle.get_signal_val_binstr(), 2)
 
 
 class Direct:
@@ -389,12 +402,14 @@ class Direct:
     element (the per-lane banks put back into golden index order through the slot maps), the
     registers as the flat vectors Amaranth emits (names: docs/hardware.md). Uses cocotb's raw
     simulator handles (``_handle``): the public ``.value`` costs several times more per
-    element."""
+    element. A full read is one pass over the memories' words (`READ`), unpacked with numpy."""
 
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
                  "ep_chg", "ep_l1", "motor_latch", "motor_win", "motor_fired", "clock",
                  "t_count", "n_count")
+    BANKED = ("tx", "ty", "tu", "nv", "nref", "act", "nw", "ase")   # read by `read`, per lane
+    PACKED = {"r_prev": False, "v_prev": True}    # 3 values per word (signed?)
 
     def __init__(self, dut, lanes: int, hold: bool):
         core = dut.core
@@ -413,24 +428,32 @@ class Direct:
         self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
         self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
+        # the words `read` needs, in one list of readers, and where each memory starts in it
+        read = (["t_slot", "connection_slot_of"]
+                + [f"{k}_{b}" for k in self.BANKED for b in range(P)])
+        self.readers, self.offset = [], {}
+        for k in read:
+            self.offset[k] = len(self.readers)
+            self.readers += [h.get_signal_val_long if self.width[k] <= 32
+                             else functools.partial(_wide, h) for h in self.mem[k]]
         # the variants' state H, where the build has it (the counters only if their variant is
         # on; golden 0 otherwise)
         self.hold = [k for k in ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
                      if hold and hasattr(core, k)]
         names = self.REGISTERS + tuple(self.hold)
         self.reg = {k: getattr(core, k)._handle for k in names}
-        self.reg_width = {k: len(getattr(core, k)) for k in names}
         self.phase = core.receptors.phase._handle
-        self.phase_width = len(core.receptors.phase)
 
     def _mem(self, k):
         if self.width[k] <= 32:
             return [h.get_signal_val_long() for h in self.mem[k]]
-        return [int(h.get_signal_val_binstr(), 2) for h in self.mem[k]]
+        return [_wide(h) for h in self.mem[k]]
 
-    def _reg(self, k, count=1, signed=False):
-        v = int(self.reg[k].get_signal_val_binstr(), 2)
-        return _unpack(v, self.reg_width[k], count, signed)
+    def _reg(self, k, count=1, signed=False) -> np.ndarray:
+        bits = self.reg[k].get_signal_val_binstr()
+        if count == 1 and not signed:
+            return np.array([int(bits, 2)], np.int64)
+        return _fields(bits, count, signed)
 
     def _slots(self, name: str) -> list[int]:
         """A banked memory in slot order (slot s = address s // P in bank s % P)."""
@@ -442,64 +465,77 @@ class Direct:
         """The y copies whose contents differ from their bank (ty_b), and "ti" if a live slot's
         terminal info word is not its terminal's (`term_info` of t_slot)."""
         stale = [k for k, bank in self.copies.items() if self._mem(k) != self._mem(bank)]
-        t_count = self._reg("t_count")[0]
+        t_count = int(self._reg("t_count")[0])
         t_slot = self._mem("t_slot")[:t_count]
         if self._slots("ti")[:t_count] != [term_info(k) for k in t_slot]:
             stale.append("ti")
         return stale
 
     def read(self) -> dict[str, np.ndarray]:
-        a = lambda v: np.array(v, np.int64)  # noqa: E731
+        words = np.array([f() for f in self.readers], np.int64)
+        P = self.lanes
+
+        def mem(k):
+            return words[self.offset[k]:self.offset[k] + self.banks[k]]
+
+        def slots(k):   # slot s = address s // P in bank s % P
+            return np.stack([mem(f"{k}_{b}") for b in range(P)]).T.reshape(-1)
+
         out = {}
         # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot)
-        t_count = self._reg("t_count")[0]
-        t_slot = self._mem("t_slot")
+        t_count = int(self._reg("t_count")[0])
+        t_slot = mem("t_slot")
+        live = t_slot[:t_count]
         for k, rest in (("tx", int(ONE)), ("ty", 0), ("tu", 0)):
-            v = [rest] * T.N_TERMINALS
-            for s, w in zip(t_slot[:t_count], self._slots(k)):
-                v[s] = w
-            out[k] = a(v)
+            v = np.full(T.N_TERMINALS, rest, np.int64)
+            v[live] = slots(k)[:t_count]
+            out[k] = v
         # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron)
-        n_count = self._reg("n_count")[0]
-        nv = [0] * T.N_NEURONS
-        nref, act = list(nv), list(nv)
-        n_in = [[-1, -1] for _ in range(T.N_NEURONS)]
-        cols = {k: self._slots(k) for k in ("nv", "nref", "act", "nw")}
+        n_count = int(self._reg("n_count")[0])
+        word = slots("nw")[:n_count]
         w = TID.width
-        for s in range(n_count):
-            word = cols["nw"][s]
-            n = word >> 2 * w
-            nv[n], nref[n], act[n] = cols["nv"][s], cols["nref"][s], cols["act"][s]
-            n_in[n] = [t_slot[i] if i >= 0 else -1
-                       for i in _unpack(word & ((1 << 2 * w) - 1), 2 * w, 2, True)]
-        out.update(nv=a(nv), nref=a(nref), act=a(act), n_in=a([x for p in n_in for x in p]))
+        n = word >> 2 * w
+        n_in = np.full((T.N_NEURONS, 2), -1, np.int64)
+        for i in range(2):
+            slot = (word >> w * i) & ((1 << w) - 1)
+            slot -= (slot >> (w - 1)) << w
+            n_in[n, i] = np.where(slot >= 0, t_slot[slot], -1)
+        for k in ("nv", "nref", "act"):
+            v = np.zeros(T.N_NEURONS, np.int64)
+            v[n] = slots(k)[:n_count]
+            out[k] = v
+        out["n_in"] = n_in.reshape(-1)
         # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
-        items = self._slots("ase")
-        l_of = self._mem("connection_slot_of")
         l5_conn = self._reg("l5_conn", T.N_L4)
-        out["ase"] = a([items[3 * l_of[j] + k] if l5_conn[j] else 0
-                        for j in range(T.N_L4) for k in range(3)])
-        for k, sg in (("r_prev", False), ("v_prev", True)):
-            out[k] = a([x for w in self._mem(k) for x in _unpack(w, self.width[k], 3, sg)])
-        for k, n in (("spk_out", T.N_NEURONS), ("n_live", T.N_NEURONS),
-                     ("t_live", T.N_TERMINALS), ("l5_conn", T.N_L4), ("complete", T.N_L4),
-                     ("cut", 3 * T.N_L4), ("epoch", 3 * T.N_L4), ("cnt2", 2), ("cnt3", 2)):
-            out[k] = a(self._reg(k, n))
-        for k, n in (("active", T.N_CLUSTERS), ("map2", 2 * T.N_L2), ("map3", 2 * T.N_L3)):
-            out[k] = a(self._reg(k, n, True))
-        out["ep"] = a(self._reg("ep_run") + self._reg("ep_j") + self._reg("ep_m")
-                      + self._reg("ep_t") + self._reg("ep_chg") + self._reg("ep_l1", 4, True))
-        out["motor"] = a(self._reg("motor_latch") + self._reg("motor_win")
-                         + self._reg("motor_fired"))
-        out["clock"] = a(self._reg("clock"))
+        j = np.flatnonzero(l5_conn)
+        ase = np.zeros((T.N_L4, 3), np.int64)
+        ase[j] = slots("ase")[3 * mem("connection_slot_of")[j, None] + np.arange(3)]
+        out["ase"] = ase.reshape(-1)
+        for k, sg in self.PACKED.items():   # word N-1 first: word 0 in the low bits
+            out[k] = _fields("".join([h.get_signal_val_binstr() for h in self.mem[k][::-1]]),
+                             3 * T.N_L4, sg)
+        for k, count in (("spk_out", T.N_NEURONS), ("n_live", T.N_NEURONS),
+                         ("t_live", T.N_TERMINALS), ("complete", T.N_L4), ("cut", 3 * T.N_L4),
+                         ("epoch", 3 * T.N_L4), ("cnt2", 2), ("cnt3", 2)):
+            out[k] = self._reg(k, count)
+        out["l5_conn"] = l5_conn
+        for k, count in (("active", T.N_CLUSTERS), ("map2", 2 * T.N_L2), ("map3", 2 * T.N_L3)):
+            out[k] = self._reg(k, count, True)
+        out["ep"] = np.concatenate([self._reg("ep_run"), self._reg("ep_j"), self._reg("ep_m"),
+                                    self._reg("ep_t"), self._reg("ep_chg"),
+                                    self._reg("ep_l1", 4, True)])
+        out["motor"] = np.concatenate([self._reg("motor_latch"), self._reg("motor_win"),
+                                       self._reg("motor_fired")])
+        out["clock"] = self._reg("clock")
         if self.hold:
             h = self.hold
-            out["hold"] = a(self._reg("hold_winner", 2, True)
-                            + (self._reg("hold_ticks", 2) if "hold_ticks" in h else [0, 0])
-                            + [self._reg("hold_regime")[0] - 1]
-                            + (self._reg("hold_out") if "hold_out" in h else [0]))
-        ph = int(self.phase.get_signal_val_binstr(), 2)
-        out["rec_phase"] = a(_unpack(ph, self.phase_width, 5, False))
+            zeros = np.zeros(2, np.int64)
+            out["hold"] = np.concatenate([
+                self._reg("hold_winner", 2, True),
+                self._reg("hold_ticks", 2) if "hold_ticks" in h else zeros,
+                self._reg("hold_regime") - 1,
+                self._reg("hold_out") if "hold_out" in h else zeros[:1]])
+        out["rec_phase"] = _fields(self.phase.get_signal_val_binstr(), 5, False)
         return out
 
 
@@ -772,14 +808,19 @@ async def overrun_and_reset(dut):
     await run.stream("random", 300, "after a reset mid-tick", seed=stimulus_seed() + 2)
 
 
-# (configuration, P) -> environment of the run: the whole regression at P = 1 and P = 4
+# (configuration, P) -> environment of the run: the whole regression at P = 1 and P = 4. At
+# P = 4 the full state is compared after every 4th tick (motor, cycle count and overrun after
+# every tick, as at P = 1): the lanes change where the banked memories keep a word, and a word
+# kept wrongly stays wrong in the state read 4 ticks later; reading the state costs more than
+# the rest of a tick (docs/hardware.md). SNN_CTRL_FULL_EVERY=1 in the environment restores it.
+FULL_EVERY_4 = {"SNN_CTRL_FULL_TICKS": "0", "SNN_CTRL_FULL_EVERY": "4"}
 BUILDS = {
     ("default", 1): {},
     ("learning_stress", 1): {},
-    ("default", 4): {},
-    ("learning_stress", 4): {},
+    ("default", 4): FULL_EVERY_4,
+    ("learning_stress", 4): FULL_EVERY_4,
     ("variants", 1): {},
-    ("variants", 4): {},
+    ("variants", 4): FULL_EVERY_4,
     ("variants_boundary", 1): {},
 }
 

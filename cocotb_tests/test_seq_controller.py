@@ -7,9 +7,9 @@ must equal the golden model's and ``done`` must be high, ``busy`` low, exactly
 `SequencerController.cycles_per_tick` cycles after the request; every CHECK_EVERY ticks, at
 the start and at the end, the whole RAM is read from the simulator and compared with every
 golden state array (`Layout.state`), at the start and the end also through the readback port
-``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 384 cycles, counted with
-ClockCycles, which wakes Python on every edge (about 50 000 cycles/s). They are the first ticks
-of the closed-loop frames of exp1 and of the random frames of `cocotb_tests.test_controller`;
+``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 384 cycles (counted with a
+Timer, `Run.cycles_later`, so that Python wakes once per tick). They are the first ticks of the
+closed-loop frames of exp1 and of the random frames of `cocotb_tests.test_controller`;
 then requests during the init run and during a tick (ignored, sticky ``overrun``) and a reset
 in the middle of a tick (the init run again, the initial state). The long streams (20 000 ticks
 each, the learning stress configuration too) run through the Verilator harness:
@@ -28,9 +28,9 @@ import time
 import cocotb
 import numpy as np
 import pytest
-from cocotb.triggers import ClockCycles, FallingEdge
+from cocotb.triggers import ClockCycles, FallingEdge, Timer
 
-from cocotb_tests.runner import Tb, run_cocotb, stimulus_seed
+from cocotb_tests.runner import CLOCK_PERIOD_NS, Tb, run_cocotb, stimulus_seed
 from cocotb_tests.test_controller import CONFIGS, SEED, closed_loop_frames, random_frames
 from hdl.seq.controller import SequencerController
 from model.controller import GoldenController
@@ -75,6 +75,13 @@ class Run:
         while self.tb.get("busy"):
             await FallingEdge(self.dut.clk)
 
+    async def cycles_later(self, n: int):
+        """From a falling clock edge to the n-th falling edge after it, Python woken once: a
+        Timer to a quarter period before that edge (after its cycle's rising edge), then the
+        edge. ClockCycles would wake Python on every edge."""
+        await Timer(n * CLOCK_PERIOD_NS * 1000 - CLOCK_PERIOD_NS * 250, unit="ps")
+        await FallingEdge(self.dut.clk)
+
     def _ram(self) -> list[int]:
         words = [int(h.get_signal_val_binstr(), 2) for h in self.ram]
         return [w - (1 << 48) if w >> 47 else w for w in words]
@@ -118,8 +125,7 @@ class Run:
         for _ in range(hold):
             await FallingEdge(clk)
         tb.set("tick", 0)
-        await ClockCycles(clk, self.cycles - hold)
-        await FallingEdge(clk)
+        await self.cycles_later(self.cycles - hold)
         if not tb.get("done") or tb.get("busy"):
             self.errors.append(f"tick {self.ticks}: done not {self.cycles} cycles after the "
                                f"request")
@@ -206,7 +212,7 @@ async def overrun_and_reset(dut):
     tb.set("tick", 1)
     await FallingEdge(clk)
     tb.set("tick", 0)
-    await ClockCycles(clk, run.cycles // 2)
+    await run.cycles_later(run.cycles // 2)
     assert tb.get("busy")
     await run.reset(first=False)
     assert tb.get("overrun") == 0

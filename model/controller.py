@@ -77,7 +77,7 @@ def new_hold() -> np.ndarray:
     return np.array([-1, -1, 0, 0, 0, 0], np.int64)
 
 
-def _float_constants(p: ControllerParams, fx):
+def _float_constant_values(p: ControllerParams, fx) -> dict:
     cls = p.synapses
     arr = lambda vals: np.array(vals, np.float64)  # noqa: E731
     fields = dict(
@@ -98,7 +98,7 @@ def _float_constants(p: ControllerParams, fx):
         turn_small_difference=p.learning.turn_small_difference_na,
     )
     fields.update(_shared_constants(fx))
-    return namedtuple("FloatConstants", fields)(**fields)
+    return fields
 
 
 def _shared_constants(fx) -> dict:
@@ -112,10 +112,21 @@ def _shared_constants(fx) -> dict:
                 regime_from_layer1=fx.regime_from_layer1, relearn_ticks=fx.relearn_ticks)
 
 
-def _golden_constants(fx):
+def _golden_constant_values(fx) -> dict:
     fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
     fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0)
-    return namedtuple("GoldenConstants", fields)(**fields)
+    return fields
+
+
+# The kernel's constants, one class each for the process's life: numba types a namedtuple by its
+# class, and its on-disk cache (model.jit) finds a compiled kernel again only for the class it
+# pickled by reference. The fields do not depend on the parameters' values.
+FloatConstants = namedtuple("FloatConstants", _float_constant_values(DEFAULT, derive(DEFAULT)))
+GoldenConstants = namedtuple("GoldenConstants", _golden_constant_values(derive(DEFAULT)))
+
+
+def _golden_constants(fx) -> GoldenConstants:
+    return GoldenConstants(**_golden_constant_values(fx))
 
 
 _KERNELS: dict[str, object] = {}
@@ -127,7 +138,7 @@ def _kernel(backend: str):
             from .golden import ARITH
         else:
             from .reference import ARITH
-        _KERNELS[backend] = make_kernel(ARITH)
+        _KERNELS[backend] = make_kernel(ARITH, backend)
     return _KERNELS[backend]
 
 
@@ -285,7 +296,7 @@ class FloatController(Controller):
 
     def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
         super().__init__(params=params, seed=seed)
-        self.consts = _float_constants(params, self.fixed)
+        self.consts = FloatConstants(**_float_constant_values(params, self.fixed))
         from .reference import CLASS_COLUMNS
         self.class_table = np.stack([getattr(self.consts, col) for col in CLASS_COLUMNS], axis=1)
         self.state = _new_state(np.float64, 1.0, seed)

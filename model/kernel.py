@@ -13,92 +13,96 @@ synapse terminals in tick t+1; membranes integrate the synaptic state at the sta
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
-from numba import njit
 
 from . import topology as T
 from .blocks import activity, learning, motor, receptors, selforg
+from .jit import cached_njit
 
 N_LOG_FIELDS = 7   # tick, l4 index, movement, epoch, ase (raw), r (raw), delta (raw)
 
+# the arithmetic `run` calls, by its global name there -> the field of `model.arith.arithmetic`
+ARITH_NAMES = {"syn_step": "synapse_step", "mem_step": "membrane_step", "in_y": "input_from_y",
+               "in_gate": "input_from_gate", "in_l5": "input_l5", "zero_input": "zero_input",
+               "td_epoch": "td_epoch", "td_start": "td_start", "ase_init_value": "ase_init",
+               "turn_cut": "turn_cut", "forward_cut": "forward_cut",
+               "receptor_periods": "receptor_periods"}
 
-def make_kernel(arith):
-    syn_step = arith.synapse_step
-    mem_step = arith.membrane_step
-    in_y = arith.input_from_y
-    in_gate = arith.input_from_gate
-    in_l5 = arith.input_l5
-    zero_input = arith.zero_input
-    td_epoch = arith.td_epoch
-    td_start = arith.td_start
-    ase_init_value = arith.ase_init
-    turn_cut = arith.turn_cut
-    forward_cut = arith.forward_cut
-    receptor_periods = arith.receptor_periods
 
-    @njit
-    def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):
-        record = actives_out.shape[0] > 0
-        periods = receptor_periods(frame, C)
-        sonar = int(frame[3])
-        follow = int(frame[4])
-        rsp = np.zeros(5, np.int64)
-        spk = np.zeros(T.N_NEURONS, np.int64)
-        # local views: hot loops must not go through the state tuple (reference counting)
-        tx, ty, tu, t_live, t_src, t_cls = S.tx, S.ty, S.tu, S.t_live, S.t_src, S.t_cls
-        nv, nref, n_live, n_in, n_cls, act = S.nv, S.nref, S.n_live, S.n_in, S.n_cls, S.act
-        spk_out, ase, rec_phase, active = S.spk_out, S.ase, S.rec_phase, S.active
-        tmask = np.zeros((T.N_L4, 3), np.bool_)
-        for it in range(n_ticks):
-            learning.transmit_mask(S, tmask)
-            # -- receptors (Figs. 2, 4, 6, 11): one spike train each
-            for r in range(5):
-                rsp[r] = receptors.advance(rec_phase, r, periods[r], C)
-            # -- LIF neurons (1)-(3) from the synaptic state at the start of the tick
-            for n in range(T.N_NEURONS):
-                spk[n] = 0
-                if n_live[n] == 0:
-                    continue
-                c = n_cls[n]
-                if n >= T.L5_BASE:
-                    m = n - T.L5_BASE
-                    I = zero_input(C)
-                    for j in range(T.N_L4):
-                        if tmask[j, m]:
-                            I += in_l5(ty[T.T_L5 + j], ase[j, m], C)
-                elif n >= T.L4_BASE[0]:
-                    I = in_y(ty[n_in[n, 0]], c, K, C) + in_gate(ty[n_in[n, 1]], C)
-                else:
-                    I = in_y(ty[n_in[n, 0]], c, K, C)
-                    if n_in[n, 1] >= 0:
-                        I += in_y(ty[n_in[n, 1]], c, K, C)
-                v, fired = mem_step(nv[n], nref, n, I, c, K, C)
-                nv[n] = v
-                spk[n] = fired
-                activity.update_trace(act, n, fired, C)
-            # -- synapse terminals (4)-(7), driven by last tick's output spikes
-            for k in range(T.N_TERMINALS):
-                if t_live[k] == 0:
-                    continue
-                src = t_src[k]
-                sp = rsp[-1 - src] if src < 0 else spk_out[src]
-                tx[k], ty[k], tu[k] = syn_step(tx[k], ty[k], tu[k], sp, t_cls[k], K)
-            # -- activity detection, winner-take-all layer-4 output
-            activity.find_active(active, n_live, act, C)
-            for n in range(T.N_NEURONS):
-                spk_out[n] = spk[n]
-            activity.gate_layer4(spk_out, active, spk)
-            # -- self-organisation of layers 2-4 (Secs. III-B to III-D)
-            selforg.grow(S)
-            # -- TD learning protocol (Sec. III-F) and layer 4 -> 5 growth (Sec. III-E)
-            regime = receptors.turn_regime(frame, C)
-            learning.step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start,
-                          forward_cut, turn_cut)
-            selforg.connect_layer5(S, ase_init_value(C))
-            # -- motor output: latch layer-5 spikes, the learning movement overrides
-            moves_out[it] = motor.step(S, spk, C)
-            if record:
-                for c in range(T.N_CLUSTERS):
-                    actives_out[it, c] = active[c]
-            S.clock[0] += 1
-    return run
+def make_kernel(arith, name: str):
+    """`run` compiled with the functions of ``arith`` (`ARITH_NAMES`) and cached on disk as
+    ``name`` (`model.jit`). They are bound as globals of a copy of `run`, not as a closure:
+    numba cannot cache a closure over compiled functions (their pickles differ between
+    processes), and it takes a function's globals as constants."""
+    scope = {**globals(), **{k: getattr(arith, v) for k, v in ARITH_NAMES.items()}}
+    return cached_njit(name)(types.FunctionType(run.__code__, scope, "run"))
+
+
+def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARITH_NAMES)
+    """n_ticks ticks with one sensor frame (encoded); the movement after each in moves_out,
+    the active neuron of each cluster in actives_out if it has rows."""
+    record = actives_out.shape[0] > 0
+    periods = receptor_periods(frame, C)
+    sonar = int(frame[3])
+    follow = int(frame[4])
+    rsp = np.zeros(5, np.int64)
+    spk = np.zeros(T.N_NEURONS, np.int64)
+    # local views: hot loops must not go through the state tuple (reference counting)
+    tx, ty, tu, t_live, t_src, t_cls = S.tx, S.ty, S.tu, S.t_live, S.t_src, S.t_cls
+    nv, nref, n_live, n_in, n_cls, act = S.nv, S.nref, S.n_live, S.n_in, S.n_cls, S.act
+    spk_out, ase, rec_phase, active = S.spk_out, S.ase, S.rec_phase, S.active
+    tmask = np.zeros((T.N_L4, 3), np.bool_)
+    for it in range(n_ticks):
+        learning.transmit_mask(S, tmask)
+        # -- receptors (Figs. 2, 4, 6, 11): one spike train each
+        for r in range(5):
+            rsp[r] = receptors.advance(rec_phase, r, periods[r], C)
+        # -- LIF neurons (1)-(3) from the synaptic state at the start of the tick
+        for n in range(T.N_NEURONS):
+            spk[n] = 0
+            if n_live[n] == 0:
+                continue
+            c = n_cls[n]
+            if n >= T.L5_BASE:
+                m = n - T.L5_BASE
+                I = zero_input(C)
+                for j in range(T.N_L4):
+                    if tmask[j, m]:
+                        I += in_l5(ty[T.T_L5 + j], ase[j, m], C)
+            elif n >= T.L4_BASE[0]:
+                I = in_y(ty[n_in[n, 0]], c, K, C) + in_gate(ty[n_in[n, 1]], C)
+            else:
+                I = in_y(ty[n_in[n, 0]], c, K, C)
+                if n_in[n, 1] >= 0:
+                    I += in_y(ty[n_in[n, 1]], c, K, C)
+            v, fired = mem_step(nv[n], nref, n, I, c, K, C)
+            nv[n] = v
+            spk[n] = fired
+            activity.update_trace(act, n, fired, C)
+        # -- synapse terminals (4)-(7), driven by last tick's output spikes
+        for k in range(T.N_TERMINALS):
+            if t_live[k] == 0:
+                continue
+            src = t_src[k]
+            sp = rsp[-1 - src] if src < 0 else spk_out[src]
+            tx[k], ty[k], tu[k] = syn_step(tx[k], ty[k], tu[k], sp, t_cls[k], K)
+        # -- activity detection, winner-take-all layer-4 output
+        activity.find_active(active, n_live, act, C)
+        for n in range(T.N_NEURONS):
+            spk_out[n] = spk[n]
+        activity.gate_layer4(spk_out, active, spk)
+        # -- self-organisation of layers 2-4 (Secs. III-B to III-D)
+        selforg.grow(S)
+        # -- TD learning protocol (Sec. III-F) and layer 4 -> 5 growth (Sec. III-E)
+        regime = receptors.turn_regime(frame, C)
+        learning.step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start,
+                      forward_cut, turn_cut)
+        selforg.connect_layer5(S, ase_init_value(C))
+        # -- motor output: latch layer-5 spikes, the learning movement overrides
+        moves_out[it] = motor.step(S, spk, C)
+        if record:
+            for c in range(T.N_CLUSTERS):
+                actives_out[it, c] = active[c]
+        S.clock[0] += 1

@@ -23,9 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from model.frame import Move
+from model.jit import cached_njit
 from sim import pioneer
 from sim.robot import positive_finite
 
@@ -43,7 +43,7 @@ _HALF_WIDTH_M = pioneer.BODY_WIDTH_M / 2
 _TOLERANCE_M = 0.001  # a movement along a wall keeps its gap to within rounding
 
 
-@njit(cache=True)
+@cached_njit("limiter")
 def _nearest(pts, v, w, times):
     """The smallest distance from the points (n, 2) to the body at each pose the robot reaches at
     ``times`` (s) driving at (v, w) from the origin; 0 for a point inside the body."""

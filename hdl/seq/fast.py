@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from model.jit import cached_njit
+
 from . import isa
 from .isa import Insn, Op
 
@@ -44,7 +46,7 @@ def _wrap(v):
     return ((v & _MASK) ^ _SIGN) - _SIGN
 
 
-@njit(cache=True)
+@cached_njit("sequencer")
 def _run(code, regs, ram, rom, ports, out, entry):
     pc = entry
     slot = 0
