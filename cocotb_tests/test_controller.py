@@ -35,9 +35,10 @@ checkpoints the whole state and the static tables (t_src, t_cls, n_cls, order) a
 through the readback port ``rb_addr`` / ``rb_data``.
 
 The golden model runs in a worker process (`golden_worker`, ``GoldenController.run(frame, 1)``
-per tick), one tick ahead of the simulator on the second core: inside the cocotb-embedded
-interpreter numba's dispatch of the model's namedtuple state costs about 0.6 ms per call,
-against 26 us in a plain interpreter (measured; cause not identified).
+per tick), one tick ahead of the simulator on the second core (inside the cocotb-embedded
+interpreter numba's dispatch was measured at about 0.6 ms per call, against 26 us in a plain
+interpreter, while each controller's constants had a class of their own; not measured since
+they have one class, `model.controller.GoldenConstants`).
 
 Environment: SNN_CTRL_LOOP_TICKS (default 40000: the first completed neuron and cut rules come
 after 20.8 s and 36.7 s of exp1), SNN_CTRL_RANDOM_TICKS (default 20000), SNN_CTRL_FULL_TICKS /
@@ -402,7 +403,8 @@ class Direct:
     element (the per-lane banks put back into golden index order through the slot maps), the
     registers as the flat vectors Amaranth emits (names: docs/hardware.md). Uses cocotb's raw
     simulator handles (``_handle``): the public ``.value`` costs several times more per
-    element. A full read is one pass over the memories' words (`READ`), unpacked with numpy."""
+    element. A full read is one pass over the words of the memories it needs (the banks of
+    `BANKED`, t_slot, connection_slot_of), unpacked with numpy."""
 
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
@@ -434,8 +436,7 @@ class Direct:
         self.readers, self.offset = [], {}
         for k in read:
             self.offset[k] = len(self.readers)
-            self.readers += [h.get_signal_val_long if self.width[k] <= 32
-                             else functools.partial(_wide, h) for h in self.mem[k]]
+            self.readers += self._readers(k)
         # the variants' state H, where the build has it (the counters only if their variant is
         # on; golden 0 otherwise)
         self.hold = [k for k in ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
@@ -444,10 +445,14 @@ class Direct:
         self.reg = {k: getattr(core, k)._handle for k in names}
         self.phase = core.receptors.phase._handle
 
-    def _mem(self, k):
+    def _readers(self, k) -> list:
+        """One call per word of memory k, its value as an unsigned int."""
         if self.width[k] <= 32:
-            return [h.get_signal_val_long() for h in self.mem[k]]
-        return [_wide(h) for h in self.mem[k]]
+            return [h.get_signal_val_long for h in self.mem[k]]
+        return [functools.partial(_wide, h) for h in self.mem[k]]
+
+    def _mem(self, k):
+        return [f() for f in self._readers(k)]
 
     def _reg(self, k, count=1, signed=False) -> np.ndarray:
         bits = self.reg[k].get_signal_val_binstr()
