@@ -403,8 +403,8 @@ class Direct:
     element (the per-lane banks put back into golden index order through the slot maps), the
     registers as the flat vectors Amaranth emits (names: docs/hardware.md). Uses cocotb's raw
     simulator handles (``_handle``): the public ``.value`` costs several times more per
-    element. A full read is one pass over the words of the memories it needs (the banks of
-    `BANKED`, t_slot, connection_slot_of), unpacked with numpy."""
+    element. A full read (`read`) takes the live slots of the memories it needs (the banks of
+    `BANKED`, t_slot, connection_slot_of) and unpacks the registers with numpy."""
 
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
@@ -412,6 +412,17 @@ class Direct:
                  "t_count", "n_count")
     BANKED = ("tx", "ty", "tu", "nv", "nref", "act", "nw", "ase")   # read by `read`, per lane
     PACKED = {"r_prev": False, "v_prev": True}    # 3 values per word (signed?)
+    MAPS = ("t_slot", "connection_slot_of")
+    HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
+
+    @classmethod
+    def signals(cls, lanes: int) -> dict[str, tuple[str, ...]]:
+        """What `Direct` reads, by submodule (`run_cocotb`'s ``public``): the banks of every
+        lane (and ti), y's copies (y<r>_<b>), the packed and map memories, the registers."""
+        banks = [f"{k}_{b}" for k in cls.BANKED + ("ti",) for b in range(lanes)]
+        copies = [f"y{r}_{b}" for r in range(2 * lanes) for b in range(lanes)]
+        return {"core": tuple(banks + copies) + tuple(cls.PACKED) + cls.MAPS + cls.REGISTERS
+                + cls.HOLD, "core.receptors": ("phase",)}
 
     def __init__(self, dut, lanes: int, hold: bool):
         core = dut.core
@@ -430,17 +441,12 @@ class Direct:
         self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
         self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
-        # the words `read` needs, in one list of readers, and where each memory starts in it
-        read = (["t_slot", "connection_slot_of"]
-                + [f"{k}_{b}" for k in self.BANKED for b in range(P)])
-        self.readers, self.offset = [], {}
-        for k in read:
-            self.offset[k] = len(self.readers)
-            self.readers += self._readers(k)
+        # the memories `read` needs, one reader per word
+        self.reader = {k: self._readers(k) for k in
+                       list(self.MAPS) + [f"{k}_{b}" for k in self.BANKED for b in range(P)]}
         # the variants' state H, where the build has it (the counters only if their variant is
         # on; golden 0 otherwise)
-        self.hold = [k for k in ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
-                     if hold and hasattr(core, k)]
+        self.hold = [k for k in self.HOLD if hold and hasattr(core, k)]
         names = self.REGISTERS + tuple(self.hold)
         self.reg = {k: getattr(core, k)._handle for k in names}
         self.phase = core.receptors.phase._handle
@@ -476,45 +482,53 @@ class Direct:
             stale.append("ti")
         return stale
 
-    def read(self) -> dict[str, np.ndarray]:
-        words = np.array([f() for f in self.readers], np.int64)
+    def _words(self, k: str, n: int) -> np.ndarray:
+        """The first n words of memory k."""
+        return np.array([f() for f in self.reader[k][:n]], np.int64)
+
+    def _live(self, k: str, n: int) -> np.ndarray:
+        """Slots 0..n-1 of banked memory k (slot s = address s // P in bank s % P)."""
         P = self.lanes
+        per = -(-n // P)
+        words = np.array([f() for b in range(P) for f in self.reader[f"{k}_{b}"][:per]],
+                         np.int64)
+        return words.reshape(P, per).T.reshape(-1)[:n]
 
-        def mem(k):
-            return words[self.offset[k]:self.offset[k] + self.banks[k]]
-
-        def slots(k):   # slot s = address s // P in bank s % P
-            return np.stack([mem(f"{k}_{b}") for b in range(P)]).T.reshape(-1)
-
+    def read(self) -> dict[str, np.ndarray]:
+        """The state; of the memories only the live slots (the golden state of a slot that is
+        not live is its rest value, whatever the word holds, so the others are not read)."""
         out = {}
         # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot)
         t_count = int(self._reg("t_count")[0])
-        t_slot = mem("t_slot")
-        live = t_slot[:t_count]
+        t_slot = self._words("t_slot", t_count)
         for k, rest in (("tx", int(ONE)), ("ty", 0), ("tu", 0)):
             v = np.full(T.N_TERMINALS, rest, np.int64)
-            v[live] = slots(k)[:t_count]
+            v[t_slot] = self._live(k, t_count)
             out[k] = v
         # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron)
         n_count = int(self._reg("n_count")[0])
-        word = slots("nw")[:n_count]
+        word = self._live("nw", n_count)
         w = TID.width
         n = word >> 2 * w
         n_in = np.full((T.N_NEURONS, 2), -1, np.int64)
         for i in range(2):
             slot = (word >> w * i) & ((1 << w) - 1)
             slot -= (slot >> (w - 1)) << w
-            n_in[n, i] = np.where(slot >= 0, t_slot[slot], -1)
+            # a slot past the live ones names no terminal: a value no golden n_in holds
+            n_in[n, i] = np.where(slot < 0, -1, np.where(
+                slot < t_count, t_slot[np.minimum(slot, t_count - 1)], T.N_TERMINALS + slot))
         for k in ("nv", "nref", "act"):
             v = np.zeros(T.N_NEURONS, np.int64)
-            v[n] = slots(k)[:n_count]
+            v[n] = self._live(k, n_count)
             out[k] = v
         out["n_in"] = n_in.reshape(-1)
         # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
         l5_conn = self._reg("l5_conn", T.N_L4)
         j = np.flatnonzero(l5_conn)
         ase = np.zeros((T.N_L4, 3), np.int64)
-        ase[j] = slots("ase")[3 * mem("connection_slot_of")[j, None] + np.arange(3)]
+        if j.size:
+            item = 3 * self._words("connection_slot_of", T.N_L4)[j, None] + np.arange(3)
+            ase[j] = self._live("ase", int(item.max()) + 1)[item]
         out["ase"] = ase.reshape(-1)
         for k, sg in self.PACKED.items():   # word N-1 first: word 0 in the low bits
             out[k] = _fields("".join([h.get_signal_val_binstr() for h in self.mem[k][::-1]]),
@@ -834,7 +848,7 @@ BUILDS = {
 def test_controller(name, lanes):
     env = {k: os.environ.get(k, v) for k, v in BUILDS[name, lanes].items()}
     run_cocotb(make_controller(name, lanes), name=f"controller_{name}_p{lanes}",
-               test_module="cocotb_tests.test_controller",
+               test_module="cocotb_tests.test_controller", public=Direct.signals(lanes),
                extra_env={"SNN_CTRL_CONFIG": name, "SNN_CTRL_LANES": str(lanes), **env})
 
 

@@ -223,4 +223,5 @@ async def overrun_and_reset(dut):
 
 def test_sequencer_controller():
     run_cocotb(make_controller("default"), name="seq_controller",
-               test_module="cocotb_tests.test_seq_controller", min_tests=3)
+               test_module="cocotb_tests.test_seq_controller", min_tests=3,
+               public={"core": ("dram",)})

@@ -116,6 +116,17 @@ def deposit(dut, S, lanes: int, H=None) -> dict:
     return regs
 
 
+# what `deposit` writes beside what `Direct` reads
+DEPOSITED = ("c_count", "t_slot_of", "n_slot_of", "c_slot", "c_terminal_slot")
+
+
+def public(lanes: int) -> dict[str, tuple[str, ...]]:
+    """The signals the bench reads and writes (`run_cocotb`'s ``public``)."""
+    from cocotb_tests.test_controller import Direct
+    sig = Direct.signals(lanes)
+    return {**sig, "core": sig["core"] + DEPOSITED}
+
+
 def random_frames(rng: random.Random, n: int, d_max: int):
     frames = []
     while len(frames) < n:
@@ -200,7 +211,7 @@ def measure(lanes: int, ticks: int = TICKS) -> dict:
     out = BUILD_ROOT / name / "bench.json"
     with _environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} CFG_CXXFLAGS_PCH_I=-include"):
         run_cocotb(Controller(fixed=derive(DEFAULT), seed=SEED, lanes=lanes),
-                   name=name, test_module="hdl.bench",
+                   name=name, test_module="hdl.bench", public=public(lanes),
                    extra_env={"SNN_BENCH_LANES": str(lanes), "SNN_BENCH_TICKS": str(ticks),
                               "SNN_BENCH_OUT": str(out)})
     return json.loads(out.read_text())
