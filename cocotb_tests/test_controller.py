@@ -387,7 +387,7 @@ def _fields(bits: str, count: int, signed: bool) -> np.ndarray:
     b = np.frombuffer(bits.encode(), np.uint8)[::-1] - ord("0")
     w = len(b) // count
     assert w * count == len(b), (len(b), count)
-    v = b.reshape(count, w) @ _weights(w)
+    v = b.astype(np.int64) if w == 1 else b.reshape(count, w) @ _weights(w)
     if signed:
         v -= (v >> (w - 1)) << w
     return v
@@ -579,7 +579,17 @@ async def readback_all(tb: Tb, rb_width: int, names) -> dict[str, np.ndarray]:
     return {k: np.array(v, np.int64) for k, v in out.items()}
 
 
+def same(rtl: dict, gold: dict, names) -> bool:
+    """Every field of ``names`` equal: one comparison of the concatenations (`compare` then
+    says where they differ)."""
+    if any(rtl[k].shape != gold[k].shape for k in names):
+        return False
+    return np.array_equal(np.concatenate([rtl[k] for k in names]),
+                          np.concatenate([gold[k] for k in names]))
+
+
 def compare(rtl: dict, gold: dict, names, tick: int, log, errors: list) -> int:
+    """The fields of ``names`` that differ (counted; the first few logged and kept)."""
     bad = 0
     for k in names:
         a, b = rtl[k], gold[k]
@@ -682,7 +692,9 @@ class Run:
         assert self.get("overrun") == self.overrun_expected, f"overrun wrong at tick {self.ticks}"
         if state is not None:
             self.full_compares += 1
-            if compare(self.direct.read(), state, self.fields, self.ticks, dut._log, self.errors):
+            rtl = self.direct.read()
+            if (not same(rtl, state, self.fields)
+                    and compare(rtl, state, self.fields, self.ticks, dut._log, self.errors)):
                 self.mismatch_ticks += 1
 
     async def checkpoint(self, state):
