@@ -10,9 +10,10 @@ for cocotb 2) and runs the cocotb tests of `test_module` against it. Environment
 
     WAVES=1      record waveforms (FST if lz4.h is installed, else VCD) in build/cocotb/<name>/
     SEED=n       stimulus seed of the random tests (default 1), passed to the simulation
-    OPT_FAST=..  C++ optimisation of the verilated model (default -O1: the controller's build
-                 took 36 s against 57 s at -O2, and its 4 000-tick random stream 15.6 s against
-                 15.8 s, the cocotb side being most of it; -O0 ran it in 29.3 s)
+    OPT_FAST=..  C++ optimisation of the verilated model (default -O1: the controller's build,
+                 every signal public then, took 36 s against 57 s at -O2, and its 4 000-tick
+                 random stream 15.6 s against 15.8 s, the cocotb side being most of it; -O0
+                 ran it in 29.3 s)
 
 Simulation side: `Tb` (clock, reset, port access) and two drivers that wake Python once per
 cycle, for runs of a few thousand vectors: `stream` (open loop, one vector per cycle, in-order
@@ -141,9 +142,10 @@ def run_cocotb(component, *, name: str, test_module: str, seed: int | None = Non
     side reads or writes, by submodule path ("core", "core.receptors") -> signal names; the top
     module's own signals (its ports, a registered reset) are always visible. Nothing else is:
     cocotb's runner makes every signal public (--public-flat-rw), which keeps Verilator from
-    optimising any of them (the controller: 101 us per idle cycle, against 7.3 us with its state
-    alone public), so it is turned off again (--no-public-flat-rw) and `write_public`'s control
-    file names what is needed. Raises AssertionError (with the log tail) if the build or any
+    optimising any of them, so it is turned off again (--no-public-flat-rw) and
+    `write_public`'s control file names what is needed. The controller's idle cycle, the two
+    builds run alternately three and two times on a loaded machine: P = 1 32-43 us with every
+    signal public, 14-19 us with `Direct.signals` only; P = 4 67-118 us, 31-33 us. Raises AssertionError (with the log tail) if the build or any
     cocotb test fails, or fewer than `min_tests` ran. Returns the results XML path."""
     from cocotb_tools.runner import get_results, get_runner
 
