@@ -412,29 +412,31 @@ class Direct:
                  "t_count", "n_count")
     BANKED = ("tx", "ty", "tu", "nv", "nref", "act", "nw", "ase")   # read by `read`, per lane
     PACKED = {"r_prev": False, "v_prev": True}    # 3 values per word (signed?)
+    BANKS = BANKED + ("ti",)                      # ti: checked by `stale_copies`
     MAPS = ("t_slot", "connection_slot_of")
     HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
+
+    @staticmethod
+    def copies_of(lanes: int) -> dict[str, str]:
+        """The neuron and layer-5 passes' copies of y: copy (r, b) must equal ty_b."""
+        return {f"y{r}_{b}": f"ty_{b}" for r in range(2 * lanes) for b in range(lanes)}
 
     @classmethod
     def signals(cls, lanes: int) -> dict[str, tuple[str, ...]]:
         """What `Direct` reads, by submodule (`run_cocotb`'s ``public``): the banks of every
-        lane (and ti), y's copies (y<r>_<b>), the packed and map memories, the registers."""
-        banks = [f"{k}_{b}" for k in cls.BANKED + ("ti",) for b in range(lanes)]
-        copies = [f"y{r}_{b}" for r in range(2 * lanes) for b in range(lanes)]
-        return {"core": tuple(banks + copies) + tuple(cls.PACKED) + cls.MAPS + cls.REGISTERS
-                + cls.HOLD, "core.receptors": ("phase",)}
+        lane, y's copies, the packed and map memories, the registers."""
+        banks = [f"{k}_{b}" for k in cls.BANKS for b in range(lanes)]
+        return {"core": tuple(banks) + tuple(cls.copies_of(lanes)) + tuple(cls.PACKED)
+                + cls.MAPS + cls.REGISTERS + cls.HOLD, "core.receptors": ("phase",)}
 
     def __init__(self, dut, lanes: int, hold: bool):
         core = dut.core
         self.lanes = P = lanes
         depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.N_NEURONS // P),
                  "a": -(-3 * T.N_L4 // P)}
-        self.banks = {f"{k}_{b}": depth["t" if k[0] == "t" else "n"]
-                      for k in ("tx", "ty", "tu", "ti", "nv", "nref", "act", "nw")
-                      for b in range(P)}
-        self.banks.update({f"ase_{b}": depth["a"] for b in range(P)})
-        # the neuron and layer-5 passes' copies of y: copy (r, b) must equal ty_b
-        self.copies = {f"y{r}_{b}": f"ty_{b}" for r in range(2 * P) for b in range(P)}
+        self.banks = {f"{k}_{b}": depth["a" if k == "ase" else "t" if k[0] == "t" else "n"]
+                      for k in self.BANKS for b in range(P)}
+        self.copies = self.copies_of(P)
         self.banks.update({k: depth["t"] for k in self.copies})
         self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4, t_slot=T.N_TERMINALS,
                           connection_slot_of=T.N_L4)
