@@ -40,7 +40,8 @@ BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l
 
 
 class Controller(Protocol):
-    """What the loop needs of a controller (``model.controller.make_controller`` makes one)."""
+    """What the loop needs of a controller (``model.controller.make_controller`` makes one).
+    One that also has ``ticks`` (the ticks it has run) can continue a network across runs."""
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move: ...
     def stats(self) -> dict: ...
@@ -103,6 +104,8 @@ class RunResult:
     wall_seconds: float
     timing_s: dict[str, float]
     stats: dict = field(repr=False)
+    start_tick: int = 0      # the controller's tick count when the run began (a network that
+                             # continues a previous run, as exp2 continues exp1's, starts past 0)
 
     @property
     def steps(self) -> int:
@@ -168,7 +171,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
 
     ``controller`` is a backend name ("float", "golden", "rtl": made by ``controller_for`` with
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
-    stats must hold "layer_counts" and "learned". ``seed`` also seeds the sensor noise. ``limiter``:
+    stats must hold "layer_counts" and "learned"; its ``ticks``, if it has them, when the run
+    starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the sensor noise. ``limiter``:
     True, a ``sim.limiter.Limiter`` at the robot's speeds between the command and the wheels; a
     ``Limiter`` of the caller's; False, none (the command drives the wheels)."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)
@@ -192,6 +196,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     elif limiter is not False and not isinstance(limiter, Limiter):
         raise TypeError(f"limiter must be True, False or a sim.limiter.Limiter, not {limiter!r}")
     rng = sensor_rng(seed)
+    start_tick = int(getattr(controller, "ticks", 0))
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
     clearance = MinClearance(walls)
 
@@ -247,4 +252,4 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         d_front=sense_log[:, 1], d_right=sense_log[:, 2], closest_sonar=sonar_log,
         collisions=world.collisions, min_clearance_m=clearance.minimum, limiter=bool(limiter),
         front_offset_m=sensors.laser.front_offset_m,
-        wall_seconds=wall_seconds, timing_s=spent, stats=stats)
+        wall_seconds=wall_seconds, timing_s=spent, stats=stats, start_tick=start_tick)

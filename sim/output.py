@@ -4,7 +4,9 @@
 [-180, 180)), ``move`` (the controller's command, ``Move.label``), ``driven`` (what the wheels
 drove: ``move`` less what the safety limiter vetoed, ``sim.limiter``), the three laser region
 minima ``d_left_m, d_front_m, d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row per TD update of a layer-4 ->
-layer-5 efficacy (Sec. III-F, one per learning epoch): when, which layer-4 neuron and the
+layer-5 efficacy in this run (Sec. III-F, one per learning epoch; a network that continues an
+earlier run, as exp2 continues exp1's, also logged that run's, which are left out): when (s
+from the run's start), which layer-4 neuron and the
 situation it stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
 the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
 distance to the wall, the front distance, heading). The controller plots are drawn when the controller's stats hold
@@ -60,8 +62,11 @@ def _write_episodes(result: RunResult, path: Path) -> None:
         f.write("time_s,cluster,index,situation,movement,epoch,reward,ase_na,"
                 "closest_sonar,d_wall_m,d_front_m,heading_deg\n")
         for e in result.stats["ase_log"]:
-            k = min(e["tick"] // result.period_ms, result.steps - 1)
-            f.write(f"{e['tick'] / 1000:.3f},{e['cluster']},{e['index']},{e['situation']},"
+            tick = e["tick"] - result.start_tick    # this run's updates, timed from its start
+            if tick < 0:
+                continue
+            k = min(tick // result.period_ms, result.steps - 1)
+            f.write(f"{tick / 1000:.3f},{e['cluster']},{e['index']},{e['situation']},"
                     f"{e['movement']},{e['epoch']},{e['reward']:.4f},{e['ase']:.4f},"
                     f"{result.closest_sonar[k]},{result.d_follow[k]:.4f},{result.d_front[k]:.4f},"
                     f"{heading[k]:.2f}\n")

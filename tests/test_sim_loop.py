@@ -23,10 +23,10 @@ class Forward:
     """Test-only: always forward; records what the loop hands it."""
 
     def __init__(self):
-        self.ticks, self.frames = [], 0
+        self.requests, self.frames = [], 0
 
     def run(self, frame, n_ticks):
-        self.ticks.append(n_ticks)
+        self.requests.append(n_ticks)
         self.frames += 1
         return Move.FORWARD
 
@@ -55,7 +55,7 @@ class BangBang:
 def test_loop_ticks_and_trajectory_shape():
     ctl = Forward()
     r = run_experiment("exp1", ctl, duration_s=2.0, seed=0, period_ms=5)
-    assert r.steps == 400 and ctl.frames == 400 and set(ctl.ticks) == {5}
+    assert r.steps == 400 and ctl.frames == 400 and set(ctl.requests) == {5}
     assert r.model_seconds == 2.0
     np.testing.assert_allclose(r.time_s[:3], [0.0, 0.005, 0.01])
     # exp1 starts at (2.5, 1.0) heading east; the pose of step k is the one before it moved
@@ -164,14 +164,12 @@ def test_stats_must_carry_layer_counts_and_learned():
         run_experiment("exp1", NoStats(), duration_s=0.1, seed=0)
 
 
-def test_episodes_log_matches_the_sensed_rewards(tmp_path):
-    """episodes.csv: one row per TD update, each forward reward equal to (12) of the front
-    distance the simulator sensed at that tick (r = 1 at >= 0.9 m, else 0.1 + d_front)."""
-    from model.controller import make_controller
-    r = run_experiment("exp1", make_controller("golden", seed=0), duration_s=40.0, seed=0)
-    with (write_run(r, tmp_path) / "episodes.csv").open() as f:
+def _check_episodes(r, run_dir, start_tick):
+    with (write_run(r, run_dir) / "episodes.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == len(r.stats["ase_log"]) > 3
+    own = [e for e in r.stats["ase_log"] if e["tick"] >= start_tick]
+    assert len(rows) == len(own) > 3
+    assert [float(e["time_s"]) for e in rows] == [(e["tick"] - start_tick) / 1000 for e in own]
     forward = [e for e in rows if e["movement"] == "forward"]
     assert forward
     for e in rows:
@@ -181,3 +179,18 @@ def test_episodes_log_matches_the_sensed_rewards(tmp_path):
         d = float(e["d_front_m"])
         expected = 1.0 if d >= 0.9 else 0.1 + d
         assert abs(float(e["reward"]) - expected) < 2e-3, e
+
+
+def test_episodes_log_matches_the_sensed_rewards(tmp_path):
+    """episodes.csv: one row per TD update, each forward reward equal to (12) of the front
+    distance the simulator sensed at that tick (r = 1 at >= 0.9 m, else 0.1 + d_front); a run
+    that continues a network (as exp2 continues exp1's) lists its own updates only, timed from
+    its own start."""
+    from model.controller import make_controller
+    ctrl = make_controller("golden", seed=0)
+    first = run_experiment("exp1", ctrl, duration_s=40.0, seed=0)
+    assert first.start_tick == 0
+    _check_episodes(first, tmp_path / "first", 0)
+    second = run_experiment("exp2", ctrl, duration_s=40.0, seed=0)
+    assert second.start_tick == 40_000
+    _check_episodes(second, tmp_path / "second", 40_000)
