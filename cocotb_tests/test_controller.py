@@ -69,7 +69,7 @@ from hdl import schedule
 from hdl.controller import (EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller,
                             has_hold, term_info)
 from model import topology as T
-from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS
+from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS, HOLD_VALUE
 from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import ONE, derive
@@ -118,7 +118,8 @@ CONFIGS["variants"] = replace(
     receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
     learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
                      interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
-                     relearn_after_ms=200, turn_near_m=0.9, turn_far_m=1.1))
+                     relearn_after_ms=200, turn_from_start=True, turn_near_m=0.9,
+                     turn_far_m=1.1))
 # The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
 # exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
 # case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus
@@ -133,7 +134,8 @@ VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
 BOUNDARY_TICKS = int(os.environ.get("SNN_CTRL_BOUNDARY_TICKS", "10000"))
 # what the golden model's variants did in a stream (`VariantEvents`)
 EVENTS = ("hysteresis_kept", "winner_marked", "winner_interrupted", "hold_delayed",
-          "relearned", "regime_latched", "regime_layer1", "hysteresis_boundary")
+          "relearned", "regime_latched", "value_from_start", "regime_layer1",
+          "hysteresis_boundary")
 VARIANTS_BEST = EVENTS[:-2]   # those of the best combination, which the `variants` build runs
 
 
@@ -271,6 +273,9 @@ class VariantEvents:
             if S.log_n[0] > self.log_n and self.ep[2] != FORWARD:
                 c["regime_latched"] += int(self.hold[HOLD_REGIME]
                                            != turn_regime(frame, g.consts))
+                # scored on the change since a start whose value was not 6
+                c["value_from_start"] += int(bool(g.fixed.turn_from_start)
+                                             and self.hold[HOLD_VALUE] != 6)
             if not S.ep[0] or S.ep[3] == 0:
                 self.l1_flag = False
         if not self.ep[0] and S.ep[0]:
@@ -414,7 +419,7 @@ class Direct:
     PACKED = {"r_prev": False, "v_prev": True}    # 3 values per word (signed?)
     BANKS = BANKED + ("ti",)                      # ti: checked by `stale_copies`
     MAPS = ("t_slot", "connection_slot_of")
-    HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out")
+    HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out", "hold_value")
 
     @staticmethod
     def copies_of(lanes: int) -> dict[str, str]:
@@ -555,7 +560,8 @@ class Direct:
                 self._reg("hold_winner", 2, True),
                 self._reg("hold_ticks", 2) if "hold_ticks" in h else zeros,
                 self._reg("hold_regime") - 1,
-                self._reg("hold_out") if "hold_out" in h else zeros[:1]])
+                self._reg("hold_out") if "hold_out" in h else zeros[:1],
+                self._reg("hold_value") if "hold_value" in h else zeros[:1]])
         out["rec_phase"] = _fields(self.phase.get_signal_val_binstr(), 5, False)
         return out
 

@@ -89,13 +89,15 @@ def deposit(dut, S, lanes: int, H=None) -> dict:
                         ("map3", len(core.map3) // (2 * T.N_L3)),
                         ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2)):
         regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
-    if H is not None:           # model.blocks.learning.HOLD_*: winners, hold ticks, regime, out
+    if H is not None:   # model.blocks.learning.HOLD_*: winners, hold ticks, regime, out, value
         regs["hold_winner"] = _pack(H[0:2], len(core.hold_winner) // 2)
         regs["hold_regime"] = int(H[4]) + 1
         if hasattr(core, "hold_ticks"):
             regs["hold_ticks"] = _pack(H[2:4], len(core.hold_ticks) // 2)
         if hasattr(core, "hold_out"):
             regs["hold_out"] = int(H[5])
+        if hasattr(core, "hold_value"):
+            regs["hold_value"] = int(H[6])
     for name, v in regs.items():
         getattr(core, name).value = v
     c_slots = lay["c_slots"]

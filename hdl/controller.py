@@ -21,11 +21,12 @@ pipelined units (`hdl.schedule` gives the cycle count):
              connect_layer5, the motor latch; ``done`` strobes after both have finished
 
 The protocol variants of `model.params` (docs/learning.md) are generated only when on, so the
-default netlist is the paper's protocol alone: activity hysteresis (the argmax result corrected
-against last tick's active neuron, written back in CTRL0), winner-change interruption, the start
-hold, the regime latched at the start, relearning (CTRL0, its ASE writes in CTRL1-3), with their
-state H in registers and the readback region ``hold`` (`has_hold`). Longer turn epochs are
-refused.
+netlist of `paper_protocol()` is the paper's protocol alone: activity hysteresis (the argmax
+result corrected against last tick's active neuron, written back in CTRL0), winner-change
+interruption, the start hold, the regime latched at the start, relearning (CTRL0, its ASE writes
+in CTRL1-3), the turn scored on its change since the start (a value ROM, the start's value
+latched with the regime, the reward of the clamped change), with their state H in registers and
+the readback region ``hold`` (`has_hold`). Longer turn epochs are refused.
 
 Live items sit in *slots* in growth order; slot s is address s // P of bank s % P, so every
 group of P items is spread over the P banks and a pass over n items takes ceil(n / P) cycles.
@@ -118,8 +119,10 @@ _VARIANTS_OFF = {"turn_epoch_ticks": lambda fx: fx.epoch_ticks}
 def has_hold(fixed: FixedParams) -> bool:
     """Whether the controller holds the variants' state H (`model.controller.new_hold`: the
     layer-4 winners, their hold counters, the latched turn regime, the time out of the target
-    distance) and its readback region ``hold``: when a variant that reads H is on."""
-    return bool(fixed.start_hold_ticks or fixed.regime_from_start or fixed.relearn_ticks)
+    distance, the turn value at the movement's start) and its readback region ``hold``: when a
+    variant that reads H is on."""
+    return bool(fixed.start_hold_ticks or fixed.regime_from_start or fixed.relearn_ticks
+                or fixed.turn_from_start)
 
 
 def signed_bits(lo: int, hi: int) -> int:
@@ -141,6 +144,9 @@ class TdRanges:
     # golden reward(0) for d_front = 0..d_max_mm; golden reward(1) by Cat(sonar, follow, regime+1)
     forward_reward: tuple[int, ...] = field(repr=False)
     turn_reward: tuple[int, ...] = field(repr=False)
+    # (13)'s value by Cat(sonar, follow, regime+1), and golden reward(1) of each value 0..7
+    turn_value: tuple[int, ...] = field(repr=False)
+    value_reward: tuple[int, ...] = field(repr=False)
 
     @property
     def r_bits(self) -> int:
@@ -160,15 +166,18 @@ def td_ranges(fixed: FixedParams) -> TdRanges:
     for d in range(fixed.d_max_mm + 1):
         frame[1] = d
         fwd.append(int(golden.td.reward(LP.FORWARD, frame, 0, C)))
-    turn = []
+    turn, values = [], []
     for regime in (-1, 0, 1, 2):
         for follow in (0, 1):
             for sonar in range(1 << SONAR_BITS):
                 if regime > 1 or sonar >= N_SONARS:
                     turn.append(0)       # unused codes
+                    values.append(0)
                     continue
                 value = int(turn_value(sonar, follow, regime, C.turn_ideal_offset))
+                values.append(value)
                 turn.append(int(golden.td.reward(LP.LEFT, frame, value, C)))
+    value_reward = [int(golden.td.reward(LP.LEFT, frame, v, C)) for v in range(8)]
     rewards = fwd + turn
     r_lo, r_hi = min(rewards), max(rewards)
     if r_lo < 0:
@@ -190,7 +199,8 @@ def td_ranges(fixed: FixedParams) -> TdRanges:
     a_hi = fixed.ase_max + mulc(d_hi, fixed.k_eta, fixed.s_eta)
     return TdRanges(reward=(r_lo, r_hi), v=(v_lo, v_hi), v_prev=(vp_lo, vp_hi),
                     delta=(d_lo, d_hi), ase_raw=(a_lo, a_hi), forward_reward=tuple(fwd),
-                    turn_reward=tuple(turn))
+                    turn_reward=tuple(turn), turn_value=tuple(values),
+                    value_reward=tuple(value_reward))
 
 
 @dataclass(frozen=True)
@@ -569,6 +579,8 @@ class Controller(wiring.Component):
                                        name="hold_ticks")
             if fx.relearn_ticks:
                 hold["out"] = Signal(range(fx.relearn_ticks + 1), name="hold_out")
+            if fx.turn_from_start:
+                hold["value"] = Signal(3, name="hold_value")     # (13)'s value at the start
 
         # ---- sequencing ------------------------------------------------------------------------
         init_addr = Signal(range(schedule.init_cycles(P) + 1), name="init_addr")
@@ -955,16 +967,30 @@ class Controller(wiring.Component):
             with m.Else():
                 m.d.comb += regime_now.eq(1)
         reg = regime_now
-        if fx.regime_from_start:
-            # the regime latched at the episode's start while one runs at the start of the tick
-            # (``ran``: ep_run does not change before CTRL4), else this tick's
+        if fx.regime_from_start or fx.turn_from_start:
+            # whether an episode runs at the start of the tick (ep_run does not change before
+            # CTRL4)
             ran = Signal(name="hold_ran")
             with m.If(s["idle"] & self.tick):
                 m.d.sync += ran.eq(ep_run)
+        if fx.regime_from_start:
+            # the regime latched at the episode's start while one runs, else this tick's
             reg = Signal(2, name="turn_regime_used")
             m.d.comb += reg.eq(Mux(ran, hold["regime"], regime_now))
-        r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
-                     width=r_bits)
+        if fx.turn_from_start:
+            # learning.step: while an episode runs, (13) scores the change since its start,
+            # 6 + value - value at the start, clamped to 0..7; a starting one scores 6
+            v_abs = rom(m, Cat(f_sonar, f_follow, reg), td.turn_value, name="turn_value", width=3)
+            change = Signal(signed(5), name="turn_value_change")
+            m.d.comb += change.eq(6 + v_abs - hold["value"])
+            v_used = Signal(3, name="turn_value_used")
+            m.d.comb += v_used.eq(Mux(~ran, v_abs, Mux(change < 0, 0, Mux(change > 7, 7, change))))
+            r_turn = rom(m, v_used, td.value_reward, name="reward_turn", width=r_bits)
+            r_turn_start = Const(td.value_reward[6], r_bits)
+        else:
+            r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
+                         width=r_bits)
+            r_turn_start = r_turn
         r_fwd = Signal(r_bits, name="reward_forward")
         m.d.comb += r_fwd.eq(Mux(d_front >= fx.front_far_mm, TD_ONE,
                                  mulc_const(fx.forward_offset_mm + d_front, fx.k_per_mm,
@@ -1299,7 +1325,8 @@ class Controller(wiring.Component):
         with m.If(ctrl[5] & ~ep_run & s_ok):
             with m.If(epoch_at[s_j][s_m] == 0):                       # td.start
                 m.d.comb += [wr["r_prev"].addr.eq(s_j), wr["v_prev"].addr.eq(s_j),
-                             wr["r_prev"].data.eq(Cat(*[reward(s_m)] * N_MOVES)),
+                             wr["r_prev"].data.eq(Cat(*[Mux(s_m == LP.FORWARD, r_fwd,
+                                                             r_turn_start)] * N_MOVES)),
                              wr["v_prev"].data.eq(Cat(*[Const(fx.v0, signed(v_bits))] * N_MOVES)),
                              wr["r_prev"].en.eq(1 << s_m), wr["v_prev"].en.eq(1 << s_m)]
             m.d.sync += [ep_run.eq(1), ep_j.eq(s_j), ep_m.eq(s_m), ep_t.eq(0), ep_chg.eq(0),
@@ -1308,6 +1335,8 @@ class Controller(wiring.Component):
             m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
             if hold:
                 m.d.sync += hold["regime"].eq(regime_now)
+            if fx.turn_from_start:
+                m.d.sync += hold["value"].eq(v_abs)
 
         # -- CTRL6: motor latch (motor.step), connect_layer5, tick counter --------------------
         fired = spk[T.L5_BASE:T.L5_BASE + N_MOVES]
@@ -1470,7 +1499,7 @@ class Controller(wiring.Component):
                 m.d.comb += regime.eq(hold["regime"] - 1)
                 hold_vals = [hold["winner"][0], hold["winner"][1]] + [
                     hold["ticks"][i] if "ticks" in hold else 0 for i in range(2)] + [
-                    regime, hold.get("out", 0)]
+                    regime, hold.get("out", 0), hold.get("value", 0)]
                 with m.Case(REGION["hold"].number):
                     with m.Switch(rb_index):
                         for i, v in enumerate(hold_vals):

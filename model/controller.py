@@ -73,8 +73,9 @@ def new_hold() -> np.ndarray:
     kept out of `State` (the RTL has it only in a build with such a variant on: readback region
     "hold", `hdl.controller.has_hold`): the layer-4 winner of each
     cluster, how long it has held (saturating), the turn regime latched at the episode's start,
-    how long the follow-side winner has held out of the target distance."""
-    return np.array([-1, -1, 0, 0, 0, 0], np.int64)
+    how long the follow-side winner has held out of the target distance, (13)'s value when the
+    movement started (turn_from_start)."""
+    return np.array([-1, -1, 0, 0, 0, 0, 0], np.int64)
 
 
 def _float_constant_values(p: ControllerParams, fx) -> dict:
@@ -109,7 +110,8 @@ def _shared_constants(fx) -> dict:
                 turn_ideal_offset=fx.turn_ideal_offset, winner_interrupt=fx.winner_interrupt,
                 start_hold_ticks=fx.start_hold_ticks, turn_epoch_ticks=fx.turn_epoch_ticks,
                 regime_from_start=fx.regime_from_start,
-                regime_from_layer1=fx.regime_from_layer1, relearn_ticks=fx.relearn_ticks)
+                regime_from_layer1=fx.regime_from_layer1, relearn_ticks=fx.relearn_ticks,
+                turn_from_start=fx.turn_from_start)
 
 
 def _golden_constant_values(fx) -> dict:

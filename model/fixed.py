@@ -121,6 +121,7 @@ class FixedParams:
     regime_from_start: int
     regime_from_layer1: int
     relearn_ticks: int
+    turn_from_start: int
     # activity and motor
     act_shift: int
     act_inc: int
@@ -210,6 +211,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,
         regime_from_start=int(lp.regime_from_start),
         regime_from_layer1=int(lp.regime_from_layer1), relearn_ticks=lp.relearn_after_ms,
+        turn_from_start=int(lp.turn_from_start),
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
         act_hysteresis=act.hysteresis,
         motor_window=p.motor.window_ms,

@@ -185,6 +185,10 @@ class LearningParams:
     regime_from_layer1: bool = False  # turn reward regime (13) read from the active layer-1
                                       # front and follow-side neurons (D or A/F: too close,
                                       # C/H: too far), the distances only while none is active
+    turn_from_start: bool = True    # (13) scores the change since the movement (re)started:
+                                    # 6 + value now - value at the start, clamped to 0..7, so a
+                                    # turn is not scored from where the movement before it
+                                    # left the robot
     relearn_after_ms: int = 20000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
@@ -258,4 +262,5 @@ def paper_protocol(p: ControllerParams = DEFAULT) -> ControllerParams:
     return replace(p, activity=replace(p.activity, hysteresis=0),
                    learning=replace(p.learning, interrupt_on_winner_change=False, start_hold_ms=0,
                                     turn_epoch_ms=0, regime_from_start=False,
-                                    regime_from_layer1=False, relearn_after_ms=0))
+                                    regime_from_layer1=False, relearn_after_ms=0,
+                                    turn_from_start=False))

@@ -96,9 +96,9 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
         lines.append("")
     lines += ["Paper (Sec. V): exp1 learned 2 forward, 4 left, 3 forward-left, 3 forward-right; "
               "exp2 2 forward, 4 right, 3 forward-left, 3 forward-right.", "",
-              "Why the band targets are not met yet, from the learning log and the rule-based "
-              "references (`make sim BACKEND=oracle`, `oracle-snn`, `oracle-l4`): "
-              "[learning.md](learning.md).", ""]
+              "How the band targets stand at other seeds (`make evaluate`), what the learning "
+              "log shows and the rule-based references (`make sim BACKEND=oracle`, "
+              "`oracle-snn`, `oracle-l4`): [learning.md](learning.md).", ""]
     return "\n".join(lines)
 
 

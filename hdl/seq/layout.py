@@ -110,11 +110,18 @@ class Layout:
         self.reset_zero = not any(int(fx.reset[c]) for c in cls)   # the reset need not be read
         if not self.reset_zero:
             self._table("reset", [int(fx.reset[c]) for c in cls])
-        # (13): the turn reward of the closest sonar, by (regime, follow, sonar)
+        # (13): the turn reward of the closest sonar, by (regime, follow, sonar); with
+        # C.turn_from_start its value instead, and the reward of each value
         frame = np.zeros(5, np.int64)
-        self._table("turn_reward", [
-            int(golden.td.reward(LP.LEFT, frame, turn_value(s, f, regime, C.turn_ideal_offset), C))
-            for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)])
+        values = [int(turn_value(s, f, regime, C.turn_ideal_offset))
+                  for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)]
+        if C.turn_from_start:
+            self._table("turn_value", values)
+            self._table("value_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
+                                         for v in range(8)])
+        else:
+            self._table("turn_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
+                                        for v in values])
         orders = movement_orders(self.seed, T.N_L4)
         self._table("order", orders)
         self._table("permutations", [m for perm in LP.PERMUTATIONS for m in perm])

@@ -114,9 +114,11 @@ def _track_winners(g, regime, follow) -> None:
     b.free(e0, reset, out, j, t, comp)
 
 
-def _rewards(g, r_fwd, r_turn, reg) -> None:
+def _rewards(g, r_fwd, r_turn, reg, e0, v_abs) -> None:
     """golden.td.reward for both kinds of movement: (12) from d_front, (13) from the closest
-    sonar in regime reg (the turn_reward table)."""
+    sonar in regime reg (the turn_reward table). C.turn_from_start: v_abs = (13)'s value, and
+    while an episode runs (e0) the turn reward is that of 6 + v_abs - its value at the start,
+    clamped to 0..7 (learning.step)."""
     b, R, C = g.b, g.R, g.L.C
     d, t, idx = b.regs("d", "t", "idx")
     b.ld(d, R["frame"], 1)
@@ -132,7 +134,25 @@ def _rewards(g, r_fwd, r_turn, reg) -> None:
     b.add(idx, idx, t)
     b.mul(t, reg, 32)
     b.add(idx, idx, t)
-    b.ld(r_turn, g.ROM["turn_reward"], 32, idx)
+    if not C.turn_from_start:
+        b.ld(r_turn, g.ROM["turn_reward"], 32, idx)
+        b.free(d, t, idx)
+        g.free_k()
+        return
+    b.ld(v_abs, g.ROM["turn_value"], 32, idx)
+    b.ld(idx, R["hold"], LP.HOLD_VALUE)
+    b.sub(idx, v_abs, idx)
+    b.add(idx, idx, 6)
+    b.slt(t, idx, 0)
+    b.li(d, 0)
+    b.cmov(idx, d, t)
+    b.slt(t, idx, 8)
+    g.not_(t, t)
+    b.li(d, 7)
+    b.cmov(idx, d, t)
+    b.mov(d, v_abs)
+    b.cmov(d, idx, e0)
+    b.ld(r_turn, g.ROM["value_reward"], 0, d)
     b.free(d, t, idx)
     g.free_k()
 
@@ -158,13 +178,16 @@ def learning_step(g) -> None:
         b.ld(t, R["hold"], LP.HOLD_REGIME)
         b.cmov(reg, t, e0)
         b.free(t)
-    _rewards(g, r_fwd, r_turn, reg)
+    v_abs = b.reg("v_abs") if C.turn_from_start else None
+    _rewards(g, r_fwd, r_turn, reg, e0, v_abs)
     b.free(reg)
     with b.when(e0):
         _episode_epoch(g, r_fwd, r_turn)
     b.free(e0)
-    _episode_start(g, r_fwd, r_turn, regime)
+    _episode_start(g, r_fwd, r_turn, regime, v_abs)
     b.free(regime, follow, r_fwd, r_turn)
+    if v_abs is not None:
+        b.free(v_abs)
 
 
 def _episode_epoch(g, r_fwd, r_turn) -> None:
@@ -279,8 +302,9 @@ def _finish(g, j, m, a_new) -> None:
     b.free(fwd, t, e1, e2, al, ar)
 
 
-def _episode_start(g, r_fwd, r_turn, regime) -> None:
-    """A new episode at the output spike of a layer-4 winner (no episode running)."""
+def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
+    """A new episode at the output spike of a layer-4 winner (no episode running);
+    C.turn_from_start: a turn's r(S0) is that of value 6, and v_abs is kept as its start."""
     b, R, C = g.b, g.R, g.L.C
     idle, n, j, go, t, p, mv, e, o = b.regs("idle", "n", "j", "go", "t", "p", "m", "e", "o3")
     b.ld(idle, R["ep"], 0)
@@ -318,13 +342,18 @@ def _episode_start(g, r_fwd, r_turn, regime) -> None:
             b.ld(t, R["epoch"], 0, e)
             g.not_(t, t)
             with b.when(t):                               # td.start: r(S0), V(S0)
-                b.mov(t, r_turn)
+                if C.turn_from_start:
+                    b.ld(t, g.ROM["value_reward"], 6)
+                else:
+                    b.mov(t, r_turn)
                 b.seq(p, mv, LP.FORWARD)
                 b.cmov(t, r_fwd, p)
                 b.st(R["r_prev"], t, 0, e)
                 g.set_k(t, int(C.v0))
                 b.st(R["v_prev"], t, 0, e)
             b.st(R["hold"], regime, LP.HOLD_REGIME)
+            if C.turn_from_start:
+                b.st(R["hold"], v_abs, LP.HOLD_VALUE)
             b.li(t, 1)
             b.st(R["ep"], t, 0)
             b.st(R["ep"], j, 1)

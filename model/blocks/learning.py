@@ -21,7 +21,8 @@ once that winner has held for C.start_hold_ticks; the turn reward regime is latc
 episode starts (C.regime_from_start); the turn reward regime is read from the active layer-1
 neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the
 target distance for C.relearn_ticks with no episode running, the completed follow-side winner
-is learned again.
+is learned again; a turn epoch is scored on the change of (13)'s value since its movement
+started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start).
 """
 
 from numba import njit
@@ -31,7 +32,7 @@ from .receptors import turn_value
 
 PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 FORWARD, LEFT, RIGHT = 0, 1, 2
-HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT = 0, 2, 4, 5   # H[0:2], H[2:4], H[4], H[5]
+HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
 
 
 @njit(inline="always")
@@ -137,7 +138,10 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
     else:
         regime_now = regime
     reg = H[HOLD_REGIME] if S.ep[0] and C.regime_from_start else regime_now
-    value = turn_value(sonar, follow, reg, C.turn_ideal_offset)
+    value_abs = turn_value(sonar, follow, reg, C.turn_ideal_offset)
+    value = value_abs
+    if C.turn_from_start and S.ep[0]:
+        value = min(7, max(0, 6 + value_abs - H[HOLD_VALUE]))
     if S.ep[0]:
         j, m = S.ep[1], S.ep[2]
         S.ep[3] += 1
@@ -180,8 +184,10 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                     if m < 0 and S.epoch[j, perm[k]] < C.epochs:
                         m = perm[k]
                 if S.epoch[j, m] == 0:
-                    td_start(S, j, m, frame, value, C)
+                    td_start(S, j, m, frame, 6 if C.turn_from_start else value_abs, C)
                 H[HOLD_REGIME] = regime_now
+                if C.turn_from_start:
+                    H[HOLD_VALUE] = value_abs
                 S.ep[0] = 1
                 S.ep[1] = j
                 S.ep[2] = m
