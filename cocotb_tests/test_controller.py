@@ -18,8 +18,8 @@ P = 1; every cocotb test starts from a reset (which also checks the INIT sweep):
   (`CONFIGS`), random frames: completions, every cut rule, ASE saturation at both ends,
   SNN_CTRL_STRESS_TICKS ticks;
 * ``variants_closed_loop``, ``variants_random``: the best combination of protocol variants
-  (`CONFIGS`: hysteresis, winner-change interruption, start hold, regime from start, relearning;
-  500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
+  (`CONFIGS`: hysteresis, winner-change interruption, start hold, regime from start, relearning,
+  the turn scored on its change; 500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
   frames, SNN_CTRL_VARIANT_LOOP_TICKS / SNN_CTRL_VARIANT_TICKS ticks each; the variants' state
   H is compared as well (``hold``), and the golden model's count of what each variant did
   (`VariantEvents`) must be nonzero for each;
@@ -105,10 +105,12 @@ CONFIGS = {
 }
 STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
 # The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change
-# interruption, 300-ms hold, regime from the start, relearning), with 500-ms epochs, eta 120 nA
-# and relearning after 200 ms, so that every variant acts within 25 000 ticks of either stream
-# (golden counts at seed 0 / stimulus seed 1: closed loop 3 winner-change marks, 1 interruption,
-# 7 delayed starts, 1 relearning, 2 latched regimes; random 6, 3, 13, 1, 2). With 40-ms epochs
+# interruption, 300-ms hold, regime from the start, relearning, the turn scored on its change),
+# with 500-ms epochs, eta 120 nA and relearning after 200 ms, so that every variant acts within
+# either stream (golden counts at seed 0 / stimulus seed 1: closed loop, 30 000 ticks, 4
+# winner-change marks, 4 interruptions, 27 delayed starts, 1 relearning (at tick 28 246), 2
+# latched regimes, 9 turns scored from a start value other than 6; random, 25 000 ticks, 6, 3,
+# 13, 1, 2, 14). With 40-ms epochs
 # a layer-4 winner never changes within an episode; longer ones complete no neuron to relearn.
 # (15) and the turn regimes are the paper's (160 ms at zero, 0.9 / 1.1 m): with the defaults'
 # (159 ms, 0.95 / 1.15 m) no turn epoch of the closed-loop stream ends on a regime other than
@@ -129,7 +131,7 @@ CONFIGS["variants_boundary"] = replace(
     CONFIGS["variants"], activity=replace(CONFIGS["variants"].activity, hysteresis=8),
     learning=replace(CONFIGS["variants"].learning, regime_from_layer1=True))
 VARIANT_CONFIGS = ("variants", "variants_boundary")
-VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "25000"))
+VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "30000"))
 VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
 BOUNDARY_TICKS = int(os.environ.get("SNN_CTRL_BOUNDARY_TICKS", "10000"))
 # what the golden model's variants did in a stream (`VariantEvents`)
