@@ -19,10 +19,10 @@ P = 1; every cocotb test starts from a reset (which also checks the INIT sweep):
   SNN_CTRL_STRESS_TICKS ticks;
 * ``variants_closed_loop``, ``variants_random``: the best combination of protocol variants
   (`CONFIGS`: hysteresis, winner-change interruption, start hold, regime from start, relearning,
-  the turn scored on its change; 500-ms epochs, relearning after 200 ms), a closed loop of that configuration on exp1 and random
-  frames, SNN_CTRL_VARIANT_LOOP_TICKS / SNN_CTRL_VARIANT_TICKS ticks each; the variants' state
-  H is compared as well (``hold``), and the golden model's count of what each variant did
-  (`VariantEvents`) must be nonzero for each;
+  the turn scored on its change; 500-ms epochs, relearning after 200 ms), a closed loop of that
+  configuration on exp1 and random frames, SNN_CTRL_VARIANT_LOOP_TICKS /
+  SNN_CTRL_VARIANT_TICKS ticks each; the variants' state H is compared as well (``hold``), and
+  the golden model's count of what each variant did (`VariantEvents`) must be nonzero for each;
 * ``variants_boundary`` (P = 1 only): the same with hysteresis 8, SNN_CTRL_BOUNDARY_TICKS random
   ticks, in which the hysteresis comparison meets its boundary (a difference of exactly 8).
 
@@ -69,7 +69,7 @@ from hdl import schedule
 from hdl.controller import (EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller,
                             has_hold, term_info)
 from model import topology as T
-from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS, HOLD_VALUE
+from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS, HOLD_VALUE, TURN_KEPT
 from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import ONE, derive
@@ -110,8 +110,8 @@ STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
 # either stream (golden counts at seed 0 / stimulus seed 1: closed loop, 30 000 ticks, 4
 # winner-change marks, 4 interruptions, 27 delayed starts, 1 relearning (at tick 28 246), 2
 # latched regimes, 9 turns scored from a start value other than 6; random, 25 000 ticks, 6, 3,
-# 13, 1, 2, 14). With 40-ms epochs
-# a layer-4 winner never changes within an episode; longer ones complete no neuron to relearn.
+# 13, 1, 2, 14). With 40-ms epochs a layer-4 winner never changes within an episode; longer
+# ones complete no neuron to relearn.
 # (15) and the turn regimes are the paper's (160 ms at zero, 0.9 / 1.1 m): with the defaults'
 # (159 ms, 0.95 / 1.15 m) no turn epoch of the closed-loop stream ends on a regime other than
 # its latched one, in 45 000 ticks.
@@ -275,9 +275,9 @@ class VariantEvents:
             if S.log_n[0] > self.log_n and self.ep[2] != FORWARD:
                 c["regime_latched"] += int(self.hold[HOLD_REGIME]
                                            != turn_regime(frame, g.consts))
-                # scored on the change since a start whose value was not 6
+                # scored on the change since a start whose value was not TURN_KEPT
                 c["value_from_start"] += int(bool(g.fixed.turn_from_start)
-                                             and self.hold[HOLD_VALUE] != 6)
+                                             and self.hold[HOLD_VALUE] != TURN_KEPT)
             if not S.ep[0] or S.ep[3] == 0:
                 self.l1_flag = False
         if not self.ep[0] and S.ep[0]:

@@ -54,7 +54,7 @@ from amaranth.lib.wiring import In, Out
 from model import golden
 from model import topology as T
 from model.blocks import learning as LP
-from model.blocks.receptors import turn_value
+from model.blocks.receptors import TURN_VALUE_MAX, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import _golden_constants, _new_state, new_hold
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
@@ -144,7 +144,7 @@ class TdRanges:
     # golden reward(0) for d_front = 0..d_max_mm; golden reward(1) by Cat(sonar, follow, regime+1)
     forward_reward: tuple[int, ...] = field(repr=False)
     turn_reward: tuple[int, ...] = field(repr=False)
-    # (13)'s value by Cat(sonar, follow, regime+1), and golden reward(1) of each value 0..7
+    # (13)'s value by Cat(sonar, follow, regime+1), and golden reward(1) of each value
     turn_value: tuple[int, ...] = field(repr=False)
     value_reward: tuple[int, ...] = field(repr=False)
 
@@ -177,7 +177,8 @@ def td_ranges(fixed: FixedParams) -> TdRanges:
                 value = int(turn_value(sonar, follow, regime, C.turn_ideal_offset))
                 values.append(value)
                 turn.append(int(golden.td.reward(LP.LEFT, frame, value, C)))
-    value_reward = [int(golden.td.reward(LP.LEFT, frame, v, C)) for v in range(8)]
+    value_reward = [int(golden.td.reward(LP.LEFT, frame, v, C))
+                    for v in range(TURN_VALUE_MAX + 1)]
     rewards = fwd + turn
     r_lo, r_hi = min(rewards), max(rewards)
     if r_lo < 0:
@@ -978,15 +979,16 @@ class Controller(wiring.Component):
             reg = Signal(2, name="turn_regime_used")
             m.d.comb += reg.eq(Mux(ran, hold["regime"], regime_now))
         if fx.turn_from_start:
-            # learning.step: while an episode runs, (13) scores the change since its start,
-            # 6 + value - value at the start, clamped to 0..7; a starting one scores 6
+            # learning.value_from_start while an episode runs: TURN_KEPT + (13)'s value - its
+            # value at the start, clamped to 0..TURN_VALUE_MAX; a starting one scores TURN_KEPT
             v_abs = rom(m, Cat(f_sonar, f_follow, reg), td.turn_value, name="turn_value", width=3)
             change = Signal(signed(5), name="turn_value_change")
-            m.d.comb += change.eq(6 + v_abs - hold["value"])
+            m.d.comb += change.eq(LP.TURN_KEPT + v_abs - hold["value"])
             v_used = Signal(3, name="turn_value_used")
-            m.d.comb += v_used.eq(Mux(~ran, v_abs, Mux(change < 0, 0, Mux(change > 7, 7, change))))
+            m.d.comb += v_used.eq(Mux(~ran, v_abs, Mux(change < 0, 0, Mux(
+                change > TURN_VALUE_MAX, TURN_VALUE_MAX, change))))
             r_turn = rom(m, v_used, td.value_reward, name="reward_turn", width=r_bits)
-            r_turn_start = Const(td.value_reward[6], r_bits)
+            r_turn_start = Const(td.value_reward[LP.TURN_KEPT], r_bits)
         else:
             r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
                          width=r_bits)

@@ -172,9 +172,10 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     ``controller`` is a backend name ("float", "golden", "rtl": made by ``controller_for`` with
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
     stats must hold "layer_counts" and "learned"; its ``ticks``, if it has them, when the run
-    starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the sensor noise. ``limiter``:
-    True, a ``sim.limiter.Limiter`` at the robot's speeds between the command and the wheels; a
-    ``Limiter`` of the caller's; False, none (the command drives the wheels)."""
+    starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the
+    sensor noise. ``limiter``: True, a ``sim.limiter.Limiter`` at the robot's speeds between the
+    command and the wheels; a ``Limiter`` of the caller's; False, none (the command drives the
+    wheels)."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")

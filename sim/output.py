@@ -3,11 +3,11 @@
 ``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
 [-180, 180)), ``move`` (the controller's command, ``Move.label``), ``driven`` (what the wheels
 drove: ``move`` less what the safety limiter vetoed, ``sim.limiter``), the three laser region
-minima ``d_left_m, d_front_m, d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row per TD update of a layer-4 ->
-layer-5 efficacy in this run (Sec. III-F, one per learning epoch; a network that continues an
-earlier run, as exp2 continues exp1's, also logged that run's, which are left out): when (s
-from the run's start), which layer-4 neuron and the
-situation it stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
+minima ``d_left_m, d_front_m, d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row
+per TD update of a layer-4 -> layer-5 efficacy in this run (Sec. III-F, one per learning epoch;
+a network that continues an earlier run, as exp2 continues exp1's, also logged that run's,
+which are left out): when (s from the run's start), which layer-4 neuron and the situation it
+stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
 the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
 distance to the wall, the front distance, heading). The controller plots are drawn when the controller's stats hold
 what they need ("learned", "ase_log", "network").

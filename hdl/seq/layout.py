@@ -20,7 +20,7 @@ import numpy as np
 from model import golden
 from model import topology as T
 from model.blocks import learning as LP
-from model.blocks.receptors import orientation, turn_value
+from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import _golden_constants, new_hold
 from model.fixed import FixedParams
@@ -118,7 +118,7 @@ class Layout:
         if C.turn_from_start:
             self._table("turn_value", values)
             self._table("value_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
-                                         for v in range(8)])
+                                         for v in range(TURN_VALUE_MAX + 1)])
         else:
             self._table("turn_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
                                         for v in values])

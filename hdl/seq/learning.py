@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from model import topology as T
 from model.blocks import learning as LP
+from model.blocks.receptors import TURN_VALUE_MAX
 from model.fixed import TD_ONE
 
 from .asm import INDEX, ZERO
@@ -117,8 +118,7 @@ def _track_winners(g, regime, follow) -> None:
 def _rewards(g, r_fwd, r_turn, reg, e0, v_abs) -> None:
     """golden.td.reward for both kinds of movement: (12) from d_front, (13) from the closest
     sonar in regime reg (the turn_reward table). C.turn_from_start: v_abs = (13)'s value, and
-    while an episode runs (e0) the turn reward is that of 6 + v_abs - its value at the start,
-    clamped to 0..7 (learning.step)."""
+    while an episode runs (e0) the turn reward is that of `learning.value_from_start`."""
     b, R, C = g.b, g.R, g.L.C
     d, t, idx = b.regs("d", "t", "idx")
     b.ld(d, R["frame"], 1)
@@ -142,13 +142,13 @@ def _rewards(g, r_fwd, r_turn, reg, e0, v_abs) -> None:
     b.ld(v_abs, g.ROM["turn_value"], 32, idx)
     b.ld(idx, R["hold"], LP.HOLD_VALUE)
     b.sub(idx, v_abs, idx)
-    b.add(idx, idx, 6)
+    b.add(idx, idx, LP.TURN_KEPT)
     b.slt(t, idx, 0)
     b.li(d, 0)
     b.cmov(idx, d, t)
-    b.slt(t, idx, 8)
+    b.slt(t, idx, TURN_VALUE_MAX + 1)
     g.not_(t, t)
-    b.li(d, 7)
+    b.li(d, TURN_VALUE_MAX)
     b.cmov(idx, d, t)
     b.mov(d, v_abs)
     b.cmov(d, idx, e0)
@@ -304,7 +304,8 @@ def _finish(g, j, m, a_new) -> None:
 
 def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
     """A new episode at the output spike of a layer-4 winner (no episode running);
-    C.turn_from_start: a turn's r(S0) is that of value 6, and v_abs is kept as its start."""
+    C.turn_from_start: a turn's r(S0) is that of value TURN_KEPT, and v_abs is kept as its
+    start."""
     b, R, C = g.b, g.R, g.L.C
     idle, n, j, go, t, p, mv, e, o = b.regs("idle", "n", "j", "go", "t", "p", "m", "e", "o3")
     b.ld(idle, R["ep"], 0)
@@ -343,7 +344,7 @@ def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
             g.not_(t, t)
             with b.when(t):                               # td.start: r(S0), V(S0)
                 if C.turn_from_start:
-                    b.ld(t, g.ROM["value_reward"], 6)
+                    b.ld(t, g.ROM["value_reward"], LP.TURN_KEPT)
                 else:
                     b.mov(t, r_turn)
                 b.seq(p, mv, LP.FORWARD)

@@ -28,11 +28,19 @@ started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_sta
 from numba import njit
 
 from .. import topology as T
-from .receptors import turn_value
+from .receptors import TURN_VALUE_MAX, turn_value
 
 PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 FORWARD, LEFT, RIGHT = 0, 1, 2
 HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
+TURN_KEPT = 6   # C.turn_from_start: the value of a turn that leaves the closest sonar where it was
+
+
+@njit(inline="always")
+def value_from_start(value, at_start):
+    """C.turn_from_start: a turn epoch's value, TURN_KEPT + (13)'s value now - at the start,
+    clamped to 0..TURN_VALUE_MAX."""
+    return min(TURN_VALUE_MAX, max(0, TURN_KEPT + value - at_start))
 
 
 @njit(inline="always")
@@ -141,7 +149,7 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
     value_abs = turn_value(sonar, follow, reg, C.turn_ideal_offset)
     value = value_abs
     if C.turn_from_start and S.ep[0]:
-        value = min(7, max(0, 6 + value_abs - H[HOLD_VALUE]))
+        value = value_from_start(value_abs, H[HOLD_VALUE])
     if S.ep[0]:
         j, m = S.ep[1], S.ep[2]
         S.ep[3] += 1
@@ -184,7 +192,7 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                     if m < 0 and S.epoch[j, perm[k]] < C.epochs:
                         m = perm[k]
                 if S.epoch[j, m] == 0:
-                    td_start(S, j, m, frame, 6 if C.turn_from_start else value_abs, C)
+                    td_start(S, j, m, frame, TURN_KEPT if C.turn_from_start else value_abs, C)
                 H[HOLD_REGIME] = regime_now
                 if C.turn_from_start:
                     H[HOLD_VALUE] = value_abs

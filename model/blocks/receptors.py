@@ -6,6 +6,7 @@ C.turn_near / C.turn_far against the frame's distances)."""
 from numba import njit
 
 ORIENT_FRONT, ORIENT_SIDE, ORIENT_BACK = 0, 1, 2
+TURN_VALUE_MAX = 7     # (13): the value of the ideal closest sonar
 
 
 @njit(inline="always")
@@ -39,7 +40,7 @@ def turn_value(sonar, follow, regime, ideal_offset):
     d = sonar_position(sonar, follow) - regime * ideal_offset
     if d < 0:
         d = -d
-    return 7 - d if d < 7 else 0
+    return TURN_VALUE_MAX - d if d < TURN_VALUE_MAX else 0
 
 
 @njit(inline="always")
