@@ -59,7 +59,8 @@ experiments: $(STAMP)
 # a parameter change judged on make experiments' sequence at several seeds, golden backend
 # (sim/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
 SET ?=
-SEEDS ?= 0,1,2
+# seeds 0-4 tune, 5-9 validate; one process per core
+SEEDS ?= 0,1,2,3,4,5,6,7,8,9
 evaluate: $(STAMP)
 	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter)

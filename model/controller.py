@@ -12,51 +12,19 @@ import numpy as np
 from . import topology as T
 from .fixed import derive, F_ASE, F_MEM, F_SYN, F_TD, ONE
 from .frame import Move, SensorFrame
-from .blocks.selforg import movement_orders
-from .kernel import N_LOG_FIELDS, make_kernel
+from .kernel import make_kernel
 from .params import ControllerParams, DEFAULT
+from .state import LOG_CAPACITY, N_LOG_FIELDS, State, allocate, flatten_constants
 
 __all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS",
-           "situations"]
+           "situations", "State", "LOG_CAPACITY", "N_LOG_FIELDS"]
 
-LOG_CAPACITY = 8192
 _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
-
-_STATE_FIELDS = (
-    "rec_phase", "tx", "ty", "tu", "t_live", "t_src", "t_cls",
-    "nv", "nref", "n_live", "n_in", "n_cls", "spk_out", "act", "active",
-    "map2", "cnt2", "map3", "cnt3",
-    "l5_conn", "complete", "order", "ase", "epoch", "cut", "r_prev", "v_prev",
-    "ep", "motor", "clock", "log", "log_n",
-)
-State = namedtuple("State", _STATE_FIELDS)
 
 
 def _new_state(num, one, seed: int) -> State:
-    tables = T.static_tables()
-    n_live = np.zeros(T.N_NEURONS, np.int64)
-    n_live[:T.L2_BASE[0]] = 1      # layer 1 and the decision neurons exist from the start
-    n_live[T.L5_BASE:] = 1
-    t_live = np.zeros(T.N_TERMINALS, np.int64)
-    t_live[:T.T_L3_L2] = 1
-    t_live[T.T_GATE:T.T_GATE + 2] = 1
-    z = lambda *shape: np.zeros(shape, np.int64)  # noqa: E731
-    return State(
-        rec_phase=np.zeros(5, num), tx=np.full(T.N_TERMINALS, one, num),
-        ty=np.zeros(T.N_TERMINALS, num), tu=np.zeros(T.N_TERMINALS, num),
-        t_live=t_live, t_src=tables["t_src"], t_cls=tables["t_cls"],
-        nv=np.zeros(T.N_NEURONS, num), nref=z(T.N_NEURONS), n_live=n_live,
-        n_in=tables["n_in"], n_cls=tables["n_cls"], spk_out=z(T.N_NEURONS),
-        act=z(T.N_NEURONS), active=np.full(T.N_CLUSTERS, -1, np.int64),
-        map2=np.full((2, T.N_L2), -1, np.int64), cnt2=z(2),
-        map3=np.full((2, T.N_L3), -1, np.int64), cnt3=z(2),
-        l5_conn=z(T.N_L4), complete=z(T.N_L4),
-        order=np.array(movement_orders(seed, T.N_L4), np.int64),
-        ase=np.zeros((T.N_L4, 3), num), epoch=z(T.N_L4, 3), cut=z(T.N_L4, 3),
-        r_prev=np.zeros((T.N_L4, 3), num), v_prev=np.zeros((T.N_L4, 3), num),
-        ep=z(9), motor=z(3), clock=z(1),
-        log=np.zeros((LOG_CAPACITY, N_LOG_FIELDS), np.float64), log_n=z(1),
-    )
+    """The state after reset (`model.state.allocate`), its arrays views into flat buffers."""
+    return allocate(num, one, seed)[0]
 
 
 def check_run(frame: SensorFrame, n_ticks) -> int:
@@ -99,7 +67,7 @@ def _float_constant_values(p: ControllerParams, fx) -> dict:
         turn_small_difference=p.learning.turn_small_difference_na,
     )
     fields.update(_shared_constants(fx))
-    return fields
+    return _values_only(fields)
 
 
 def _shared_constants(fx) -> dict:
@@ -117,7 +85,17 @@ def _shared_constants(fx) -> dict:
 def _golden_constant_values(fx) -> dict:
     fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
     fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0)
-    return fields
+    return _values_only(fields)
+
+
+def _values_only(fields: dict) -> dict:
+    """Arrays as (nested) tuples: the compiled kernel passes its constants to every inlined
+    block by value, and a tuple that holds arrays is reference counted at each such call."""
+    return {k: _as_tuple(v) if isinstance(v, np.ndarray) else v for k, v in fields.items()}
+
+
+def _as_tuple(a: np.ndarray):
+    return tuple(_as_tuple(row) for row in a) if a.ndim > 1 else tuple(a.tolist())
 
 
 # The kernel's constants, one class each for the process's life: numba types a namedtuple by its
@@ -136,11 +114,14 @@ _KERNELS: dict[str, object] = {}
 
 def _kernel(backend: str):
     if backend not in _KERNELS:
+        fx = derive(DEFAULT)
         if backend == "golden":
             from .golden import ARITH
+            cls, values = GoldenConstants, _golden_constant_values(fx)
         else:
             from .reference import ARITH
-        _KERNELS[backend] = make_kernel(ARITH, backend)
+            cls, values = FloatConstants, _float_constant_values(DEFAULT, fx)
+        _KERNELS[backend] = make_kernel(ARITH, backend, cls.__name__, cls(**values))
     return _KERNELS[backend]
 
 
@@ -176,12 +157,25 @@ class Controller:
             actives = _NO_RECORD
         elif actives.shape != (n_ticks, T.N_CLUSTERS) or actives.dtype != np.int64:
             raise ValueError(f"actives must be int64 of shape ({n_ticks}, {T.N_CLUSTERS})")
-        self._run(self.state, self.hold, self.consts, self.class_table, self.encode(frame),
-                  int(n_ticks), out, actives)
+        self._call(frame, n_ticks, out, actives)
         return out
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
-        return Move(int(self.run_trace(frame, n_ticks)[-1]))
+        n_ticks = check_run(frame, n_ticks)
+        if self._moves.size < n_ticks:
+            self._moves = np.zeros(n_ticks, np.int64)
+        self._call(frame, n_ticks, self._moves, _NO_RECORD)
+        return Move(int(self._moves[n_ticks - 1]))
+
+    def _call(self, frame, n_ticks, out, actives):
+        nums, ints, log = self._buffers
+        self._run(nums, ints, log, self.hold, self._const_ints, self._const_nums,
+                  self.class_table, self.encode(frame), n_ticks, out, actives)
+
+    def _reset_state(self, num, one) -> None:
+        """The state after reset and the flat arrays the kernel is handed."""
+        self.state, self._buffers = allocate(num, one, self.seed)
+        self._const_ints, self._const_nums = flatten_constants(self.consts)
 
     def tick(self, frame: SensorFrame) -> Move:
         return self.run(frame, 1)
@@ -273,7 +267,7 @@ class GoldenController(Controller):
         self.consts = _golden_constants(self.fixed)
         from .golden import CLASS_COLUMNS
         self.class_table = np.stack([getattr(self.fixed, col) for col in CLASS_COLUMNS], axis=1)
-        self.state = _new_state(np.int64, ONE, seed)
+        self._reset_state(np.int64, ONE)
 
     def encode(self, frame: SensorFrame) -> np.ndarray:
         """Frame as the hardware sees it: distances in whole mm (rounded), sonar, side."""
@@ -301,7 +295,7 @@ class FloatController(Controller):
         self.consts = FloatConstants(**_float_constant_values(params, self.fixed))
         from .reference import CLASS_COLUMNS
         self.class_table = np.stack([getattr(self.consts, col) for col in CLASS_COLUMNS], axis=1)
-        self.state = _new_state(np.float64, 1.0, seed)
+        self._reset_state(np.float64, 1.0)
 
     def encode(self, frame: SensorFrame) -> np.ndarray:
         return np.array([frame.d_left, frame.d_front, frame.d_right,

@@ -13,6 +13,9 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.util
+import os
+import sys
 from pathlib import Path
 
 import numba
@@ -45,3 +48,22 @@ def cached_njit(name: str):
         finally:
             numba.config.CACHE_DIR = previous
     return decorate
+
+
+def generated_module(name: str, source: str):
+    """The module of generated ``source``, kept as ``<cache>/<name>/generated.py`` so that numba
+    can cache what it compiles from it (numba's cache needs a source file, and a file rewritten
+    with the same text would look changed to it: it is written only when missing)."""
+    path = CACHE_ROOT / source_digest() / name / "generated.py"
+    if not path.exists() or path.read_text() != source:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(source)
+        os.replace(tmp, path)      # atomic: parallel test workers may write it together
+    module_name = f"_generated_{name}_{source_digest()}"
+    if module_name not in sys.modules:     # importable by name: numba's cache reimports it
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[module_name] = module
+        spec.loader.exec_module(module)
+    return sys.modules[module_name]

@@ -16,12 +16,12 @@ from __future__ import annotations
 import types
 
 import numpy as np
+from numba import njit
 
 from . import topology as T
 from .blocks import activity, learning, motor, receptors, selforg
-from .jit import cached_njit
-
-N_LOG_FIELDS = 7   # tick, l4 index, movement, epoch, ase (raw), r (raw), delta (raw)
+from .jit import cached_njit, generated_module
+from .state import N_LOG_FIELDS, kernel_entry_source  # noqa: F401 (N_LOG_FIELDS re-exported)
 
 # the arithmetic `run` calls, by its global name there -> the field of `model.arith.arithmetic`
 ARITH_NAMES = {"syn_step": "synapse_step", "mem_step": "membrane_step", "in_y": "input_from_y",
@@ -31,13 +31,17 @@ ARITH_NAMES = {"syn_step": "synapse_step", "mem_step": "membrane_step", "in_y": 
                "receptor_periods": "receptor_periods"}
 
 
-def make_kernel(arith, name: str):
-    """`run` compiled with the functions of ``arith`` (`ARITH_NAMES`) and cached on disk as
-    ``name`` (`model.jit`). They are bound as globals of a copy of `run`, not as a closure:
+def make_kernel(arith, name: str, constants_class: str, constants):
+    """`run` compiled with the functions of ``arith`` (`ARITH_NAMES`) behind the entry of
+    `model.state.kernel_entry_source` (state and constants as flat arrays, ``constants`` an
+    instance of ``constants_class`` that gives the types), cached on disk as ``name``
+    (`model.jit`). The arithmetic is bound as globals of a copy of `run`, not as a closure:
     numba cannot cache a closure over compiled functions (their pickles differ between
     processes), and it takes a function's globals as constants."""
     scope = {**globals(), **{k: getattr(arith, v) for k, v in ARITH_NAMES.items()}}
-    return cached_njit(name)(types.FunctionType(run.__code__, scope, "run"))
+    module = generated_module(name, kernel_entry_source(constants_class, constants))
+    module.run = njit(types.FunctionType(run.__code__, scope, "run"))
+    return cached_njit(name)(module.entry)
 
 
 def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARITH_NAMES)

@@ -1,11 +1,12 @@
 """Where a run's wall time goes: ``python -m sim.bench [--arena exp1] [--backend golden]``.
 
-Part 1 times the simulator's own per-step work on poses along a circle in the arena: the ray
-cast alone (laser 361 beams + 16 sonars x 5 cone rays in one bundle), the whole sensing step
-(rays, noise, region minima), the exact body clearance and one pymunk step, and projects them to
-a run of ``--duration`` model seconds. Part 2 runs that experiment with the real controller, when
-``model.controller`` exists, and splits its wall time into sensing, controller, physics and the
-rest; otherwise it says so.
+Part 1 times the simulator's own per-step work on poses along a circle in the arena: the
+compiled sensing step (`sim.scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
+minima, closest sonar) beside the numpy reference (`sim.sensors.Sensors.read`), the safety
+limiter, the exact body clearance and one pymunk step, and projects them to a run of
+``--duration`` model seconds. Part 2 runs that experiment with each controller backend asked
+for (by default golden, then float) and splits its wall time into sensing, controller, limiter,
+physics and the rest (Python bookkeeping).
 """
 
 from __future__ import annotations
@@ -17,14 +18,18 @@ import time
 import numpy as np
 
 from model.frame import Move
+from sim import pioneer
 from sim.arena import load_arena
 from sim.clearance import box_clearance
-from sim.geometry import cast_rays
+from sim.limiter import Limiter
 from sim.loop import controller_for, run_experiment, sensor_rng
+from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.scan import Scanner
 from sim.sensors import Sensors
 from sim.world import World
 
-TARGET_S = 120.0   # wall seconds for a 1500 s run on the 2-core machine
+TARGET_S = 10.0        # wall seconds for a 1500 s golden run (150x real time)
+SENSING_TARGET_US = 15.0   # sensing and limiter together, per 10-ms step
 
 
 def _per_call_us(fn, poses) -> float:
@@ -42,26 +47,27 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
     poses = [(float(x), float(y), float(th)) for x, y, th in zip(
         (x_min + x_max) / 2 + 0.3 * (x_max - x_min) * np.cos(phase),
         (y_min + y_max) / 2 + 0.3 * (y_max - y_min) * np.sin(phase), phase + np.pi / 2)]
-    sensors, rng, walls = Sensors(), sensor_rng(0), arena.walls
+    sensors, walls = Sensors(), arena.walls
+    scanner, rng = Scanner(sensors, walls, sensor_rng(0)), sensor_rng(0)
+    readings = [scanner.read(p) for p in poses]
+    limiter = Limiter(forward_speed=FORWARD_SPEED_M_S, turn_rate=TURN_RATE_RAD_S)
+    limited = iter(readings * 2)
 
-    def bundle(pose):
-        lo, ld = sensors.laser.rays(pose, rng)
-        so, sd = sensors.sonar.rays(pose)
-        return np.concatenate([lo, so]), np.concatenate([ld, sd])
+    def limit(pose):
+        r = next(limited)
+        limiter.apply(Move.FORWARD | Move.LEFT, r.laser, r.sonar)
 
-    bundles = [bundle(p) for p in poses]
-    start = time.perf_counter()
-    for origins, dirs in bundles:
-        cast_rays(walls, origins, dirs, 9.0)
-    ray_us = (time.perf_counter() - start) / n * 1e6
     world = World(arena)
 
     def physics(pose):
         world.robot.drive(Move.LEFT)
         world.step(0.01)
 
-    return {"rays": len(bundles[0][1]), "walls": len(walls), "ray_cast_us": ray_us,
-            "sensing_us": _per_call_us(lambda p: sensors.read(walls, p, rng), poses),
+    return {"rays": pioneer.LASER_BEAMS + pioneer.SONAR_POSES.shape[0] * sensors.sonar.rays_per_cone,
+            "walls": len(walls),
+            "sensing_us": _per_call_us(scanner.read, poses),
+            "reference_us": _per_call_us(lambda p: sensors.read(walls, p, rng), poses),
+            "limiter_us": _per_call_us(limit, poses),
             "clearance_us": _per_call_us(lambda p: box_clearance(walls, p), poses),
             "physics_us": _per_call_us(physics, poses)}
 
@@ -69,7 +75,8 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m sim.bench", description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
-    p.add_argument("--backend", default="golden")
+    p.add_argument("--backend", action="append",
+                   help="controller backend of the full run (repeatable; default golden, float)")
     p.add_argument("--duration", type=float, default=1500.0, help="model seconds of the full run")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--poses", type=int, default=20000, help="poses for the per-step timings")
@@ -79,31 +86,34 @@ def main(argv: list[str] | None = None) -> int:
     steps = int(round(args.duration * 100))
     print(f"simulator, {args.arena} ({t['walls']} wall segments, {t['rays']} rays per step), "
           f"per 10 ms step:")
-    print(f"  ray cast   {t['ray_cast_us']:7.1f} us")
-    print(f"  sensing    {t['sensing_us']:7.1f} us   (ray cast + noise + region minima)")
+    print(f"  sensing    {t['sensing_us']:7.1f} us   (compiled; the numpy reference "
+          f"{t['reference_us']:.1f} us)")
+    print(f"  limiter    {t['limiter_us']:7.1f} us   (sensing + limiter "
+          f"{t['sensing_us'] + t['limiter_us']:.1f} us, target {SENSING_TARGET_US:.0f} us)")
     print(f"  clearance  {t['clearance_us']:7.1f} us   (exact; the loop skips most steps)")
     print(f"  physics    {t['physics_us']:7.1f} us   (drive + pymunk step)")
-    sim_us = t["sensing_us"] + t["physics_us"]
+    sim_us = t["sensing_us"] + t["limiter_us"] + t["physics_us"]
     print(f"  => {1e6 / sim_us:,.0f} steps/s without controller; {steps} steps "
           f"({args.duration:.0f} model s) ~ {steps * sim_us * 1e-6:.1f} s")
 
-    try:
-        controller = controller_for(args.backend, seed=args.seed)
-    except RuntimeError as err:
-        print(f"full run: not measured, {err}")
-        return 0
-    r = run_experiment(args.arena, controller, duration_s=args.duration, seed=args.seed,
-                       progress=True)
-    verdict = ""
-    if args.duration == 1500:
-        verdict = "within" if r.wall_seconds <= TARGET_S else "OVER"
-        verdict = f" ({verdict} the {TARGET_S:.0f} s target)"
-    print(f"full run, {args.arena} with the {args.backend} controller, "
-          f"{r.model_seconds:.0f} model s: {r.wall_seconds:.1f} s wall, "
-          f"{r.steps / r.wall_seconds:,.0f} steps/s{verdict}")
-    for part, seconds in r.timing_s.items():
-        print(f"  {part:10s} {seconds:7.1f} s  {seconds / r.wall_seconds:6.1%}  "
-              f"{seconds / r.steps * 1e6:7.1f} us/step")
+    for backend in args.backend or ["golden", "float"]:
+        try:
+            controller = controller_for(backend, seed=args.seed)
+        except RuntimeError as err:
+            print(f"full run, {backend}: not measured, {err}")
+            continue
+        r = run_experiment(args.arena, controller, duration_s=args.duration, seed=args.seed,
+                           progress=True)
+        verdict = ""
+        if args.duration == 1500 and backend == "golden":
+            verdict = "within" if r.wall_seconds <= TARGET_S else "OVER"
+            verdict = f" ({verdict} the {TARGET_S:.0f} s target)"
+        print(f"full run, {args.arena} with the {backend} controller, "
+              f"{r.model_seconds:.0f} model s: {r.wall_seconds:.1f} s wall, "
+              f"{r.model_seconds / r.wall_seconds:.0f}x real time{verdict}")
+        for part, seconds in r.timing_s.items():
+            print(f"  {part:10s} {seconds:7.1f} s  {seconds / r.wall_seconds:6.1%}  "
+                  f"{seconds / r.steps * 1e6:7.1f} us/step")
     return 0
 
 

@@ -22,8 +22,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import fields, replace
 from multiprocessing import get_context
@@ -37,7 +39,9 @@ from sim.laser import FRONT_OFFSET_M, Laser
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
 
-__all__ = ["override", "evaluate", "main"]
+__all__ = ["override", "evaluate", "main", "SEEDS"]
+
+SEEDS = "0,1,2,3,4,5,6,7,8,9"   # 0-4: the seeds a setting is tuned on; 5-9: judged on
 
 
 def override(params: ControllerParams, assignment: str) -> ControllerParams:
@@ -86,14 +90,17 @@ def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offs
 
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
              front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
-             turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int = 2, out: Path,
+             turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
+             out: Path,
              progress: bool = True) -> dict[int, dict[str, dict]]:
     """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend, the robot
     at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
-    is False); ``jobs`` seeds at a time, each in its own
-    process (1: in this one)."""
+    is False); ``jobs`` seeds at a time, each in its own process (None: one per core; 1: in
+    this one)."""
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
+    if jobs is None:
+        jobs = os.cpu_count() or 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
     speeds = (forward_speed, turn_rate)
@@ -158,7 +165,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="change one parameter (repeatable)")
     p.add_argument("--paper-protocol", action="store_true",
                    help="start from model.params.paper_protocol() (every protocol variant off)")
-    p.add_argument("--seeds", default="0,1,2", help="comma-separated (default 0,1,2)")
+    p.add_argument("--seeds", default=SEEDS,
+                   help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=float, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
                    help=f"m (sim.laser; default {FRONT_OFFSET_M})")
@@ -168,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"rad/s (default {TURN_RATE_RAD_S})")
     p.add_argument("--no-limiter", action="store_true",
                    help="drive the controller's command as it is (no sim.limiter)")
-    p.add_argument("--jobs", type=int, default=2, help="seeds run at once (default 2)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="seeds run at once, each in its own process (default: one per core)")
     p.add_argument("--out", type=Path, default=Path("out/evaluate"))
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
@@ -185,10 +194,12 @@ def main(argv: list[str] | None = None) -> int:
     speeds = (args.forward_speed, args.turn_rate)
     label = _label(args.set, args.paper_protocol, args.front_offset, not args.no_limiter, speeds)
     out = args.out / label
+    started = time.perf_counter()
     results = evaluate(params, seeds=seeds, duration_s=args.duration,
                        front_offset_m=args.front_offset, forward_speed=speeds[0],
                        turn_rate=speeds[1], limiter=not args.no_limiter, jobs=args.jobs, out=out,
                        progress=not args.no_progress)
+    wall_s = time.perf_counter() - started
     fig = figures(results)
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluate.json").write_text(json.dumps({"label": label, "sets": args.set,
@@ -198,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
                                                    "forward_speed_m_s": speeds[0],
                                                    "turn_rate_rad_s": speeds[1],
                                                    "limiter": not args.no_limiter,
-                                                   **fig}, indent=2) + "\n")
+                                                   "wall_seconds": wall_s, **fig}, indent=2) + "\n")
     print(f"{label}: golden, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
     print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
@@ -212,6 +223,8 @@ def main(argv: list[str] | None = None) -> int:
           f"({fig['vetoed_steps_last_500s']} in the last 500 s); "
           f"{fig['as_wanted']} of {fig['completed']} as wanted; "
           f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
+    print(f"{len(fig['runs'])} runs of {args.duration:g} model s in {wall_s:.0f} s wall "
+          f"({args.jobs or os.cpu_count()} processes)")
     return 0
 
 

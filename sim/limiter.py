@@ -64,6 +64,19 @@ def _nearest(pts, v, w, times):
     return best
 
 
+@cached_njit("limiter")
+def _first_safe(pts, twists, times, clearance, tolerance):
+    """`Limiter.apply`'s decision on the reachable points ``pts``: the index of the first row
+    (v, w) of ``twists`` (the candidates, a standing one marked by v = w = NaN) whose motion keeps
+    the nearest point ``clearance`` away, or no nearer than it is now; -1 for none."""
+    floor = min(clearance, _nearest(pts, 0.0, 0.0, np.zeros(1))) - tolerance
+    for k in range(twists.shape[0]):
+        v, w = twists[k, 0], twists[k, 1]
+        if not np.isnan(v) and _nearest(pts, v, w, times) >= floor:
+            return k
+    return -1
+
+
 class Limiter:
     """Vetoes the parts of a movement that would take the body within ``clearance_m`` of a sensed
     point within ``horizon_s`` (or, with a point already nearer, any nearer than it is now).
@@ -104,27 +117,25 @@ class Limiter:
         """The smallest distance (m) from the points (n, 2), robot frame, to the body; 0 inside."""
         return _nearest(pts, 0.0, 0.0, np.zeros(1))
 
-    def _nearest_ahead(self, move: Move, pts: np.ndarray) -> float:
-        """The smallest gap to any point over the predicted motion of ``move``."""
-        v = self.forward_speed * bool(move & Move.FORWARD)
-        w = self.turn_rate * (bool(move & Move.LEFT) - bool(move & Move.RIGHT))
-        return _nearest(pts, v, w, self._t)
+    def _twist(self, move: Move) -> tuple[float, float]:
+        """(v, w) of ``move``: m/s forward, rad/s to the left."""
+        return (self.forward_speed * bool(move & Move.FORWARD),
+                self.turn_rate * (bool(move & Move.LEFT) - bool(move & Move.RIGHT)))
 
     def apply(self, move: Move, laser: np.ndarray, sonar: np.ndarray) -> Move:
         """The movement to drive for the controller's ``move`` given this step's ranges: the
         first of ``move``, ``move`` without FORWARD, ``move`` without its turn, that keeps the
         nearest point ``clearance_m`` away, or no nearer than it is now; else none."""
-        move = Move(move)
         if move == _STILL:
-            return move
+            return Move(move)
         if laser.min() > self._reach + pioneer.LASER_X_M and sonar.min() > self._sonar_reach:
             return move                 # nothing within reach: the common case, decided fast
+        move = Move(move)
         pts = self.points(laser, sonar)
         if pts.shape[0] == 0:
             return move
-        floor = min(self.clearance_m, self.gap(pts)) - _TOLERANCE_M
-        for candidate in (move, move & ~Move.FORWARD, move & Move.FORWARD):
-            candidate = Move(candidate)
-            if candidate != _STILL and self._nearest_ahead(candidate, pts) >= floor:
-                return candidate
-        return _STILL
+        candidates = (move, Move(move & ~Move.FORWARD), Move(move & Move.FORWARD))
+        twists = np.array([self._twist(c) if c != _STILL else (np.nan, np.nan)
+                           for c in candidates])
+        k = _first_safe(pts, twists, self._t, self.clearance_m, _TOLERANCE_M)
+        return candidates[k] if k >= 0 else _STILL

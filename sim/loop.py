@@ -28,6 +28,7 @@ from sim.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.scan import Scanner
 from sim.sensors import Sensors
 from sim.wanted import learned_as_wanted
 from sim.world import World
@@ -196,16 +197,12 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         limiter = Limiter(forward_speed=forward_speed, turn_rate=turn_rate)
     elif limiter is not False and not isinstance(limiter, Limiter):
         raise TypeError(f"limiter must be True, False or a sim.limiter.Limiter, not {limiter!r}")
-    rng = sensor_rng(seed)
+    scanner = Scanner(sensors, arena.walls, sensor_rng(seed))
     start_tick = int(getattr(controller, "ticks", 0))
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
     clearance = MinClearance(walls)
 
-    pose_log = np.empty((n_steps, 3))
-    sense_log = np.empty((n_steps, 3))
-    sonar_log = np.empty(n_steps, dtype=np.int8)
-    move_log = np.empty(n_steps, dtype=np.uint8)
-    driven_log = np.empty(n_steps, dtype=np.uint8)
+    poses, readings, moves, drives = [], [], [], []     # one entry per step
     spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
     clock = time.perf_counter
     start = clock()
@@ -214,7 +211,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         for k in range(n_steps):
             pose = robot.pose
             t0 = clock()
-            reading = sensors.read(walls, pose, rng)
+            reading = scanner.read(pose)
             t1 = clock()
             move = controller.run(SensorFrame(reading.d_left, reading.d_front, reading.d_right,
                                               reading.closest_sonar, follow), period_ms)
@@ -229,16 +226,20 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
             spent["limiter"] += t3 - t2
             spent["physics"] += t4 - t3
             clearance.update(pose)
-            pose_log[k] = pose
-            sense_log[k] = reading.d_left, reading.d_front, reading.d_right
-            sonar_log[k] = reading.closest_sonar
-            move_log[k] = move
-            driven_log[k] = driven
+            poses.append(pose)
+            readings.append(reading[:4])
+            moves.append(move)
+            drives.append(driven)
             if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
                 bar.update(_PROGRESS_EVERY)
         bar.update(n_steps - bar.n)
     wall_seconds = clock() - start
     spent["other"] = wall_seconds - sum(spent.values())
+    pose_log = np.array(poses, np.float64)
+    sense_log = np.array(readings, np.float64)
+    sonar_log = sense_log[:, 3].astype(np.int8)
+    move_log = np.array(moves, np.uint8)
+    driven_log = np.array(drives, np.uint8)
 
     stats = controller.stats()
     missing = [k for k in ("layer_counts", "learned") if k not in stats]

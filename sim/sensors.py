@@ -2,12 +2,15 @@
 what the controller's ``SensorFrame`` carries (Fig. 16).
 
 The laser's 361 beams and the sonars' cone rays go to ``cast_rays`` as one bundle: one array
-operation per step instead of two. Laser beams that miss read 9 m, sonar rays 5 m.
+operation per step instead of two. Laser beams that miss read 9 m, sonar rays 5 m. ``read`` is
+the reference; the closed loop reads through `sim.scan.Scanner`, the same readings compiled.
 """
 
 from __future__ import annotations
 
 from typing import NamedTuple
+
+import math
 
 import numpy as np
 
@@ -51,12 +54,18 @@ class Sensors:
 
     def read(self, walls: Walls, pose: tuple[float, float, float],
              rng: np.random.Generator) -> Reading:
-        """Sense the walls from ``pose = (x_m, y_m, heading_rad)``; noise drawn from ``rng``."""
+        """Sense the walls from ``pose = (x_m, y_m, heading_rad)``; noise drawn from ``rng``. A
+        pose that is not finite raises."""
+        if not all(math.isfinite(v) for v in pose):
+            raise ValueError(f"pose must be three finite numbers, not {pose!r}")
         laser_o, laser_d = self.laser.rays(pose, rng)
         sonar_o, sonar_d = self.sonar.rays(pose)
         hits = cast_rays(walls, np.concatenate([laser_o, sonar_o]),
                          np.concatenate([laser_d, sonar_d]), self._max_range)
-        laser = self.laser.ranges(hits[:self._n_laser], rng)
-        sonar = self.sonar.ranges(hits[self._n_laser:], rng)
+        return self.reading(self.laser.ranges(hits[:self._n_laser], rng),
+                            self.sonar.ranges(hits[self._n_laser:], rng))
+
+    def reading(self, laser: np.ndarray, sonar: np.ndarray) -> Reading:
+        """The `Reading` of the laser's (361) and the sonars' (16) ranges."""
         d_left, d_front, d_right = self.laser.regions(laser)
         return Reading(d_left, d_front, d_right, self.sonar.closest(sonar), laser, sonar)

@@ -36,7 +36,7 @@ def start(S, j, m, frame, value, C):
 def epoch(S, j, m, t, frame, value, C):
     """End of second t = 1..3: V(St) by (14), delta by (10), ASE by (11)."""
     r = reward(m, frame, value, C)
-    v = C.v_coef[t - 1, 0] * r + C.v_coef[t - 1, 1] * S.r_prev[j, m]
+    v = C.v_coef[t - 1][0] * r + C.v_coef[t - 1][1] * S.r_prev[j, m]
     delta = r + mulc(v, C.k_gamma, C.s_gamma) - S.v_prev[j, m]
     a = S.ase[j, m] + mulc(delta, C.k_eta, C.s_eta)
     if a < 0:

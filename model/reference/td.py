@@ -25,7 +25,7 @@ def start(S, j, m, frame, value, C):
 @njit(inline="always")
 def epoch(S, j, m, t, frame, value, C):
     r = reward(m, frame, value, C)
-    v = C.v_coef[t - 1, 0] * r + C.v_coef[t - 1, 1] * S.r_prev[j, m]   # (14)
+    v = C.v_coef[t - 1][0] * r + C.v_coef[t - 1][1] * S.r_prev[j, m]   # (14)
     delta = r + C.gamma * v - S.v_prev[j, m]                            # (10)
     a = S.ase[j, m] + C.eta * delta                                     # (11)
     S.ase[j, m] = min(max(a, 0.0), C.ase_max)
