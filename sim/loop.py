@@ -27,6 +27,7 @@ from sim.clearance import MinClearance
 from sim.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
+from sim.probe import learning_probe
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
 from sim.wanted import learned_as_wanted
@@ -106,6 +107,8 @@ class RunResult:
     stats: dict = field(repr=False)
     start_tick: int = 0      # the controller's tick count when the run began (a network that
                              # continues a previous run, as exp2 continues exp1's, starts past 0)
+    l4_learning: np.ndarray | None = None   # per step (l4_active, learning) of sim.probe; None:
+                                            # the backend does not report them
 
     @property
     def steps(self) -> int:
@@ -206,6 +209,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     sonar_log = np.empty(n_steps, dtype=np.int8)
     move_log = np.empty(n_steps, dtype=np.uint8)
     driven_log = np.empty(n_steps, dtype=np.uint8)
+    probe = learning_probe(controller, follow)
+    probe_log = np.full((n_steps, 2), -1, np.int8) if probe else None
     spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
     clock = time.perf_counter
     start = clock()
@@ -234,6 +239,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
             sonar_log[k] = reading.closest_sonar
             move_log[k] = move
             driven_log[k] = driven
+            if probe:
+                probe_log[k] = probe()
             if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
                 bar.update(_PROGRESS_EVERY)
         bar.update(n_steps - bar.n)
@@ -253,4 +260,5 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         d_front=sense_log[:, 1], d_right=sense_log[:, 2], closest_sonar=sonar_log,
         collisions=world.collisions, min_clearance_m=clearance.minimum, limiter=bool(limiter),
         front_offset_m=sensors.laser.front_offset_m,
-        wall_seconds=wall_seconds, timing_s=spent, stats=stats, start_tick=start_tick)
+        wall_seconds=wall_seconds, timing_s=spent, stats=stats, start_tick=start_tick,
+        l4_learning=probe_log)
