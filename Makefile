@@ -15,7 +15,7 @@ FRONT_OFFSET ?=
 # LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/limiter.py)
 LIMITER ?=
 
-.PHONY: test cocotb curves bench-model sim bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
+.PHONY: test cocotb curves bench-model sim animate bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -52,6 +52,11 @@ sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
 		--out out/sim
+
+# the animation of a run (and its page) remade from the run's files: make animate RUN=out/sim/exp1-golden
+RUN ?= out/sim/$(ARENA)-$(or $(BACKEND),rtl)
+animate: $(STAMP)
+	$(PY) -m sim.animate $(RUN)
 
 experiments: $(STAMP)
 	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)

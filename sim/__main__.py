@@ -46,6 +46,7 @@ def main(argv: list[str] | None = None) -> int:
           f"min clearance {s['min_clearance_m']:.3f} m"
           + ("; learned as wanted {as_wanted} of {completed}".format(**s["learned_as_wanted"])
              if s["learned_as_wanted"]["completed"] else ""))
+    print(run_dir / "index.html")
     return 0
 
 

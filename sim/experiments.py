@@ -2,28 +2,23 @@
 
 exp1 follows the wall on the right with a new network; exp2 follows on the left with the
 network exp1 grew and learned (the paper keeps the connectivity); exp3, the room with two
-cul-de-sacs, starts a new network. Each run writes its files under out/experiments/; the
-table of our figures beside the paper's goes to docs/results.md."""
+cul-de-sacs, starts a new network. Each run writes its files and its page under
+out/experiments/<name>-<backend>/ (``sim.output``, ``sim.page``), and out/experiments/index.html
+links the pages; the table of our figures beside the paper's goes to docs/results.md."""
 
 from __future__ import annotations
 
 import argparse
+import html
 from pathlib import Path
 
 from model.controller import make_controller
 from model.params import DEFAULT, ControllerParams
 from sim.loop import run_experiment
 from sim.output import write_run
+from sim.paper import PAPER
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.sensors import Sensors
-
-PAPER = {
-    "exp1": {"l2": "6 + 6", "l3": "23 (10 left, 13 right)", "l4": "13 fired, 12 completed (right)",
-             "band": "inside for the last 500 s", "collisions": "not reported"},
-    "exp2": {"l2": "6 + 6", "l3": "30 in all (+5 left, +2 right)", "l4": "12 completed (left)",
-             "band": "inside after 1100 s", "collisions": "not reported"},
-    "exp3": {"l2": "-", "l3": "-", "l4": "-", "band": "-", "collisions": "both cul-de-sacs escaped"},
-}
 
 
 def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True, *,
@@ -115,6 +110,20 @@ def _as_wanted(w: dict) -> str:
     return text
 
 
+def write_index(out: Path, results: dict[str, dict[str, dict]]) -> Path:
+    """``out/index.html``: a link to each run's page, with its time in the band (last 500 s)."""
+    items = "".join(
+        f"<li><a href='{html.escape(name)}-{html.escape(backend)}/index.html'>{html.escape(name)}"
+        f"-{html.escape(backend)}</a>: in band {s['in_band_fraction_last_500s']:.1%} of the last "
+        f"500 s, {s['collisions']} collisions</li>"
+        for backend, runs in results.items() for name, s in runs.items())
+    path = out / "index.html"
+    path.write_text("<!doctype html><html><head><meta charset='utf-8'><title>make experiments"
+                    f"</title></head><body><h1>The paper's experiments</h1><ul>{items}</ul>"
+                    "</body></html>\n")
+    return path
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", default="golden,float")
@@ -125,7 +134,8 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     results = {b: run_all(b, args.duration, args.seed, args.out) for b in args.backends.split(",")}
     args.results.write_text(results_markdown(results, args.duration, args.seed))
-    print(f"wrote {args.results} and out/experiments/")
+    index = write_index(args.out, results)
+    print(f"wrote {args.results} and {args.out}/; the runs' pages: {index}")
 
 
 if __name__ == "__main__":

@@ -3,14 +3,20 @@
 ``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
 [-180, 180)), ``move`` (the controller's command, ``Move.label``), ``driven`` (what the wheels
 drove: ``move`` less what the safety limiter vetoed, ``sim.limiter``), the three laser region
-minima ``d_left_m, d_front_m, d_right_m`` and ``closest_sonar``. ``episodes.csv`` has one row
+minima ``d_left_m, d_front_m, d_right_m``, ``closest_sonar``, and after the controller's ticks of
+the step ``l4_active`` (the follow side's active layer-4 neuron, its index in the cluster; -1:
+none) and ``learning`` (1 while a learning movement drives the motor), both empty for a backend
+that does not report them (``sim.probe``). ``episodes.csv`` has one row
 per TD update of a layer-4 -> layer-5 efficacy in this run (Sec. III-F, one per learning epoch;
 a network that continues an earlier run, as exp2 continues exp1's, also logged that run's,
 which are left out): when (s from the run's start), which layer-4 neuron and the situation it
 stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the epoch,
 the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
-distance to the wall, the front distance, heading). The controller plots are drawn when the controller's stats hold
-what they need ("learned", "ase_log", "network").
+distance to the wall, the front distance, heading). The controller plots are drawn when the
+controller's stats hold what they need ("learned", "ase_log", "network"). ``arena.json`` is the
+room in the arena file format (``sim.arena``), so that the run's files alone redraw it.
+Then the animation (``sim.animate``, unless ``animate=False``) and the run's page
+``index.html`` (``sim.page``).
 """
 
 from __future__ import annotations
@@ -21,19 +27,23 @@ from pathlib import Path
 import numpy as np
 
 from model.frame import Move
-from sim import plots
+from sim import animate as animation
+from sim import page, plots
+from sim.arena import Arena
 from sim.loop import RunResult
 
 __all__ = ["write_run"]
 
-_HEADER = "time_s,x_m,y_m,heading_deg,move,driven,d_left_m,d_front_m,d_right_m,closest_sonar\n"
+_HEADER = ("time_s,x_m,y_m,heading_deg,move,driven,d_left_m,d_front_m,d_right_m,closest_sonar,"
+           "l4_active,learning\n")
 
 
-def write_run(result: RunResult, out: str | Path) -> Path:
+def write_run(result: RunResult, out: str | Path, *, animate: bool = True) -> Path:
     """Write the run's files under ``out`` and return the run's directory."""
     run_dir = Path(out) / f"{result.arena.name}-{result.backend}"
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "summary.json").write_text(json.dumps(result.summary(), indent=2) + "\n")
+    _write_arena(result.arena, run_dir / "arena.json")
     _write_trajectory(result, run_dir / "trajectory.csv")
     if "reward" in (result.stats.get("ase_log") or [{}])[0]:
         _write_episodes(result, run_dir / "episodes.csv")
@@ -41,7 +51,20 @@ def write_run(result: RunResult, out: str | Path) -> Path:
                          path=run_dir / "proximity.png")
     plots.plot_path(result.arena, result.x, result.y, path=run_dir / "path.png")
     _controller_plots(result.stats, result.arena.follow.name.lower(), run_dir)
+    if animate:
+        animation.animate_run(run_dir)
+    page.write_page(run_dir)
     return run_dir
+
+
+def _write_arena(arena: Arena, path: Path) -> None:
+    x, y, heading = arena.start
+    path.write_text(json.dumps({
+        "description": arena.description,
+        "walls": arena.walls.segments.tolist(),
+        "start": {"x": x, "y": y, "heading_deg": float(np.degrees(heading))},
+        "follow": arena.follow.name.lower(),
+        "regions": {name: list(box) for name, box in arena.regions.items()}}, indent=1) + "\n")
 
 
 def _write_trajectory(result: RunResult, path: Path) -> None:
@@ -51,9 +74,12 @@ def _write_trajectory(result: RunResult, path: Path) -> None:
         f.write(_HEADER)
         columns = (result.time_s, result.x, result.y, heading, result.move, result.driven,
                    result.d_left, result.d_front, result.d_right, result.closest_sonar)
-        for row in zip(*(c.tolist() for c in columns)):
+        probe = (result.l4_learning.tolist() if result.l4_learning is not None
+                 else [("", "")] * result.steps)
+        for row, (active, learning) in zip(zip(*(c.tolist() for c in columns)), probe):
             f.write(f"{row[0]:.3f},{row[1]:.4f},{row[2]:.4f},{row[3]:.2f},{labels[row[4]]},"
-                    f"{labels[row[5]]},{row[6]:.4f},{row[7]:.4f},{row[8]:.4f},{row[9]}\n")
+                    f"{labels[row[5]]},{row[6]:.4f},{row[7]:.4f},{row[8]:.4f},{row[9]},"
+                    f"{active},{learning}\n")
 
 
 def _write_episodes(result: RunResult, path: Path) -> None:
