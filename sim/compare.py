@@ -2,10 +2,12 @@
 out/compare/ with an index.html.
 
 1. ``traces``: a short closed-loop exp1 run with the golden model and the Verilated RTL side by
-   side, one tick at a time; after every tick the gated spikes of all neurons, the membranes of
-   selected neurons, y of selected synapse terminals and every ASE are read from the golden state
-   and through the RTL's readback port. Plotted on shared axes (golden line, RTL markers) with
-   the largest difference printed in each panel.
+   side, one tick at a time, and the float reference fed the same frames; after every tick the
+   gated spikes of all neurons, the membranes of selected neurons, y of selected synapse
+   terminals and every ASE are read from the golden and float states and through the RTL's
+   readback port. Membranes and terminals are plotted by `sim.trace_plots` (the whole run beside
+   a 2-s window around a spike, golden line, RTL or float markers, the difference in a panel of
+   its own); the ASE on shared axes with the largest difference printed in each panel.
 2. ``float_error``: golden (fixed point) against the float reference on `model.compare`'s varied
    frames: the largest |golden - float| of each state variable every 100 ticks, while both
    networks have grown the same neurons (the measure of `model.compare`).
@@ -31,6 +33,8 @@ from model.controller import FloatController, GoldenController
 from model.fixed import F_ASE, F_MEM, ONE
 from model.frame import Move
 from model.params import SYNAPSE_CLASS_NAMES
+from sim.paper import PAPER, PAPER_LEARNED
+from sim.trace_plots import plot_trace_pairs
 
 __all__ = ["Traces", "traces", "float_error", "main"]
 
@@ -45,14 +49,14 @@ TERMINALS = (0, 1, 5, 6, 7, 11, 12, T.T_GATE, T.T_GATE + 1, T.T_L5 + T.N_L3)
 PAPER_SELECTIVITY = {"D": "< 178", "E": ">= 178", "A": "< 178", "B": "178-182", "C": "> 182",
                      "F": "< 178", "G": "178-182", "H": "> 182", "I": "< 178", "J": "178-182",
                      "K": "> 182", "L": "160", "M": "200"}
-PAPER_EXP1_LEARNED = "2 forward, 4 left, 3 forward-left, 3 forward-right"
+PAPER_EXP1_LEARNED = ", ".join(f"{k} {v}" for k, v in sorted(PAPER_LEARNED["exp1"].items()))
 
 
 class Traces:
     """Per-tick records of both controllers (arrays over ticks)."""
 
     def __init__(self):
-        self.rows: dict[str, dict[str, list]] = {"golden": {}, "rtl": {}}
+        self.rows: dict[str, dict[str, list]] = {"golden": {}, "rtl": {}, "float": {}}
 
     def add(self, who: str, values: dict[str, np.ndarray]) -> None:
         for k, v in values.items():
@@ -63,7 +67,8 @@ class Traces:
 
 
 class _Recorder:
-    """A loop controller running golden and RTL one tick at a time, recording both."""
+    """A loop controller running golden and RTL one tick at a time, recording both, and the
+    float reference on the same frames (membranes in mV, y)."""
 
     backend = "rtl"
 
@@ -71,6 +76,7 @@ class _Recorder:
         from hdl.verilated.rtl import RtlController
         self.golden = GoldenController(seed=seed)
         self.rtl = RtlController(seed=seed)
+        self.float = FloatController(seed=seed)
         self.traces = Traces()
         n, t = list(NEURONS.values()), list(TERMINALS)
         jm = [(j, m) for j in range(T.N_L4) for m in range(3)]
@@ -84,6 +90,9 @@ class _Recorder:
         for _ in range(n_ticks):
             gm = g.run(frame, 1)
             rm = r.run(frame, 1)
+            self.float.run(frame, 1)
+            F = self.float.state
+            self.traces.add("float", {"spk": F.spk_out, "nv": F.nv[self._n], "ty": F.ty[self._t]})
             S = g.state
             self.traces.add("golden", {"spk": S.spk_out, "nv": S.nv[self._n], "ty": S.ty[self._t],
                                        "ase": S.ase.reshape(-1), "motor": int(gm)})
@@ -165,15 +174,7 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
         plt.close(fig)
         made[fname] = line
 
-    panels(tr.array("golden", "nv"), tr.array("rtl", "nv"), list(NEURONS), 2.0 ** -F_MEM, "u (norm.)", "membrane.png",
-           "membrane potentials (UQ7.30, normalised), golden vs RTL",
-           "membrane potentials of 13 neurons (layer-1 front and right-side, L, M, the first "
-           "right-hand layer-2/3/4 neurons, the three layer-5 neurons)")
-    tb = T.static_tables()
-    panels(tr.array("golden", "ty"), tr.array("rtl", "ty"), [f"terminal {k} ({SYNAPSE_CLASS_NAMES[tb['t_cls'][k]]})" for k in TERMINALS],
-           1.0 / ONE, "y", "synapse.png", "synapse terminals: y (UQ0.26), golden vs RTL",
-           "synaptic efficacy y of 10 terminals (receptor, decision gate and a layer-5 "
-           "terminal)")
+    made.update(plot_membranes_and_terminals(tr, out, "rtl"))
     ase_g, ase_r = tr.array("golden", "ase"), tr.array("rtl", "ase")
     used = [i for i in range(ase_g.shape[1]) if np.any(ase_g[:, i]) or np.any(ase_r[:, i])]
     if used:
@@ -185,12 +186,55 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
     return made
 
 
+def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str, str]:
+    """Membranes and terminal y of golden against ``other`` ("rtl" or "float"), by
+    `sim.trace_plots`: the whole run beside a 2-s window around a spike (the neuron's own, or
+    for a terminal a step of y: a presynaptic spike arriving), the difference below each.
+    Against the float reference the membranes are in mV (the golden's normalised membrane times
+    its class's R x ASE), against the RTL in the fixed-point format's normalised units."""
+    t = np.arange(1, len(tr.rows["golden"]["spk"]) + 1) / 1000.0
+    spikes = tr.array("golden", "spk")[:, list(NEURONS.values())]
+    nv_g, nv_o = tr.array("golden", "nv") * 2.0 ** -F_MEM, tr.array(other, "nv")
+    if other == "float":
+        nv_g = nv_g * _unit_mv(FloatController())[T.static_tables()["n_cls"][list(NEURONS.values())]]
+        unit, fmt, who = "mV", "", "float reference"
+    else:
+        nv_o = nv_o * 2.0 ** -F_MEM
+        unit, fmt, who = "u (norm.)", " (UQ7.30, normalised)", "RTL"
+    ty_g = tr.array("golden", "ty") / ONE
+    ty_o = tr.array(other, "ty") / (1.0 if other == "float" else ONE)
+    steps = np.vstack([np.zeros((1, ty_g.shape[1]), bool), np.diff(ty_g, axis=0) > 0])
+    tb = T.static_tables()
+    names = ("golden", "RTL" if other == "rtl" else "float")
+    suffix = "" if other == "rtl" else "_float"
+    plot_trace_pairs(t, nv_g, nv_o, spikes, labels=list(NEURONS), names=names, ylabel=unit,
+                     title=f"membrane potentials{fmt}, golden vs {who}",
+                     path=out / f"membrane{suffix}.png")
+    plot_trace_pairs(t, ty_g, ty_o, steps, labels=[
+        f"terminal {k} ({SYNAPSE_CLASS_NAMES[tb['t_cls'][k]]})" for k in TERMINALS],
+        names=names, ylabel="y", title=f"synapse terminals: y{'' if other == 'float' else ' (UQ0.26)'}"
+        f", golden vs {who}", path=out / f"synapse{suffix}.png")
+    return {f"membrane{suffix}.png": f"membrane potentials of 13 neurons (layer-1 front and "
+                                     f"right-side, L, M, the first right-hand layer-2/3/4 "
+                                     f"neurons, the three layer-5 neurons), golden vs {who}: the "
+                                     f"whole run and 2 s around one of the neuron's spikes",
+            f"synapse{suffix}.png": f"synaptic efficacy y of 10 terminals (receptor, decision "
+                                    f"gate and a layer-5 terminal), golden vs {who}: the whole "
+                                    f"run and 2 s around a presynaptic spike"}
+
+
+def _unit_mv(fl: FloatController) -> np.ndarray:
+    """mV of a normalised membrane of 1 per synapse class: R x ASE (R alone for layer 5, whose
+    ASE is learned)."""
+    return np.array([fl.params.neuron.r_in_mohm * (1.0 if c.name == "layer5" else c.ase_na)
+                     for c in fl.params.synapses])
+
+
 def float_error(seconds: float, seed: int, every: int = 100) -> dict[str, np.ndarray]:
     """Largest |golden - float| of each state variable every `every` ticks (NaN while the two
     networks differ in shape), on `model.compare.varied_frames`."""
     fl, go = FloatController(seed=seed), GoldenController(seed=seed)
-    unit_mv = np.array([fl.params.neuron.r_in_mohm * (1.0 if c.name == "layer5" else c.ase_na)
-                        for c in fl.params.synapses])
+    unit_mv = _unit_mv(fl)
     keys = ("synapse x", "synapse y", "synapse U1", "membrane (mV)", "ASE (nA)", "r(S) prev",
             "V(S) prev")
     rows: dict[str, list] = {k: [] for k in keys + ("t",)}
@@ -290,7 +334,7 @@ def paper_figures(out: Path, run_dir: Path | None, curves_dir: Path, duration: f
         if (run_dir / fname).exists():
             shutil.copy(run_dir / fname, paper / f"exp1_{fname}")
             made[f"paper/exp1_{fname}"] = f"{s['backend']} run of exp1: {line}"
-    from sim.experiments import PAPER, _l4
+    from sim.experiments import _l4
     c = s["layer_counts"]
     moves: dict[str, int] = {}
     for e in s["learned"]:
@@ -319,7 +363,9 @@ def write_index(out: Path, sections: list[tuple[str, dict[str, str], str]]) -> P
              "</title></head><body><h1>Comparisons (make compare)</h1>"]
     for title, files, extra in sections:
         parts.append(f"<h2>{html.escape(title)}</h2><ul>")
-        parts += [f"<li><a href='{f}'>{f}</a>: {html.escape(line)}</li>"
+        parts += [f"<li><a href='{f}'>{f}</a>: {html.escape(line)}"
+                  + (f"<br><img src='{f}' alt='{f}' style='max-width:100%'>"
+                     if f.endswith(".png") else "") + "</li>"
                   for f, line in files.items()]
         parts.append("</ul>" + extra)
     parts.append("</body></html>")
@@ -353,13 +399,14 @@ def main(argv: list[str] | None = None) -> int:
     made_tr = plot_traces(tr, out)
     diff = json.loads((out / "trace_differences.json").read_text())
     err = float_error(args.float_seconds, args.seed)
-    made_fl = plot_float_error(err, out)
+    made_fl = plot_membranes_and_terminals(tr, out, "float") | plot_float_error(err, out)
     made_paper, block = paper_figures(out, run_dir, args.curves, 1500.0, args.seed)
     ticks = len(tr.rows["golden"]["spk"])
     path = write_index(out, [
         (f"Golden vs RTL, {ticks} ticks of exp1, every tick", made_tr,
          f"<p>largest |RTL - golden| over the run: {html.escape(json.dumps(diff))}</p>"),
-        ("Golden (fixed point) vs float reference", made_fl, ""),
+        (f"Golden (fixed point) vs float reference: the traces on the same {ticks} ticks' "
+         f"frames, the largest error on {args.float_seconds:g} s of varied frames", made_fl, ""),
         ("The paper's figures, reproduced", made_paper, block)])
     print(f"wrote {path}: golden vs RTL over {ticks} ticks, largest differences {diff}")
     return 0
