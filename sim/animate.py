@@ -130,9 +130,9 @@ def animate_run(run_dir: str | Path, *, progress: bool = False) -> Path:
 
     outline = np.array([(BODY_FRONT_M, BODY_WIDTH_M / 2), (BODY_FRONT_M, -BODY_WIDTH_M / 2),
                         (-BODY_REAR_M, -BODY_WIDTH_M / 2), (-BODY_REAR_M, BODY_WIDTH_M / 2)])
-    sign = 1.0 if follow == Side.LEFT else -1.0
-    band_local = np.array([(_BAND_ALONG_M[0], sign * BAND_M[0]), (_BAND_ALONG_M[1], sign * BAND_M[0]),
-                           (_BAND_ALONG_M[1], sign * BAND_M[1]), (_BAND_ALONG_M[0], sign * BAND_M[1])])
+    sign = 1.0 if follow == Side.LEFT else -1.0       # +y is the robot's left
+    (a, b), (near, far) = _BAND_ALONG_M, BAND_M
+    band_local = np.array([(a, near), (b, near), (b, far), (a, far)]) * (1.0, sign)
     bearings = (LASER_FIRST_DEG, *REGION_BOUNDARIES_DEG, LASER_LAST_DEG)
     front_offset = summary["front_offset_m"]
 

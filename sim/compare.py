@@ -193,27 +193,26 @@ def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str,
     Against the float reference the membranes are in mV (the golden's normalised membrane times
     its class's R x ASE), against the RTL in the fixed-point format's normalised units."""
     t = np.arange(1, len(tr.rows["golden"]["spk"]) + 1) / 1000.0
-    spikes = tr.array("golden", "spk")[:, list(NEURONS.values())]
+    neurons, tb = list(NEURONS.values()), T.static_tables()
+    spikes = tr.array("golden", "spk")[:, neurons]
     nv_g, nv_o = tr.array("golden", "nv") * 2.0 ** -F_MEM, tr.array(other, "nv")
+    ty_g, ty_o = tr.array("golden", "ty") / ONE, tr.array(other, "ty")
     if other == "float":
-        nv_g = nv_g * _unit_mv(FloatController())[T.static_tables()["n_cls"][list(NEURONS.values())]]
-        unit, fmt, who = "mV", "", "float reference"
+        nv_g = nv_g * _unit_mv(FloatController())[tb["n_cls"][neurons]]
+        unit, nv_fmt, ty_fmt, who, names = "mV", "", "", "float reference", ("golden", "float")
     else:
-        nv_o = nv_o * 2.0 ** -F_MEM
-        unit, fmt, who = "u (norm.)", " (UQ7.30, normalised)", "RTL"
-    ty_g = tr.array("golden", "ty") / ONE
-    ty_o = tr.array(other, "ty") / (1.0 if other == "float" else ONE)
+        nv_o, ty_o = nv_o * 2.0 ** -F_MEM, ty_o / ONE
+        unit, nv_fmt, ty_fmt = "u (norm.)", " (UQ7.30, normalised)", " (UQ0.26)"
+        who, names = "RTL", ("golden", "RTL")
     steps = np.vstack([np.zeros((1, ty_g.shape[1]), bool), np.diff(ty_g, axis=0) > 0])
-    tb = T.static_tables()
-    names = ("golden", "RTL" if other == "rtl" else "float")
     suffix = "" if other == "rtl" else "_float"
     plot_trace_pairs(t, nv_g, nv_o, spikes, labels=list(NEURONS), names=names, ylabel=unit,
-                     title=f"membrane potentials{fmt}, golden vs {who}",
+                     title=f"membrane potentials{nv_fmt}, golden vs {who}",
                      path=out / f"membrane{suffix}.png")
     plot_trace_pairs(t, ty_g, ty_o, steps, labels=[
         f"terminal {k} ({SYNAPSE_CLASS_NAMES[tb['t_cls'][k]]})" for k in TERMINALS],
-        names=names, ylabel="y", title=f"synapse terminals: y{'' if other == 'float' else ' (UQ0.26)'}"
-        f", golden vs {who}", path=out / f"synapse{suffix}.png")
+        names=names, ylabel="y", title=f"synapse terminals: y{ty_fmt}, golden vs {who}",
+        path=out / f"synapse{suffix}.png")
     return {f"membrane{suffix}.png": f"membrane potentials of 13 neurons (layer-1 front and "
                                      f"right-side, L, M, the first right-hand layer-2/3/4 "
                                      f"neurons, the three layer-5 neurons), golden vs {who}: the "

@@ -77,7 +77,7 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
             v for e in (e1, e2, e3) for v in (_vetoed(e), "-")))
         escapes = ", ".join(f"{k}: {'escaped' if v['escaped'] else 'entered' if v['entered'] else 'not entered'}"
                             for k, v in e3["regions"].items())
-        row("cul-de-sacs", "-", "-", "-", "-", escapes or "-", PAPER["exp3"]["collisions"])
+        row("cul-de-sacs", "-", "-", "-", "-", escapes or "-", PAPER["exp3"]["regions"])
         lines.append("")
         for name, s in runs.items():
             moves = {}

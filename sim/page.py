@@ -74,7 +74,7 @@ def _measures(s: dict) -> str:
             ["path length", f"{s['path_length_m']:.1f} m", "-"]]
     for name, visit in s.get("regions", {}).items():
         state = "escaped" if visit["escaped"] else "entered" if visit["entered"] else "not entered"
-        rows.append([_e(name), state, "-"])
+        rows.append([_e(name), state, _e(paper.get("regions", "-"))])
     return _table(["", "this run", "paper (Sec. V)"], rows)
 
 

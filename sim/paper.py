@@ -11,7 +11,8 @@ PAPER = {
              "band": "inside for the last 500 s", "collisions": "not reported"},
     "exp2": {"l2": "6 + 6", "l3": "30 in all (+5 left, +2 right)", "l4": "12 completed (left)",
              "band": "inside after 1100 s", "collisions": "not reported"},
-    "exp3": {"l2": "-", "l3": "-", "l4": "-", "band": "-", "collisions": "both cul-de-sacs escaped"},
+    "exp3": {"l2": "-", "l3": "-", "l4": "-", "band": "-", "collisions": "-",
+             "regions": "both cul-de-sacs escaped"},
 }
 
 # completed follow-side layer-4 neurons by learned movement (Move.label)

@@ -105,3 +105,20 @@ def test_make_animate_remakes_the_gif_and_the_page(run_dir, capsys):
     assert animate.main([str(run_dir)]) == 0
     assert gif.stat().st_size > 10_000 and page.exists()
     assert str(page) in capsys.readouterr().out
+
+
+def test_the_experiments_index_links_each_run_page(run_dir):
+    from sim.experiments import write_index
+    s = json.loads((run_dir / "summary.json").read_text())
+    index = write_index(run_dir.parent, {"golden": {"exp1": s}})
+    local, problems = check_page(index)
+    assert problems == [] and local == ["exp1-golden/index.html"]
+
+
+def test_make_sim_prints_the_page_last(tmp_path, capsys):
+    from sim.__main__ import main
+    assert main(["--backend", "golden", "--duration", "2", "--out", str(tmp_path),
+                 "--no-progress"]) == 0
+    last = capsys.readouterr().out.splitlines()[-1]
+    assert last == str(tmp_path / "exp1-golden" / "index.html")
+    assert check_page(tmp_path / "exp1-golden" / "index.html")[1] == []
