@@ -65,7 +65,7 @@ def _measures(s: dict) -> str:
     vetoes = (f"{lim['vetoed_steps']} steps ({lim['vetoed_steps_last_500s']} in the last 500 s)"
               if lim["on"] else "limiter off")
     paper = PAPER.get(s["arena"], {})
-    rows = [["in the 0.8-1.2 m band, whole run", f"{s['in_band_fraction']:.1%}", ""],
+    rows = [["in the 0.8-1.2 m band, whole run", f"{s['in_band_fraction']:.1%}", "-"],
             ["in the band, last 500 s", f"{s['in_band_fraction_last_500s']:.1%}",
              _e(paper.get("band", "-"))],
             ["collisions", _e(s["collisions"]), _e(paper.get("collisions", "-"))],
@@ -79,16 +79,19 @@ def _measures(s: dict) -> str:
 
 
 def _layers(s: dict) -> str:
+    """The grown layers; "-" for what the backend does not count (the rule-based references)."""
     c, side = s["layer_counts"], s["follow"]
-    l4 = c[f"l4_{side}"]
     paper = PAPER.get(s["arena"], {})
-    rows = [["layer 2 (left + right)", f"{c['l2_left']} + {c['l2_right']}",
+
+    def counted(keys: tuple[str, ...], text) -> str:
+        return _e(text(*(c[k] for k in keys))) if all(k in c for k in keys) else "-"
+    rows = [["layer 2 (left + right)", counted(("l2_left", "l2_right"), "{} + {}".format),
              _e(paper.get("l2", "-"))],
-            ["layer 3 (left, right)",
-             f"{c['l3_left'] + c['l3_right']} ({c['l3_left']} left, {c['l3_right']} right)",
+            ["layer 3 (left, right)", counted(("l3_left", "l3_right"),
+                                              lambda a, b: f"{a + b} ({a} left, {b} right)"),
              _e(paper.get("l3", "-"))],
-            [f"layer 4, {side} cluster",
-             f"{l4['connected']} connected, {l4['fired']} fired, {l4['completed']} completed",
+            [f"layer 4, {side} cluster", counted((f"l4_{side}",), lambda n: (
+                f"{n['connected']} connected, {n['fired']} fired, {n['completed']} completed")),
              _e(paper.get("l4", "-"))]]
     return _table(["neurons grown", "this run", "paper (Sec. V)"], rows)
 
@@ -99,16 +102,17 @@ def _learned(s: dict) -> str:
                      key=lambda e: e["index"])
     rows, counts = [], {}
     for e in neurons:
-        wanted = wanted_for(e["situation"], follow).label if "?" not in e["situation"] else "?"
+        situation = e.get("situation", "?")
+        wanted = wanted_for(situation, follow).label if "?" not in situation else "?"
         if e["complete"]:
             counts[e["move"]] = counts.get(e["move"], 0) + 1
             learned, ok = e["move"], e["move"] == wanted
             verdict = "yes" if ok else "<span class='no'>no</span>"
         else:
             learned, verdict = "(still learning)", "-"
-        rows.append([e["index"], _e(e["situation"]), _e(learned), _e(wanted), verdict,
+        rows.append([e["index"], _e(situation), _e(learned), _e(wanted), verdict,
                      " / ".join(f"{a:.1f}" for a in e["ase"]),
-                     " / ".join(str(n) for n in e["epochs"])])
+                     " / ".join(str(n) for n in e.get("epochs", ()))])
     w = s["learned_as_wanted"]
     text = (f"<p>{w['as_wanted']} of the {w['completed']} completed neurons learned the movement "
             f"the reward rules want in their situation (orientation I/J/K, front D/E, side "
