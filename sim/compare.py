@@ -6,7 +6,7 @@ out/compare/ with an index.html.
    gated spikes of all neurons, the membranes of selected neurons, y of selected synapse
    terminals and every ASE are read from the golden and float states and through the RTL's
    readback port. Membranes and terminals are plotted by `sim.trace_plots` (the whole run beside
-   a 2-s window around a spike, golden line, RTL or float markers, the difference in a panel of
+   2 s and 50 ms around a spike, golden line, RTL or float markers, the difference in a panel of
    its own); the ASE on shared axes with the largest difference printed in each panel.
 2. ``float_error``: golden (fixed point) against the float reference on `model.compare`'s varied
    frames: the largest |golden - float| of each state variable every 100 ticks, while both
@@ -188,7 +188,7 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
 
 def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str, str]:
     """Membranes and terminal y of golden against ``other`` ("rtl" or "float"), by
-    `sim.trace_plots`: the whole run beside a 2-s window around a spike (the neuron's own, or
+    `sim.trace_plots`: the whole run beside 2 s and 50 ms around a spike (the neuron's own, or
     for a terminal a step of y: a presynaptic spike arriving), the difference below each.
     Against the float reference the membranes are in mV (the golden's normalised membrane times
     its class's R x ASE), against the RTL in the fixed-point format's normalised units."""
@@ -216,10 +216,11 @@ def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str,
     return {f"membrane{suffix}.png": f"membrane potentials of 13 neurons (layer-1 front and "
                                      f"right-side, L, M, the first right-hand layer-2/3/4 "
                                      f"neurons, the three layer-5 neurons), golden vs {who}: the "
-                                     f"whole run and 2 s around one of the neuron's spikes",
+                                     f"whole run, 2 s and 50 ms around one of the neuron's "
+                                     f"spikes",
             f"synapse{suffix}.png": f"synaptic efficacy y of 10 terminals (receptor, decision "
                                     f"gate and a layer-5 terminal), golden vs {who}: the whole "
-                                    f"run and 2 s around a presynaptic spike"}
+                                    f"run, 2 s and 50 ms around a presynaptic spike"}
 
 
 def _unit_mv(fl: FloatController) -> np.ndarray:

@@ -53,6 +53,8 @@ def write_run(result: RunResult, out: str | Path, *, animate: bool = True) -> Pa
     _controller_plots(result.stats, result.arena.follow.name.lower(), run_dir)
     if animate:
         animation.animate_run(run_dir)
+    else:                                   # not an earlier run's
+        (run_dir / page.ANIMATION).unlink(missing_ok=True)
     page.write_page(run_dir)
     return run_dir
 
