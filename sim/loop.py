@@ -27,6 +27,7 @@ from sim.clearance import MinClearance
 from sim.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
+from sim.probe import learning_probe
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.scan import Scanner
 from sim.sensors import Sensors
@@ -107,6 +108,8 @@ class RunResult:
     stats: dict = field(repr=False)
     start_tick: int = 0      # the controller's tick count when the run began (a network that
                              # continues a previous run, as exp2 continues exp1's, starts past 0)
+    l4_learning: np.ndarray | None = None   # per step (l4_active, learning) of sim.probe; None:
+                                            # the backend does not report them
 
     @property
     def steps(self) -> int:
@@ -202,7 +205,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
     clearance = MinClearance(walls)
 
-    poses, readings, moves, drives = [], [], [], []     # one entry per step
+    poses, readings, moves, drives, probes = [], [], [], [], []     # one entry per step
+    probe = learning_probe(controller, follow)
     spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
     clock = time.perf_counter
     start = clock()
@@ -230,6 +234,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
             readings.append(reading[:4])
             moves.append(move)
             drives.append(driven)
+            if probe:
+                probes.append(probe())
             if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
                 bar.update(_PROGRESS_EVERY)
         bar.update(n_steps - bar.n)
@@ -240,6 +246,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     sonar_log = sense_log[:, 3].astype(np.int8)
     move_log = np.array(moves, np.uint8)
     driven_log = np.array(drives, np.uint8)
+    probe_log = np.array(probes, np.int8).reshape(n_steps, 2) if probe else None
 
     stats = controller.stats()
     missing = [k for k in ("layer_counts", "learned") if k not in stats]
@@ -254,4 +261,5 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         d_front=sense_log[:, 1], d_right=sense_log[:, 2], closest_sonar=sonar_log,
         collisions=world.collisions, min_clearance_m=clearance.minimum, limiter=bool(limiter),
         front_offset_m=sensors.laser.front_offset_m,
-        wall_seconds=wall_seconds, timing_s=spent, stats=stats, start_tick=start_tick)
+        wall_seconds=wall_seconds, timing_s=spent, stats=stats, start_tick=start_tick,
+        l4_learning=probe_log)
