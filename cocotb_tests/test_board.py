@@ -16,7 +16,9 @@ board must reject or drop without touching the controller: bit-flipped frames (C
 with a good CRC but a bad field (n_ticks 0, a reserved flag bit, a distance above 2000 mm),
 truncated frames (then the line idles past the 2-ms timeout), a frame whose stop bit is low, a
 good frame sent while the previous one is still running, garbage bytes with and without a sync
-byte. The expected rejected / dropped counters come from that list (each injection's
+byte. Every 6th request is sent again after its response (a lost response): the board must
+answer with the same response, its repeat bit set, and run no tick. The expected rejected /
+dropped counters come from that list (each injection's
 documented effect, docs/protocol.md), the expected telemetry from the golden run that never saw
 the injections: equal responses prove that no injection reached the controller's state.
 
@@ -46,6 +48,7 @@ SEED = 0                      # controller seed
 PERIOD_MS = 250               # ms per recorded frame (an exp1 run of frames * 0.25 s)
 REALTIME_TICKS = 10           # ticks of a real-time request, one per real millisecond
 INJECT_EVERY = 4             # an injection before every 4th frame
+REPEAT_EVERY = 6             # every 6th request is sent twice
 # core -> the board it stands for: clock, frames (~4 ms of UART each), the first `realtime`
 # requests in real-time mode, the ticks of the others (by frame index mod 50), the name
 CASES = {
@@ -150,10 +153,16 @@ def build_schedule(seed: int, case: dict) -> dict:
             injections["while_busy"] = 1
         move = golden.run(frame, n_ticks)
         expect = _expected(golden)
-        expect.update(motor=int(move), overrun=False, rejected=rejected % 65536,
+        expect.update(motor=int(move), overrun=False, repeat=False, rejected=rejected % 65536,
                       dropped=dropped % 65536)
         actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": n_ticks,
                         "realtime": realtime, "after": after, "expect": expect})
+        if k % REPEAT_EVERY == REPEAT_EVERY - 1:
+            # the same request again (its response lost): the stored response, repeat set, and
+            # no tick run (the next frame's expected clock counts only the golden run's ticks)
+            injections["repeat"] = injections.get("repeat", 0) + 1
+            actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": 0,
+                            "realtime": False, "after": [], "expect": dict(expect, repeat=True)})
     return {"actions": actions, "injections": injections, "frames": len(frames),
             "ticks": int(golden.ticks), "tick_ms": case["tick_ms"]}
 
@@ -248,7 +257,7 @@ async def board_link(dut):
         if act["realtime"]:
             latencies.append((got[0][1] - end_ps) / 1e9)        # ms
         seen = dict(resp.fields, motor=int(resp.motor), overrun=resp.overrun,
-                    episode=resp.episode)
+                    episode=resp.episode, repeat=resp.repeat)
         bad = {k: (seen[k], v) for k, v in act["expect"].items() if seen[k] != v}
         if bad:
             mismatches.append((act["seq"], frames, bad))

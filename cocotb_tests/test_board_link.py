@@ -87,8 +87,8 @@ def test_parser_resynchronises_after_a_truncated_frame():
         await send(good)          # after the timeout: accepted
 
     frames, rejected, dropped = _run(script)
-    # the 4 bytes completing the first frame fail its CRC; the other 7 of the second are
-    # garbage outside a frame, unless one of them is a sync byte
-    tail = good[4:]
+    # the bytes completing the first frame fail its CRC; the rest of the second are garbage
+    # outside a frame, unless one of them is a sync byte
+    tail = good[P.REQUEST_LENGTH - 7:]
     assert frames == [(1, 5, 10, 20, 30, 0, 0, 0)]
     assert P.SYNC_REQUEST not in tail and rejected == 1 and dropped == len(tail)

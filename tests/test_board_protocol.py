@@ -1,6 +1,8 @@
 """The host side of the board link (`hdl.link.protocol`, `sim.board_backend`): byte layouts
 written out by hand from docs/protocol.md, CRC check values, errors that name the bad value."""
 
+import zlib
+
 import pytest
 
 from hdl.link import protocol as P
@@ -10,12 +12,12 @@ from sim.board_backend import BoardController
 D_MAX = 2000
 
 
-def test_crc8_check_values():
-    assert P.crc8(b"123456789") == 0xF4             # CRC-8/SMBUS catalogue check value
-    assert P.crc8(b"") == 0
-    assert P.crc8(b"\x01") == 0x07                  # one bit: the polynomial itself
-    body = bytes(range(1, 11))
-    assert P.crc8(body + bytes([P.crc8(body)])) == 0  # the residue the board checks
+def test_request_example_of_the_docs():
+    # docs/protocol.md, "Request": seq 5, 10 ticks, sonar 3, follow right, real time,
+    # 500 / 1200 / 450 mm
+    assert P.pack_request(5, 10, 0x13, 500, 1200, 450) == bytes.fromhex(
+        "a5 05 0a 13 f4 01 b0 04 c2 01 d9 da bb 4c")
+    assert P.REQUEST_LENGTH == 14 and P.RESPONSE_LENGTH == 36
 
 
 def test_request_bytes():
@@ -25,7 +27,7 @@ def test_request_bytes():
     # d_left 457 = 0x01C9, d_front clamped to 2000 = 0x07D0, d_right round(0.5) = 0 (half to even)
     # flags: sonar 11 | follow right 0x10 | burst 0x20 = 0x3B
     body = bytes([0x42, 10, 0x3B, 0xC9, 0x01, 0xD0, 0x07, 0x00, 0x00])
-    assert data == bytes([0xA5]) + body + bytes([P.crc8(body)])
+    assert data == bytes([0xA5]) + body + zlib.crc32(body).to_bytes(4, "little")
     assert len(data) == P.REQUEST_LENGTH
     left = P.Request.from_frame(f.__class__(1.0, 1.0, 1.0, 0, "left"), seq=0, n_ticks=255,
                                 burst=False, d_max_mm=D_MAX)
@@ -66,21 +68,22 @@ def _response(**over) -> bytearray:
     b += bytes(f["l2"] + f["l3"] + f["l5"] + f["complete"])
     b += f["td_epochs"].to_bytes(2, "little") + f["rejected"].to_bytes(2, "little")
     b += f["dropped"].to_bytes(2, "little")
-    return bytearray([0x5A]) + b + bytes([P.crc8(b)])
+    return bytearray([0x5A]) + b + zlib.crc32(b).to_bytes(4, "little")
 
 
 def test_response_decodes_every_field():
     r = P.decode_response(_response(), seq=9)
     assert r.seq == 9 and r.motor == Move.FORWARD | Move.LEFT and r.overrun and r.episode
+    assert not r.repeat and P.decode_response(_response(status=0x20)).repeat
     assert r.clock == 0x01020304 and r.active == (-1,) * 5 + tuple(range(6))
     assert [r.fields[k] for k in ("l2_left", "l2_right", "l3_left", "l3_right", "l5_left",
                                   "l5_right", "complete_left", "complete_right")] == list(range(1, 9))
     assert r.fields["td_epochs"] == 0x0102 and r.rejected == 0xBEEF and r.dropped == 7
-    assert len(_response()) == P.RESPONSE_LENGTH == 33
+    assert len(_response()) == P.RESPONSE_LENGTH == 36
 
 
 @pytest.mark.parametrize("mutate, word", [
-    (lambda b: b[:-1], "33 bytes"), (lambda b: bytes([0x5B]) + b[1:], "sync"),
+    (lambda b: b[:-1], "36 bytes"), (lambda b: bytes([0x5B]) + b[1:], "sync"),
     (lambda b: b[:5] + bytes([b[5] ^ 4]) + b[6:], "CRC"),
 ])
 def test_response_errors(mutate, word):
@@ -92,7 +95,7 @@ def test_response_wrong_seq_and_reserved_status():
     with pytest.raises(P.ProtocolError, match="seq 9, expected 10"):
         P.decode_response(_response(), seq=10)
     with pytest.raises(P.ProtocolError, match="reserved"):
-        P.decode_response(_response(status=0x20))
+        P.decode_response(_response(status=0x40))
 
 
 class FakePort:
@@ -104,19 +107,23 @@ class FakePort:
     def write(self, data):
         self.written.append(bytes(data))
         a = self.answers.pop(0)
-        self.pending = b"" if a is None else bytes(a)
+        self.pending += b"" if a is None else bytes(a)
+
+    @property
+    def in_waiting(self):
+        return len(self.pending)
 
     def read(self, n):
         out, self.pending = self.pending[:n], self.pending[n:]
         return out
 
-    def reset_input_buffer(self):
-        self.pending = b""
+
+C0 = 0x01020304                     # the board's clock at the first response
 
 
 def test_backend_retries_then_reports():
     frame = SensorFrame(0.5, 1.0, 1.5, 4, "left")
-    port = FakePort([None, _response(seq=0), _response(seq=1, status=0x04)])
+    port = FakePort([None, _response(seq=0), _response(seq=1, status=0x04, clock=C0 + 10)])
     ctrl = BoardController(port, burst=True, timeout_s=0.01)
     assert ctrl.run(frame, 10) == Move.FORWARD | Move.LEFT       # after one retry
     assert port.written[0] == port.written[1] and ctrl.retried == 1
@@ -136,6 +143,56 @@ def _no_answer(frame):
 
 
 def test_backend_splits_long_runs():
-    port = FakePort([_response(seq=0), _response(seq=1)])
+    port = FakePort([_response(seq=0), _response(seq=1, clock=C0 + 45)])
     BoardController(port, burst=True, timeout_s=0.01).run(SensorFrame(1, 1, 1, 0, "left"), 300)
     assert [w[2] for w in port.written] == [255, 45]
+
+
+def test_backend_takes_a_repeat_without_double_counting():
+    # the response to seq 1 is lost; the retry of seq 1 gets the stored response (repeat bit):
+    # the clock advanced once, by the 10 ticks asked for
+    frame = SensorFrame(0.5, 1.0, 1.5, 4, "left")
+    port = FakePort([_response(seq=0), None, _response(seq=1, status=0x20, clock=C0 + 10)])
+    ctrl = BoardController(port, burst=True, timeout_s=0.01)
+    ctrl.run(frame, 10)
+    ctrl.run(frame, 10)
+    assert ctrl.retried == 1 and ctrl.clock == C0 + 10 and ctrl.seq == 2
+
+
+def test_backend_reports_a_desynchronised_board():
+    frame = SensorFrame(0.5, 1.0, 1.5, 4, "left")
+    port = FakePort([_response(seq=0), _response(seq=1, clock=C0 + 20)])
+    ctrl = BoardController(port, burst=True, timeout_s=0.01)
+    ctrl.run(frame, 10)
+    with pytest.raises(RuntimeError, match="advanced by 20 ticks .* of 10 ticks"):
+        ctrl.run(frame, 10)
+
+
+def test_backend_skips_a_stale_first_repeat():
+    # the board's last accepted seq is 0 from an earlier run: its answer to this host's first
+    # request is a repeat, so the host moves on to seq 1
+    port = FakePort([_response(seq=0, status=0x20), _response(seq=1)])
+    ctrl = BoardController(port, burst=True, timeout_s=0.01)
+    ctrl.run(SensorFrame(1, 1, 1, 0, "left"), 10)
+    assert [w[1] for w in port.written] == [0, 1] and ctrl.clock == C0 and ctrl.seq == 2
+
+
+def test_backend_hunts_the_sync_byte_and_discards_stale_responses():
+    junk = bytes([0x00, 0x5A, 0x13, 0xFF])        # a false sync byte among them
+    port = FakePort([junk + bytes(_response(seq=7)) + bytes(_response(seq=0))])
+    ctrl = BoardController(port, burst=True, timeout_s=0.01)
+    ctrl.run(SensorFrame(1, 1, 1, 0, "left"), 10)
+    assert ctrl.stale == 1 and ctrl.discarded == len(junk) and ctrl.last.seq == 0
+
+
+def test_backend_refuses_a_port_it_cannot_bound():
+    class Blocking:
+        def read(self, n):
+            return b""
+
+        def write(self, data):
+            pass
+    with pytest.raises(TypeError, match="in_waiting or timeout"):
+        BoardController(Blocking())
+    with pytest.raises(ValueError, match="timeout_s"):
+        BoardController(FakePort([]), timeout_s=float("inf"))

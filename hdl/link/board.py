@@ -11,6 +11,7 @@ from ..controller import Controller
 from ..seq.controller import SequencerController
 from .parser import COUNTER_BITS, FrameParser
 from .responder import Responder
+from .runner import FRAME_FIELDS, TickRunner
 from .uart import UARTRx, UARTTx, divisor_for
 
 __all__ = ["BoardLink", "TICK_HZ", "CORES"]
@@ -20,7 +21,7 @@ CORES = ("lanes", "sequencer")   # hdl.controller.Controller, hdl.seq.SequencerC
 
 
 class BoardLink(wiring.Component):
-    """UART receiver -> `FrameParser` -> tick runner -> `Controller` -> `Responder` -> UART
+    """UART receiver -> `FrameParser` -> `TickRunner` -> `Controller` -> `Responder` -> UART
     transmitter (docs/protocol.md).
 
     For each checked frame the runner holds the frame at the controller's inputs and requests
@@ -28,7 +29,8 @@ class BoardLink(wiring.Component):
     (``clk_hz / 1000`` cycles; a strobe while the controller is still busy is requested anyway
     and sets the controller's sticky ``overrun``), in burst mode each as soon as the previous one
     is done. After the last tick the responder reads the telemetry through the readback port
-    and sends the response; frames completed before it has finished are rejected.
+    and sends the response; frames completed before it has finished are rejected. A frame with
+    the last accepted frame's seq runs no tick: its response is sent again.
 
     Parameters
     ----------
@@ -126,7 +128,6 @@ class BoardLink(wiring.Component):
                      resp.tx_ready.eq(utx.ready),
                      ctl.rb_addr.eq(resp.rb_addr), resp.rb_data.eq(ctl.rb_data),
                      resp.motor.eq(ctl.motor), resp.overrun.eq(ctl.overrun),
-                     resp.rejected.eq(parser.rejected), resp.dropped.eq(parser.dropped),
                      self.motor.eq(ctl.motor), self.overrun.eq(ctl.overrun),
                      self.rejected.eq(parser.rejected)]
 
@@ -139,32 +140,15 @@ class BoardLink(wiring.Component):
         with m.Else():
             m.d.sync += ms.eq(ms - 1)
 
-        # the frame held at the controller's inputs while its ticks run
-        hold = {name: Signal(len(getattr(ctl, name)), name=f"hold_{name}")
-                for name in ("d_left", "d_front", "d_right", "closest_sonar", "follow")}
-        m.d.comb += [getattr(ctl, name).eq(sig) for name, sig in hold.items()]
-        seq = Signal(8)
-        burst = Signal()
-        left = Signal(8)                   # ticks still to request
-        with m.FSM():
-            with m.State("READY"):
-                m.d.comb += parser.accept.eq(1)
-                with m.If(parser.frame_valid):
-                    m.d.sync += [sig.eq(getattr(parser, name)) for name, sig in hold.items()]
-                    m.d.sync += [seq.eq(parser.seq), burst.eq(parser.burst),
-                                 left.eq(parser.n_ticks)]
-                    m.next = "RUN"
-            with m.State("RUN"):
-                with m.If(left == 0):
-                    m.next = "FINISH"
-                with m.Elif(burst & ~ctl.busy | ~burst & ms_strobe):
-                    m.d.comb += ctl.tick.eq(1)
-                    m.d.sync += left.eq(left - 1)
-            with m.State("FINISH"):            # the last tick runs; then answer
-                with m.If(~ctl.busy):
-                    m.d.comb += [resp.start.eq(1), resp.seq.eq(seq)]
-                    m.next = "ANSWER"
-            with m.State("ANSWER"):
-                with m.If(~resp.busy):
-                    m.next = "READY"
+        m.submodules.runner = runner = TickRunner(dist_bits=len(parser.d_left))
+        m.d.comb += [getattr(runner, name).eq(getattr(parser, name))
+                     for name in ("frame_valid", "seq", "n_ticks", "burst", *FRAME_FIELDS,
+                                  "rejected", "dropped")]
+        m.d.comb += [parser.accept.eq(runner.accept), runner.ms_strobe.eq(ms_strobe),
+                     ctl.tick.eq(runner.tick), runner.busy.eq(ctl.busy),
+                     *[getattr(ctl, name).eq(getattr(runner, f"hold_{name}"))
+                       for name in FRAME_FIELDS],
+                     resp.start.eq(runner.resp_start), resp.seq.eq(runner.resp_seq),
+                     resp.repeat.eq(runner.resp_repeat), resp.rejected.eq(runner.resp_rejected),
+                     resp.dropped.eq(runner.resp_dropped), runner.resp_busy.eq(resp.busy)]
         return m

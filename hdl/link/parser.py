@@ -7,7 +7,7 @@ from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
 from . import protocol as P
-from .crc import crc8_next
+from .crc import crc_next
 
 __all__ = ["FrameParser", "COUNTER_BITS"]
 
@@ -16,8 +16,8 @@ SONAR_BITS = P.FLAG_SONAR_BITS
 
 
 class FrameParser(wiring.Component):
-    """Hunts for the request sync byte, collects the other ten bytes into a buffer with a running
-    CRC, then checks the CRC and every field; only a frame that passes is copied to the outputs
+    """Hunts for the request sync byte, collects the fields that follow into a buffer, passes
+    them and the CRC bytes through a running CRC register, then checks the CRC and every field; only a frame that passes is copied to the outputs
     (``frame_valid``). Anything else is counted and never reaches the outputs.
 
     Rejected (``rejected`` + 1, back to hunting): a CRC mismatch; a field out of range
@@ -74,9 +74,10 @@ class FrameParser(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         n_body = P.REQUEST_LENGTH - 1                       # bytes after the sync byte
-        buf = Signal(8 * n_body)
+        n_fields = P.REQUEST_FIELDS_LENGTH - 1              # of which fields (then the CRC)
+        buf = Signal(8 * n_fields)
         idx = Signal(range(n_body + 1))
-        crc = Signal(8)
+        crc = Signal(P.CRC_BITS)
         timer = Signal(range(self._timeout + 1))
 
         def byte_at(offset):                                # offset in the whole request
@@ -98,7 +99,7 @@ class FrameParser(wiring.Component):
         with m.FSM():
             with m.State("HUNT"):
                 with m.If(self.byte_valid & (self.byte == P.SYNC_REQUEST)):
-                    m.d.sync += [idx.eq(0), crc.eq(0), timer.eq(self._timeout)]
+                    m.d.sync += [idx.eq(0), crc.eq(P.CRC_INIT), timer.eq(self._timeout)]
                     m.next = "BODY"
                 with m.Elif(self.byte_valid | self.byte_error):
                     m.d.sync += self.dropped.eq(self.dropped + 1)
@@ -107,14 +108,16 @@ class FrameParser(wiring.Component):
                     m.d.comb += reject.eq(1)
                     m.next = "HUNT"
                 with m.Elif(self.byte_valid):
-                    m.d.sync += [buf.eq(Cat(buf[8:], self.byte)), idx.eq(idx + 1),
-                                 crc.eq(crc8_next(crc, self.byte)), timer.eq(self._timeout)]
+                    m.d.sync += [idx.eq(idx + 1), crc.eq(crc_next(crc, self.byte)),
+                                 timer.eq(self._timeout)]
+                    with m.If(idx < n_fields):
+                        m.d.sync += buf.eq(Cat(buf[8:], self.byte))
                     with m.If(idx == n_body - 1):
                         m.next = "CHECK"
                 with m.Else():
                     m.d.sync += timer.eq(timer - 1)
             with m.State("CHECK"):
-                with m.If((crc == 0) & fields_ok & self.accept):
+                with m.If((crc == P.CRC_RESIDUE) & fields_ok & self.accept):
                     m.d.sync += [
                         self.frame_valid.eq(1), self.seq.eq(byte_at(1)), self.n_ticks.eq(byte_at(2)),
                         self.d_left.eq(dists[0]), self.d_front.eq(dists[1]),

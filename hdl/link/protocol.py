@@ -4,43 +4,57 @@ Pure Python: the host (`sim.board_backend`) and the tests encode requests and de
 with it, and the RTL (`hdl.link`) is generated from the same tables (``REQUEST_LENGTH``,
 ``RESPONSE_FIELDS``), so the layout has one source of truth.
 
-Request, host -> board (11 bytes)::
+Request, host -> board (``REQUEST_LENGTH`` = 14 bytes)::
 
     0 SYNC_REQUEST 0xA5 | 1 seq | 2 n_ticks 1-255 | 3 flags | 4-5 d_left | 6-7 d_front |
-    8-9 d_right (mm, little-endian, 0-d_max_mm) | 10 CRC-8 of bytes 1-9
+    8-9 d_right (mm, little-endian, 0-d_max_mm) | 10-13 CRC-32 of bytes 1-9
 
     flags: bits 0-3 closest sonar, bit 4 follow (0 left, 1 right), bit 5 burst (0: one tick per
     real millisecond of the board clock, 1: ticks back to back), bits 6-7 zero.
 
 Response, board -> host (``RESPONSE_LENGTH`` bytes): SYNC_RESPONSE 0x5A, seq echoed, the
-telemetry fields of ``RESPONSE_FIELDS`` (little-endian), CRC-8 of every byte after the sync.
+telemetry fields of ``RESPONSE_FIELDS`` (little-endian), CRC-32 of every byte after the sync.
 
-CRC-8: polynomial x^8 + x^2 + x + 1 (0x07), initial value 0, no reflection, no final XOR
-(CRC-8/SMBUS; check value crc8(b"123456789") == 0xF4). Over a frame with its CRC appended the
-register ends at 0, which is how the board checks it.
+CRC-32: the IEEE 802.3 polynomial, reflected (``CRC_POLY`` 0xEDB88320: bit 31-k is the
+coefficient of x^k), register preset to all ones, each byte entered LSB first (the order the
+UART sends its bits in), the register inverted at the end and sent least significant byte
+first: exactly ``zlib.crc32``, which the host uses (`crc32`). Fed through the register from the
+preset, a frame followed by its CRC leaves ``CRC_RESIDUE``, which is how the board checks it
+(`hdl.link.crc`, generated from ``CRC_POLY``).
 """
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import dataclass
 
 from model import topology as T
 from model.frame import Move, SensorFrame, Side
 
 __all__ = ["SYNC_REQUEST", "SYNC_RESPONSE", "REQUEST_LENGTH", "RESPONSE_LENGTH", "CRC_POLY",
-           "Field", "RESPONSE_FIELDS", "ProtocolError", "Request", "Response", "crc8",
-           "pack_request", "decode_response", "frame_to_mm"]
+           "CRC_BITS", "CRC_BYTES", "CRC_INIT", "CRC_RESIDUE", "Field", "RESPONSE_FIELDS",
+           "ProtocolError", "Request", "Response", "crc32", "pack_request", "decode_response",
+           "frame_to_mm", "STATUS_REPEAT"]
 
 SYNC_REQUEST = 0xA5
 SYNC_RESPONSE = 0x5A
-CRC_POLY = 0x07
-REQUEST_LENGTH = 11
+CRC_POLY = 0xEDB88320            # IEEE 802.3 x^32 + x^26 + ... + 1, reflected (zlib's)
+CRC_BITS = 32
+CRC_BYTES = CRC_BITS // 8
+CRC_INIT = (1 << CRC_BITS) - 1   # register preset; also the final inversion
+REQUEST_FIELDS_LENGTH = 10       # sync, seq, n_ticks, flags, three distances: bytes 0-9
+REQUEST_LENGTH = REQUEST_FIELDS_LENGTH + CRC_BYTES
 N_TICKS_MAX = 255
 FLAG_SONAR_BITS = 4
 FLAG_FOLLOW = 1 << 4
 FLAG_BURST = 1 << 5
 FLAG_RESERVED = 0xC0
 DISTANCE_OFFSETS = {"d_left": 4, "d_front": 6, "d_right": 8}
+STATUS_MOTOR = 0x07
+STATUS_OVERRUN = 1 << 3
+STATUS_EPISODE = 1 << 4
+STATUS_REPEAT = 1 << 5           # the stored response of the last accepted request, re-sent
+STATUS_RESERVED = 0xC0
 
 _L4_PER_SIDE = T.N_L4 // 2          # layer-4 neurons 0-17 left cluster, 18-35 right
 _CLUSTERS = T.N_CLUSTERS
@@ -51,7 +65,8 @@ _MOVES = len(T.L5_NAMES)
 class Field:
     """One telemetry field of the response.
 
-    source: "status" (motor bits 0-2, overrun bit 3, TD episode running bit 4), "rb" (the
+    source: "status" (motor bits 0-2, overrun bit 3, TD episode running bit 4, repeat bit 5),
+    "rb" (the
     controller's readback of ``items``: one (region, index)), "sum" (the sum of the readbacks of
     ``items``), "rejected" / "dropped" (the link's counters, wrapping at 2^16)."""
     name: str
@@ -84,20 +99,31 @@ RESPONSE_FIELDS = (
     Field("rejected", 2, "rejected"),
     Field("dropped", 2, "dropped"),
 )
-RESPONSE_LENGTH = 2 + sum(f.size for f in RESPONSE_FIELDS) + 1
+RESPONSE_LENGTH = 2 + sum(f.size for f in RESPONSE_FIELDS) + CRC_BYTES
 
 
 class ProtocolError(ValueError):
     """A response that cannot be decoded (wrong length, sync, CRC or sequence number)."""
 
 
-def crc8(data: bytes | bytearray, crc: int = 0) -> int:
-    """CRC-8/SMBUS of ``data`` (polynomial 0x07, init ``crc``)."""
-    for byte in data:
-        crc ^= byte
-        for _ in range(8):
-            crc = ((crc << 1) ^ CRC_POLY) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc
+def crc32(data: bytes | bytearray) -> int:
+    """The frames' CRC-32 of ``data``: ``zlib.crc32``."""
+    return zlib.crc32(bytes(data))
+
+
+def crc_bytes(data: bytes | bytearray) -> bytes:
+    """``data``'s CRC as it follows the data on the line (least significant byte first)."""
+    return crc32(data).to_bytes(CRC_BYTES, "little")
+
+
+def check_crc(frame: bytes | bytearray) -> bool:
+    """A frame without its sync byte, its CRC last: does the CRC match?"""
+    frame = bytes(frame)
+    return len(frame) >= CRC_BYTES and crc_bytes(frame[:-CRC_BYTES]) == frame[-CRC_BYTES:]
+
+
+# the register (preset CRC_INIT, no final inversion) after any data followed by its CRC
+CRC_RESIDUE = crc32(crc_bytes(b"")) ^ CRC_INIT
 
 
 def _uint(name: str, value, lo: int, hi: int) -> int:
@@ -108,13 +134,13 @@ def _uint(name: str, value, lo: int, hi: int) -> int:
 
 def pack_request(seq: int, n_ticks: int, flags: int, d_left: int, d_front: int, d_right: int
                  ) -> bytes:
-    """The 11 request bytes with a correct CRC, fields checked only for their byte widths (the
+    """The ``REQUEST_LENGTH`` request bytes with a correct CRC, fields checked only for their byte widths (the
     tests use it to send frames the board must reject as malformed)."""
     body = bytes([_uint("seq", seq, 0, 255), _uint("n_ticks", n_ticks, 0, 255),
                   _uint("flags", flags, 0, 255)])
     for name, d in (("d_left", d_left), ("d_front", d_front), ("d_right", d_right)):
         body += _uint(name, d, 0, 0xFFFF).to_bytes(2, "little")
-    return bytes([SYNC_REQUEST]) + body + bytes([crc8(body)])
+    return bytes([SYNC_REQUEST]) + body + crc_bytes(body)
 
 
 def frame_to_mm(frame: SensorFrame, d_max_mm: int) -> tuple[int, int, int]:
@@ -175,6 +201,7 @@ class Response:
     motor: Move
     overrun: bool
     episode: bool
+    repeat: bool
     fields: dict
 
     @property
@@ -204,9 +231,9 @@ def decode_response(data: bytes | bytearray, *, seq: int | None = None) -> Respo
     if data[0] != SYNC_RESPONSE:
         raise ProtocolError(f"response sync byte must be 0x{SYNC_RESPONSE:02X}, "
                             f"got 0x{data[0]:02X}")
-    if crc8(data[1:]) != 0:
-        raise ProtocolError(f"response CRC 0x{data[-1]:02X} does not match its bytes "
-                            f"(expected 0x{crc8(data[1:-1]):02X}): {data.hex()}")
+    if not check_crc(data[1:]):
+        raise ProtocolError(f"response CRC {data[-CRC_BYTES:].hex()} does not match its bytes "
+                            f"(expected {crc_bytes(data[1:-CRC_BYTES]).hex()}): {data.hex()}")
     if seq is not None and data[1] != seq:
         raise ProtocolError(f"response to seq {data[1]}, expected {seq}")
     fields, pos = {}, 2
@@ -214,7 +241,8 @@ def decode_response(data: bytes | bytearray, *, seq: int | None = None) -> Respo
         fields[f.name] = int.from_bytes(data[pos:pos + f.size], "little", signed=f.signed)
         pos += f.size
     status = fields["status"]
-    if status & ~0x1F:
+    if status & STATUS_RESERVED:
         raise ProtocolError(f"response status 0x{status:02X} has reserved bits set")
-    return Response(seq=data[1], motor=Move(status & 7), overrun=bool(status & 8),
-                    episode=bool(status & 16), fields=fields)
+    return Response(seq=data[1], motor=Move(status & STATUS_MOTOR),
+                    overrun=bool(status & STATUS_OVERRUN), episode=bool(status & STATUS_EPISODE),
+                    repeat=bool(status & STATUS_REPEAT), fields=fields)

@@ -11,7 +11,7 @@ from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
 
 from . import protocol as P
-from .crc import crc8_next
+from .crc import crc_next
 from .parser import COUNTER_BITS
 
 __all__ = ["Responder", "script"]
@@ -27,7 +27,7 @@ class Op(enum.Enum, shape=3):
     SEND = 0        # send the readback value
     ADD = 1         # add the readback value to the accumulator, send nothing
     ADD_SEND = 2    # add, then send the accumulator and clear it
-    STATUS = 3      # send motor | overrun << 3 | (readback bit 0) << 4
+    STATUS = 3      # send motor | overrun << 3 | (readback bit 0) << 4 | repeat << 5
     REJECTED = 4    # send the parser's rejected counter
     DROPPED = 5     # send the parser's dropped counter
 
@@ -52,7 +52,8 @@ def script(rb_address) -> list[tuple[int, Op, int]]:
 
 
 class Responder(wiring.Component):
-    """Sends one response per ``start`` strobe: the sync byte, ``seq``, the telemetry, CRC-8.
+    """Sends one response per ``start`` strobe: the sync byte, ``seq``, the telemetry, the CRC
+    (`protocol.CRC_POLY`, inverted, least significant byte first).
 
     The program (`script`) is a ROM of readback operations; each takes 1 + 1 + RB_LATENCY + 1
     cycles plus the time to send its bytes, so the response is paced by the UART.
@@ -73,10 +74,12 @@ class Responder(wiring.Component):
         (its readback valid) until ``busy`` falls.
     seq : In(8)
         Echoed, sampled with ``start``.
+    repeat : In(1)
+        Status bit 5 (the response re-sent for a repeated request), sampled with ``start``.
     motor, overrun : In(3), In(1)
         The controller's outputs, for the status byte.
     rejected, dropped : In(COUNTER_BITS)
-        The parser's counters.
+        The link's counters; must stay constant while ``busy``.
     rb_addr : Out(rb_addr_bits)
     rb_data : In(rb_data_bits)
         The controller's readback port.
@@ -97,7 +100,7 @@ class Responder(wiring.Component):
         if max(a for a, _, _ in self._script) >= 1 << rb_addr_bits:
             raise ValueError(f"readback addresses do not fit rb_addr_bits={rb_addr_bits}")
         super().__init__({
-            "start": In(1), "seq": In(8), "motor": In(3), "overrun": In(1),
+            "start": In(1), "seq": In(8), "repeat": In(1), "motor": In(3), "overrun": In(1),
             "rejected": In(COUNTER_BITS), "dropped": In(COUNTER_BITS),
             "rb_addr": Out(rb_addr_bits), "rb_data": In(rb_data_bits),
             "tx_data": Out(8), "tx_valid": Out(1), "tx_ready": In(1), "busy": Out(1),
@@ -123,10 +126,12 @@ class Responder(wiring.Component):
 
         acc_bits = 8 * max(f.size for f in P.RESPONSE_FIELDS if f.source == "sum")
         acc = Signal(acc_bits)
-        out = Signal(32)               # bytes still to send, LSB first
-        left = Signal(range(5))
-        crc = Signal(8)
+        out_bytes = max(P.CRC_BYTES, *(f.size for f in P.RESPONSE_FIELDS))
+        out = Signal(8 * out_bytes)    # bytes still to send, LSB first
+        left = Signal(range(out_bytes + 1))
+        crc = Signal(P.CRC_BITS)
         crc_on = Signal()
+        repeat = Signal()
         wait = Signal(range(self._rb_latency + 2))
         seq = Signal(8)
         then = Signal(Then)            # what follows the bytes being sent
@@ -135,9 +140,9 @@ class Responder(wiring.Component):
         with m.FSM():
             with m.State("IDLE"):
                 with m.If(self.start):
-                    m.d.sync += [seq.eq(self.seq), out.eq(P.SYNC_RESPONSE), left.eq(1),
-                                 crc_on.eq(0), crc.eq(0), then.eq(Then.SEQ), pc.eq(0),
-                                 acc.eq(0)]
+                    m.d.sync += [seq.eq(self.seq), repeat.eq(self.repeat),
+                                 out.eq(P.SYNC_RESPONSE), left.eq(1), crc_on.eq(0),
+                                 crc.eq(P.CRC_INIT), then.eq(Then.SEQ), pc.eq(0), acc.eq(0)]
                     m.next = "SEND"
             with m.State("SEND"):
                 m.d.comb += self.busy.eq(1)
@@ -146,12 +151,13 @@ class Responder(wiring.Component):
                     with m.If(self.tx_ready):
                         m.d.sync += [out.eq(out >> 8), left.eq(left - 1)]
                         with m.If(crc_on):
-                            m.d.sync += crc.eq(crc8_next(crc, out[:8]))
+                            m.d.sync += crc.eq(crc_next(crc, out[:8]))
                 with m.Elif(then == Then.SEQ):
                     m.d.sync += [out.eq(seq), left.eq(1), crc_on.eq(1), then.eq(Then.NEXT)]
                 with m.Elif(then == Then.NEXT):
                     with m.If(pc == n):
-                        m.d.sync += [out.eq(crc), left.eq(1), crc_on.eq(0), then.eq(Then.DONE)]
+                        m.d.sync += [out.eq(~crc), left.eq(P.CRC_BYTES), crc_on.eq(0),
+                                     then.eq(Then.DONE)]
                     with m.Else():
                         m.next = "FETCH"
                 with m.Else():
@@ -175,13 +181,13 @@ class Responder(wiring.Component):
                 m.d.sync += [left.eq(cur.size), pc.eq(pc + 1), then.eq(Then.NEXT)]
                 with m.Switch(cur.op):
                     with m.Case(Op.SEND):
-                        m.d.sync += out.eq(value[:32])
+                        m.d.sync += out.eq(value[:len(out)])
                     with m.Case(Op.ADD):
                         m.d.sync += acc.eq(acc + value)
                     with m.Case(Op.ADD_SEND):
                         m.d.sync += [out.eq(acc + value), acc.eq(0)]
                     with m.Case(Op.STATUS):
-                        m.d.sync += out.eq(Cat(self.motor, self.overrun, value[0]))
+                        m.d.sync += out.eq(Cat(self.motor, self.overrun, value[0], repeat))
                     with m.Case(Op.REJECTED):
                         m.d.sync += out.eq(self.rejected)
                     with m.Case(Op.DROPPED):
