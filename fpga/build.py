@@ -26,6 +26,7 @@ from hdl.schedule import FULL_NETWORK, check_lanes, cycles_per_tick
 from hdl.seq.controller import cycles_per_tick as sequencer_cycles_per_tick
 from model.fixed import derive
 from model.params import DEFAULT
+from sim import cli
 from .boards import BOARDS, board as get_board
 from .top import BoardTop
 
@@ -176,17 +177,29 @@ def write_report(spec, *, error: str | None, seconds: float, seed: int, lanes: i
     return report
 
 
+def _lanes(text: str) -> int:
+    """--lanes: one of the lane counts the controller is built for (argparse type)."""
+    try:
+        return check_lanes(int(text))
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: {err}") from None
+
+
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = cli.Parser(prog="python -m fpga.build", description=__doc__.splitlines()[0])
     ap.add_argument("--board", required=True, choices=sorted(BOARDS))
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--lanes", type=int, default=None,
+    ap.add_argument("--lanes", type=_lanes, default=None,
                     help="the controller's lanes P (default: the board's, fpga/boards.py)")
     ap.add_argument("--report-only", action="store_true",
                     help="rewrite report.json from the last build's files (keeps its build time)")
     args = ap.parse_args(argv)
     if args.report_only:
-        old = json.loads((BUILD_ROOT / args.board / "report.json").read_text())
+        last = BUILD_ROOT / args.board / "report.json"
+        try:
+            old = json.loads(last.read_text())
+        except (OSError, ValueError) as err:
+            ap.error(f"--report-only: no readable last build report {str(last)!r} ({err})")
         report = write_report(get_board(args.board), error=old["error"],
                               seconds=old["build_seconds"], seed=old.get("seed", args.seed),
                               lanes=old["lanes"])

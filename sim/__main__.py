@@ -4,8 +4,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from pathlib import Path
 
+from sim import cli
 from sim.arena import known_arenas
 from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
 from sim.loop import BACKENDS, run_experiment
@@ -15,23 +18,39 @@ from sim.sensors import Sensors
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim", description=__doc__.splitlines()[0])
-    p.add_argument("--arena", default="exp1",
+    p = cli.Parser(prog="python -m sim", description=__doc__.splitlines()[0])
+    p.add_argument("--arena", default="exp1", type=cli.arena,
                    help=f"a shipped arena ({', '.join(known_arenas())}) or an arena JSON file")
-    p.add_argument("--backend", default="golden", help="controller backend: " + ", ".join(BACKENDS))
-    p.add_argument("--duration", type=float, default=1500.0, help="model seconds (default 1500)")
+    p.add_argument("--backend", default="golden", choices=BACKENDS,
+                   help="controller backend: " + ", ".join(BACKENDS))
+    p.add_argument("--duration", type=cli.duration, default=1500.0,
+                   help="model seconds (default 1500)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out/sim", help="output folder (default out/sim)")
-    p.add_argument("--period-ms", type=int, default=10, help="physics/sensing period (default 10)")
-    p.add_argument("--forward-speed", type=float, default=FORWARD_SPEED_M_S, help="m/s")
-    p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S, help="rad/s")
-    p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
+    p.add_argument("--out", default="out/sim", type=cli.writable_dir,
+                   help="output folder (default out/sim)")
+    p.add_argument("--period-ms", type=cli.positive_int, default=10,
+                   help="physics/sensing period (default 10)")
+    p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S, help="m/s")
+    p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S, help="rad/s")
+    p.add_argument("--front-offset", type=cli.finite, default=FRONT_OFFSET_M,
                    help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}; "
                         f"{FRONT_OF_BODY_M:.3f}: from the front of the body; 0: from the laser)")
     p.add_argument("--no-limiter", action="store_true",
                    help="drive the controller's command as it is (no sim.limiter)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
+    # the run's own folder (sim.output.write_run), checked before the run
+    try:
+        cli.writable_dir(str(args.out / f"{Path(args.arena).stem}-{args.backend}"))
+    except argparse.ArgumentTypeError as err:
+        p.error(f"argument --out: {err}")
+    if args.backend == "board":
+        port = os.environ.get("SNN_BOARD_PORT", "")
+        if not port:
+            p.error("backend 'board' needs the serial port: make sim BACKEND=board "
+                    "PORT=/dev/ttyUSB1 (or set SNN_BOARD_PORT)")
+        if not os.path.exists(port):
+            p.error(f"serial port {port!r} (SNN_BOARD_PORT) does not exist")
     result = run_experiment(args.arena, args.backend, duration_s=args.duration, seed=args.seed,
                             period_ms=args.period_ms, forward_speed=args.forward_speed,
                             turn_rate=args.turn_rate, progress=not args.no_progress,

@@ -80,10 +80,22 @@ def load_arena(name_or_path: str | Path) -> Arena:
         if not path.is_file():
             raise ArenaError(f"unknown arena {text!r}; known arenas: {', '.join(known_arenas())}")
     try:
-        data = json.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except OSError as err:
+        raise ArenaError(f"arena file {str(path)!r} cannot be read: {err.strerror}") from None
+    except UnicodeDecodeError as err:
+        raise ArenaError(f"arena file {str(path)!r} is not UTF-8 text: byte 0x{text_byte(err)} "
+                         f"at offset {err.start}") from None
+    try:
+        data = json.loads(text)
     except json.JSONDecodeError as err:
         raise ArenaError(f"arena file {str(path)!r} is not valid JSON: {err}") from None
     return parse_arena(data, name=path.stem, where=str(path))
+
+
+def text_byte(err: UnicodeDecodeError) -> str:
+    """The first byte that failed to decode, in hex."""
+    return f"{err.object[err.start]:02X}"
 
 
 def parse_arena(data, *, name: str, where: str) -> Arena:

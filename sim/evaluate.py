@@ -32,6 +32,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
+from sim import cli
 from sim.experiments import run_all
 from sim.laser import FRONT_OFFSET_M, Laser
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -152,24 +153,25 @@ def _label(sets: list[str], paper: bool, front_offset_m: float, limiter: bool,
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.evaluate",
+    p = cli.Parser(prog="python -m sim.evaluate",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                    help="change one parameter (repeatable)")
     p.add_argument("--paper-protocol", action="store_true",
                    help="start from model.params.paper_protocol() (every protocol variant off)")
     p.add_argument("--seeds", default="0,1,2", help="comma-separated (default 0,1,2)")
-    p.add_argument("--duration", type=float, default=1500.0, help="model s per run")
-    p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--front-offset", type=cli.finite, default=FRONT_OFFSET_M,
                    help=f"m (sim.laser; default {FRONT_OFFSET_M})")
-    p.add_argument("--forward-speed", type=float, default=FORWARD_SPEED_M_S,
+    p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
-    p.add_argument("--turn-rate", type=float, default=TURN_RATE_RAD_S,
+    p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
                    help=f"rad/s (default {TURN_RATE_RAD_S})")
     p.add_argument("--no-limiter", action="store_true",
                    help="drive the controller's command as it is (no sim.limiter)")
-    p.add_argument("--jobs", type=int, default=2, help="seeds run at once (default 2)")
-    p.add_argument("--out", type=Path, default=Path("out/evaluate"))
+    p.add_argument("--jobs", type=cli.positive_int, default=2,
+                   help="seeds run at once (default 2)")
+    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     params = paper_protocol() if args.paper_protocol else DEFAULT

@@ -1,0 +1,88 @@
+"""Command-line validation shared by the entry points (``python -m sim``, ``sim.evaluate``,
+``fpga.build``): a user error is one line on stderr naming the bad value, exit status 2, no
+traceback, and it is found before any run starts."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["Parser", "duration", "finite", "positive_int", "arena", "writable_dir", "fail"]
+
+
+class Parser(argparse.ArgumentParser):
+    """An `argparse.ArgumentParser` whose errors are one line (``prog: error: ...``), exit 2."""
+
+    def error(self, message):
+        fail(self.prog, message)
+
+
+def fail(prog: str, message: str):
+    """Print ``prog: error: message`` (one line) and exit with status 2."""
+    sys.stderr.write(f"{prog}: error: {' '.join(str(message).split())}\n")
+    sys.exit(2)
+
+
+def finite(text: str) -> float:
+    """A finite number (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number, not {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
+    return value
+
+
+def positive_int(text: str) -> int:
+    """A whole number >= 1 (argparse type)."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive whole number, not {text!r}")
+    return value
+
+
+def duration(text: str) -> float:
+    """A finite, positive number of seconds (argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite positive number of seconds, "
+                                         f"not {text!r}")
+    return value
+
+
+def arena(text: str) -> str:
+    """A shipped arena's name or a readable, valid arena file (argparse type); the name or path
+    is kept, as the runs load it themselves."""
+    from sim.arena import load_arena
+    try:
+        load_arena(text)
+    except ValueError as err:          # sim.arena.ArenaError: the message names the file
+        raise argparse.ArgumentTypeError(str(err)) from None
+    return text
+
+
+def writable_dir(text: str) -> Path:
+    """A folder that exists or can be created, and can be written (argparse type): created
+    now and tried with a temporary file, so a run never fails at its end for its output."""
+    path = Path(text)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test-"):
+            pass
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise argparse.ArgumentTypeError(f"cannot write to {text!r}: {reason}") from None
+    if not os.access(path, os.W_OK):
+        raise argparse.ArgumentTypeError(f"cannot write to {text!r}")
+    return path
