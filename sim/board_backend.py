@@ -27,7 +27,7 @@ from hdl.link import protocol as P
 from model.controller import check_run
 from model.frame import Move, SensorFrame
 
-__all__ = ["BoardController", "BoardDesync", "BoardTimeout", "DEFAULT_BAUD"]
+__all__ = ["BoardController", "BoardDesync", "BoardTimeout", "ResponseScanner", "DEFAULT_BAUD"]
 
 DEFAULT_BAUD = 115200
 RESYNC_S = 0.005          # > the board's 2-ms inter-byte timeout
@@ -42,6 +42,48 @@ class BoardTimeout(RuntimeError):
 class BoardDesync(RuntimeError):
     """The board's clock did not advance by the ticks asked for: it ran ticks that the
     simulation did not ask for, or missed some (a reset, another host)."""
+
+
+class ResponseScanner:
+    """The host's reading of the line for the response to one ``seq``: hunts for the sync
+    byte, discarding what comes before it; a candidate that does not decode (a false sync byte,
+    a corrupted response) loses its first byte and the hunt goes on; a good response to another
+    seq (a late one) is discarded whole. ``feed`` returns the response once it is there;
+    whatever follows it is discarded."""
+
+    def __init__(self, seq: int):
+        self.seq = seq
+        self.buf = bytearray()
+        self.discarded = 0
+        self.stale = 0
+        self.errors: list[str] = []
+
+    def feed(self, data: bytes) -> P.Response | None:
+        self.buf += data
+        buf = self.buf
+        while True:
+            i = buf.find(P.SYNC_RESPONSE)
+            drop = len(buf) if i < 0 else i
+            self.discarded += drop
+            del buf[:drop]
+            if len(buf) < P.RESPONSE_LENGTH:
+                return None
+            try:
+                resp = P.decode_response(buf[:P.RESPONSE_LENGTH])
+            except P.ProtocolError as e:
+                self.errors.append(str(e))
+                self.discarded += 1
+                del buf[:1]
+                continue
+            if resp.seq != self.seq:
+                self.stale += 1
+                self.errors.append(f"response to seq {resp.seq}, expected {self.seq}: "
+                                   "discarded")
+                del buf[:P.RESPONSE_LENGTH]
+                continue
+            self.discarded += len(buf) - P.RESPONSE_LENGTH
+            del buf[:]
+            return resp
 
 
 class BoardController:
@@ -180,34 +222,23 @@ class BoardController:
         return self.port.read(n)
 
     def _await(self, seq: int, deadline: float, errors: list) -> P.Response | None:
-        """The response to ``seq``, hunting for its sync byte; None at the deadline."""
-        buf = bytearray()
-        while True:
-            i = buf.find(P.SYNC_RESPONSE)
-            drop = len(buf) if i < 0 else i
-            self.discarded += drop
-            del buf[:drop]
-            if len(buf) >= P.RESPONSE_LENGTH:
-                try:
-                    resp = P.decode_response(buf[:P.RESPONSE_LENGTH])
-                except P.ProtocolError as e:        # a false sync byte, or a corrupted response
-                    errors.append(str(e))
-                    self.discarded += 1
-                    del buf[:1]
-                    continue
-                if resp.seq != seq:                 # a late answer to an earlier request
-                    self.stale += 1
-                    errors.append(f"response to seq {resp.seq}, expected {seq}: discarded")
-                    del buf[:P.RESPONSE_LENGTH]
-                    continue
-                self.discarded += len(buf) - P.RESPONSE_LENGTH
-                return resp
-            chunk = self._read_some(P.RESPONSE_LENGTH - len(buf), deadline)
-            if chunk is None:
-                errors.append(f"no response to seq {seq} within its deadline"
-                              + (f" ({len(buf)} bytes of one)" if buf else ""))
-                return None
-            buf += chunk
+        """The response to ``seq``; None at the deadline."""
+        scan = ResponseScanner(seq)
+        try:
+            while True:
+                resp = scan.feed(b"")
+                if resp is not None:
+                    return resp
+                chunk = self._read_some(P.RESPONSE_LENGTH - len(scan.buf), deadline)
+                if chunk is None:
+                    scan.errors.append(f"no response to seq {seq} within its deadline"
+                                       + (f" ({len(scan.buf)} bytes of one)" if scan.buf else ""))
+                    return None
+                scan.buf += chunk
+        finally:
+            self.discarded += scan.discarded
+            self.stale += scan.stale
+            errors.extend(scan.errors)
 
     def stats(self) -> dict:
         """The last response's telemetry in the shape of `model.controller.Controller.stats`
