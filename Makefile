@@ -96,3 +96,23 @@ export SNN_BOARD_PORT = $(PORT)
 .PHONY: bitstream
 bitstream: $(STAMP)
 	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))
+
+# The link under corruption (hdl/link/fuzz.py): 100 000 corrupted requests through the reference
+# parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000 corrupted
+# responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
+FUZZ_SEED ?= 0
+.PHONY: fuzz-link
+fuzz-link: $(STAMP)
+	$(PY) -m hdl.link.fuzz --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
+
+# The proof that the request parser passes a frame on only if its CRC checks and never while a
+# tick runs (hdl/link/formal.py: SymbiYosys with z3, k-induction); files in build/formal/
+.PHONY: formal
+formal: $(STAMP)
+	$(PY) -m hdl.link.formal
+
+# The closed loop's real-time factor over the link on the simulated board top (cocotb +
+# Verilator): 10-tick burst requests of exp1 frames at 115 200 and 3 000 000 baud
+.PHONY: bench-board
+bench-board: $(STAMP)
+	$(PY) -m cocotb_tests.test_board

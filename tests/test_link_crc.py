@@ -62,3 +62,32 @@ def test_rtl_crc_equals_zlib():
     framed = [msg + zlib.crc32(msg).to_bytes(4, "little") for msg in messages[:10]]
     _, registers = _rtl_crc(framed)
     assert registers == [0xDEBB20E3] * len(framed)
+
+
+def _bitwise_step(reg: int, byte: int) -> int:
+    """One byte into the reflected register, bit by bit from the definition."""
+    for i in range(8):
+        out = (reg ^ (byte >> i)) & 1
+        reg = (reg >> 1) ^ (P.CRC_POLY if out else 0)
+    return reg
+
+
+def test_rtl_step_is_the_bitwise_definition_on_a_basis():
+    # crc_next is an XOR network, linear over GF(2) in its 32 register and 8 data bits:
+    # equal to the definition on all 40 unit vectors, it equals it on every input (the
+    # proof, hdl.link.formal, relies on this)
+    m = Module()
+    reg, byte, out = Signal(P.CRC_BITS), Signal(8), Signal(P.CRC_BITS)
+    m.d.comb += out.eq(crc_next(reg, byte))
+    sim = Simulator(m)
+    vectors = [(1 << i, 0) for i in range(P.CRC_BITS)] + [(0, 1 << j) for j in range(8)]
+    got = []
+
+    async def tb(ctx):
+        for r, b in vectors:
+            ctx.set(reg, r)
+            ctx.set(byte, b)
+            got.append(ctx.get(out))
+    sim.add_testbench(tb)
+    sim.run()
+    assert got == [_bitwise_step(r, b) for r, b in vectors]

@@ -42,11 +42,17 @@ class FrameParser(wiring.Component):
         The consumer can take a frame now.
     frame_valid : Out(1)
         One-cycle strobe: the outputs below hold a new checked frame (held until the next one).
+    in_frame : Out(1)
+        Between a sync byte and the frame's verdict (the bytes go into the frame).
     seq, n_ticks : Out(8), Out(8)
     d_left, d_front, d_right : Out(bits_for(d_max_mm))
     closest_sonar, follow, burst : Out(4), Out(1), Out(1)
     rejected, dropped : Out(COUNTER_BITS)
     """
+
+    # the register after a frame and its CRC (a class attribute so the proof's tests can make
+    # a parser that checks the wrong one, hdl.link.formal)
+    _CRC_RESIDUE = P.CRC_RESIDUE
 
     def __init__(self, *, d_max_mm: int, timeout: int):
         for name, v in (("d_max_mm", d_max_mm), ("timeout", timeout)):
@@ -54,10 +60,12 @@ class FrameParser(wiring.Component):
                 raise ValueError(f"{name} must be a positive integer, not {v!r}")
         self._d_max_mm = d_max_mm
         self._timeout = timeout
+        # the running CRC register (not a port: the proof, hdl.link.formal, reads it)
+        self._crc = Signal(P.CRC_BITS, name="crc")
         dist = Signal(range(d_max_mm + 1)).shape().width
         super().__init__({
             "byte": In(8), "byte_valid": In(1), "byte_error": In(1), "accept": In(1),
-            "frame_valid": Out(1), "seq": Out(8), "n_ticks": Out(8),
+            "frame_valid": Out(1), "in_frame": Out(1), "seq": Out(8), "n_ticks": Out(8),
             "d_left": Out(dist), "d_front": Out(dist), "d_right": Out(dist),
             "closest_sonar": Out(SONAR_BITS), "follow": Out(1), "burst": Out(1),
             "rejected": Out(COUNTER_BITS), "dropped": Out(COUNTER_BITS),
@@ -77,7 +85,7 @@ class FrameParser(wiring.Component):
         n_fields = P.REQUEST_FIELDS_LENGTH - 1              # of which fields (then the CRC)
         buf = Signal(8 * n_fields)
         idx = Signal(range(n_body + 1))
-        crc = Signal(P.CRC_BITS)
+        crc = self._crc
         timer = Signal(range(self._timeout + 1))
 
         def byte_at(offset):                                # offset in the whole request
@@ -96,7 +104,8 @@ class FrameParser(wiring.Component):
         with m.If(reject):
             m.d.sync += self.rejected.eq(self.rejected + 1)
 
-        with m.FSM():
+        with m.FSM() as fsm:
+            m.d.comb += self.in_frame.eq(fsm.ongoing("BODY") | fsm.ongoing("CHECK"))
             with m.State("HUNT"):
                 with m.If(self.byte_valid & (self.byte == P.SYNC_REQUEST)):
                     m.d.sync += [idx.eq(0), crc.eq(P.CRC_INIT), timer.eq(self._timeout)]
@@ -117,7 +126,7 @@ class FrameParser(wiring.Component):
                 with m.Else():
                     m.d.sync += timer.eq(timer - 1)
             with m.State("CHECK"):
-                with m.If((crc == P.CRC_RESIDUE) & fields_ok & self.accept):
+                with m.If((crc == self._CRC_RESIDUE) & fields_ok & self.accept):
                     m.d.sync += [
                         self.frame_valid.eq(1), self.seq.eq(byte_at(1)), self.n_ticks.eq(byte_at(2)),
                         self.d_left.eq(dists[0]), self.d_front.eq(dists[1]),

@@ -49,6 +49,8 @@ class TickRunner(wiring.Component):
         The millisecond timer.
     tick : Out(1)
         To the controller: request one tick.
+    running : Out(1)
+        A frame's ticks are being requested or the last of them runs (no tick runs otherwise).
     busy : In(1)
         From the controller: a tick is running.
     hold_d_left, ..., hold_follow : Out(...)
@@ -71,7 +73,7 @@ class TickRunner(wiring.Component):
             "frame_valid": In(1), "seq": In(8), "n_ticks": In(8), "burst": In(1),
             **{name: In(w) for name, w in widths.items()},
             "accept": Out(1), "rejected": In(COUNTER_BITS), "dropped": In(COUNTER_BITS),
-            "ms_strobe": In(1), "tick": Out(1), "busy": In(1),
+            "ms_strobe": In(1), "tick": Out(1), "running": Out(1), "busy": In(1),
             **{f"hold_{name}": Out(w) for name, w in widths.items()},
             "resp_start": Out(1), "resp_seq": Out(8), "resp_repeat": Out(1),
             "resp_rejected": Out(COUNTER_BITS), "resp_dropped": Out(COUNTER_BITS),
@@ -90,7 +92,8 @@ class TickRunner(wiring.Component):
         burst = Signal()
         left = Signal(8)                   # ticks still to request
         m.d.comb += [self.resp_seq.eq(seq), self.resp_repeat.eq(repeat)]
-        with m.FSM():
+        with m.FSM() as fsm:
+            m.d.comb += self.running.eq(fsm.ongoing("RUN") | fsm.ongoing("FINISH"))
             with m.State("READY"):
                 m.d.comb += self.accept.eq(1)
                 with m.If(self.frame_valid):
