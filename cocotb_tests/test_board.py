@@ -42,7 +42,8 @@ from cocotb_tests.runner import BUILD_ROOT, run_cocotb, stimulus_seed
 from hdl.schedule import FULL_NETWORK, cycles_per_tick
 from hdl.link import protocol as P
 
-BAUD = 115_200
+BAUDS = (115_200, 3_000_000)   # the FTDI parts' usual rate and their fastest (FT231X, FT2232H)
+BAUD = int(os.environ.get("SNN_BOARD_BAUD", BAUDS[0]))
 TIMEOUT_MS = 2
 SEED = 0                      # controller seed
 PERIOD_MS = 250               # ms per recorded frame (an exp1 run of frames * 0.25 s)
@@ -112,7 +113,8 @@ def build_schedule(seed: int, case: dict) -> dict:
                                    d_max_mm=d_max)
         good = req.encode()
         # injections before this frame
-        if k >= INJECT_EVERY and k % INJECT_EVERY == 0:     # every kind within 48 frames
+        if case.get("inject", True) and k >= INJECT_EVERY and k % INJECT_EVERY == 0:
+            # every kind within 48 frames
             kind = kinds[(k // INJECT_EVERY) % len(kinds)]
             injections[kind] = injections.get(kind, 0) + 1
             idle_us = 0
@@ -147,7 +149,7 @@ def build_schedule(seed: int, case: dict) -> dict:
             actions.append({"kind": "inject", "what": kind, "bytes": data.hex() if data else "",
                             "break": kind.startswith("break"), "idle_us": idle_us})
         after = []
-        if k == 1:           # a second request while this (real-time) one runs: rejected
+        if k == 1 and case.get("inject", True):   # a request while this one runs: rejected
             after = [good.hex()]
             rejected += 1
             injections["while_busy"] = 1
@@ -157,7 +159,7 @@ def build_schedule(seed: int, case: dict) -> dict:
                       dropped=dropped % 65536)
         actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": n_ticks,
                         "realtime": realtime, "after": after, "expect": expect})
-        if k % REPEAT_EVERY == REPEAT_EVERY - 1:
+        if case.get("inject", True) and k % REPEAT_EVERY == REPEAT_EVERY - 1:
             # the same request again (its response lost): the stored response, repeat set, and
             # no tick run (the next frame's expected clock counts only the golden run's ticks)
             injections["repeat"] = injections.get("repeat", 0) + 1
@@ -238,6 +240,7 @@ async def board_link(dut):
     await uart.idle(100)
     mismatches, frames, byte_ms = [], 0, 10 / BAUD * 1e3
     latencies = []
+    burst_ticks, burst_ps = 0, 0            # closed-loop pace: burst frames, request to response
     for act in schedule["actions"]:
         if act["kind"] == "inject":
             if act["bytes"]:
@@ -247,6 +250,7 @@ async def board_link(dut):
             await uart.idle(act["idle_us"] + 200)
             continue
         start = len(uart.received)
+        t_send = get_sim_time("ps")
         await uart.send(bytes.fromhex(act["bytes"]))
         end_ps = uart.sent_end_ps
         for extra in act["after"]:
@@ -254,6 +258,9 @@ async def board_link(dut):
         run_ms = act["n_ticks"] * (1.0 if act["realtime"] else 2 * schedule["tick_ms"])
         got = await uart.response(start, (run_ms + P.RESPONSE_LENGTH * byte_ms + 5) * 1e3)
         resp = P.decode_response(bytes(b for b, _ in got), seq=act["seq"])
+        if not act["realtime"] and act["n_ticks"]:
+            burst_ticks += act["n_ticks"]
+            burst_ps += got[-1][1] + round(10 * _PS_PER_BIT) - t_send
         if act["realtime"]:
             latencies.append((got[0][1] - end_ps) / 1e9)        # ms
         seen = dict(resp.fields, motor=int(resp.motor), overrun=resp.overrun,
@@ -267,6 +274,9 @@ async def board_link(dut):
         if frames % 25 == 0:
             dut._log.info(f"{frames} frames, clock {resp.clock}, {len(mismatches)} mismatches")
     await uart.idle(3000)
+    if os.environ.get("SNN_BOARD_RESULTS"):
+        Path(os.environ["SNN_BOARD_RESULTS"]).write_text(json.dumps(
+            {"burst_ticks": burst_ticks, "burst_s": burst_ps / 1e12, "baud": BAUD}))
     extra = len(uart.received) - frames * P.RESPONSE_LENGTH
     last = schedule["actions"][-1]["expect"]
     dut._log.info(f"{frames} frames, {schedule['ticks']} ticks, injections "
@@ -285,25 +295,61 @@ async def board_link(dut):
             f"latency {lat} ms"
 
 
-@pytest.mark.parametrize("core", sorted(CASES))
-def test_board(core):
+def run_board(core: str, baud: int, case: dict | None = None, *, suffix: str = "",
+              results: Path | None = None):
     from hdl.link import BoardLink
     from model.fixed import derive
     from model.params import DEFAULT
 
-    case = CASES[core]
+    case = CASES[core] if case is None else case
     top = BoardLink(fixed=derive(DEFAULT), seed=SEED, core=core, clk_hz=case["clk_hz"],
-                    baud=BAUD, timeout_ms=TIMEOUT_MS)
+                    baud=baud, timeout_ms=TIMEOUT_MS)
     # a fully grown tick's time: the lane controller's (at the controller's P = 1), the
     # sequencer's fixed one
     ctl = top.controller
     cycles = ctl.cycles_per_tick if core == "sequencer" else cycles_per_tick(*FULL_NETWORK,
                                                                             lanes=ctl.lanes)
     tick_ms = 1e3 * cycles / case["clk_hz"]
-    build_dir = BUILD_ROOT / case["name"]
+    name = case["name"] + ("" if baud == BAUDS[0] else f"_{baud}") + suffix
+    build_dir = BUILD_ROOT / name
     build_dir.mkdir(parents=True, exist_ok=True)
     schedule = build_schedule(stimulus_seed(), dict(case, tick_ms=tick_ms))
     path = build_dir / "schedule.json"
     path.write_text(json.dumps(schedule))
-    run_cocotb(top, name=case["name"], test_module="cocotb_tests.test_board",
-               extra_env={"SNN_BOARD_SCHEDULE": str(path), "SNN_BOARD_CLK_HZ": str(case["clk_hz"])})
+    env = {"SNN_BOARD_SCHEDULE": str(path), "SNN_BOARD_CLK_HZ": str(case["clk_hz"]),
+           "SNN_BOARD_BAUD": str(baud)}
+    if results is not None:
+        env["SNN_BOARD_RESULTS"] = str(results)
+    run_cocotb(top, name=name, test_module="cocotb_tests.test_board", extra_env=env)
+
+
+# the lane controller's 25 MHz (ULX3S) does not reach 3 000 000 baud within the receiver's 2 %
+# (a divisor of 8.33): the fast line is run on the sequencer's 12 MHz (iCEBreaker, divisor 4)
+@pytest.mark.parametrize("core, baud", [("lanes", BAUDS[0]), ("sequencer", BAUDS[0]),
+                                        ("sequencer", BAUDS[1])])
+def test_board(core, baud):
+    run_board(core, baud)
+
+
+def bench(frames: int = 30) -> list[dict]:
+    """The closed loop's pace over the link: 10-tick burst requests (one 10-ms physics step
+    each, exp1's frames), request start to response end on the simulated board top; the
+    real-time factor is model time over that (the host's own time not counted)."""
+    out = []
+    for core, baud in (("lanes", BAUDS[0]), ("sequencer", BAUDS[0]), ("sequencer", BAUDS[1])):
+        case = dict(CASES[core], frames=frames, realtime=0, ticks={}, default_ticks=10,
+                    inject=False)
+        results = BUILD_ROOT / f"bench_{core}_{baud}.json"
+        run_board(core, baud, case, suffix="", results=results)
+        r = json.loads(results.read_text())
+        out.append({"core": core, "clk_mhz": case["clk_hz"] / 1e6, "baud": baud,
+                    "ticks": r["burst_ticks"], "seconds": r["burst_s"],
+                    "real_time_factor": r["burst_ticks"] / 1000 / r["burst_s"]})
+    return out
+
+
+if __name__ == "__main__":
+    for r in bench():
+        print(f"{r['core']:9s} {r['clk_mhz']:4.0f} MHz {r['baud']:>9d} baud: {r['ticks']} ticks "
+              f"in {r['seconds'] * 1e3:.1f} ms over the link: real-time factor "
+              f"{r['real_time_factor']:.2f}")
