@@ -1,10 +1,12 @@
-"""The board's UART link: receiver and transmitter, the request parser, the telemetry responder,
-and `BoardLink`, the controller behind them (docs/protocol.md). `protocol` is the pure-Python
-layout and host-side codec the RTL is generated from."""
+"""The board's UART link: receiver and transmitter, the request parser, the tick runner, the
+telemetry responder, and `BoardLink`, the controller behind them (docs/protocol.md).
+`protocol` is the pure-Python layout and host-side codec the RTL is generated from;
+`reference` a Python reference of the board's side, `fuzz` and `formal` its checks."""
 
 from .board import BoardLink
 from .parser import FrameParser
 from .responder import Responder
+from .runner import TickRunner
 from .uart import UARTRx, UARTTx
 
-__all__ = ["BoardLink", "FrameParser", "Responder", "UARTRx", "UARTTx"]
+__all__ = ["BoardLink", "FrameParser", "Responder", "TickRunner", "UARTRx", "UARTTx"]
