@@ -2,9 +2,10 @@
 """The board top (`hdl.link.BoardLink`: UART, parser, tick runner, controller, responder) under
 cocotb + Verilator, driven through its UART pins at the real baud rate and clock, against the
 golden model: the lane controller at the ULX3S's 25 MHz, and the sequencer
-(`hdl.seq.SequencerController`) at the iCEBreaker's 12 MHz, both at 115200 baud (`CASES`; the
-sequencer's ticks are 8 399 cycles, so its schedule is 48 frames of a few ticks, every
-injection among them).
+(`hdl.seq.SequencerController`) at the iCEBreaker's 12 MHz, both at 115200 baud, and the
+sequencer at 3 000 000 baud (`CASES`; the sequencer's ticks are 8 399 cycles, so its schedule
+is 48 frames of a few ticks, every injection among them). ``python -m cocotb_tests.test_board``
+(make bench-board) measures the closed loop's pace over the link instead (`bench`).
 
 The schedule is built here, outside the simulator (`build_schedule`): the sensor frames of a
 closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 250 ms), sent as
