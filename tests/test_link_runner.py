@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """`hdl.link.runner.TickRunner` in Amaranth's simulator: a frame's ticks in burst mode, a
 repeated seq answered again without a tick and with the counters latched for the first
 answer, a new seq run again; the constructor's checks."""
