@@ -18,12 +18,10 @@ taken for the response that was asked for.
 
 from __future__ import annotations
 
-import argparse
 import json
 import random
 import sys
 import time
-from pathlib import Path
 
 from . import protocol as P
 from .reference import ERROR, GAP, ReferenceParser, response_bytes
