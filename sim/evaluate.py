@@ -86,7 +86,7 @@ def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offs
     sensors = Sensors(laser=Laser(front_offset_m=front_offset_m))
     return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
                          params=params, sensors=sensors, forward_speed=speeds[0],
-                         turn_rate=speeds[1], limiter=limiter)
+                         turn_rate=speeds[1], limiter=limiter, animate=False)
 
 
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,

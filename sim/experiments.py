@@ -24,9 +24,10 @@ from sim.sensors import Sensors
 def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True, *,
             params: ControllerParams = DEFAULT, sensors: Sensors | None = None,
             forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S,
-            limiter: bool = True) -> dict:
+            limiter: bool = True, animate: bool = True) -> dict:
     """The sequence's summaries by experiment name; each run's files under ``out``; ``limiter``
-    as ``sim.loop.run_experiment`` takes it."""
+    as ``sim.loop.run_experiment`` takes it; ``animate``: each run's animation made
+    (`sim.output.write_run`)."""
     results = {}
     shared = make_controller(backend, seed=seed, params=params)
     for name, ctrl in (("exp1", shared), ("exp2", shared),
@@ -34,7 +35,7 @@ def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: boo
         r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress,
                            sensors=sensors, forward_speed=forward_speed, turn_rate=turn_rate,
                            limiter=limiter)
-        write_run(r, out)
+        write_run(r, out, animate=animate)
         results[name] = r.summary()
     return results
 

@@ -1,6 +1,6 @@
 """The iCEBreaker bitstream builds (`make bitstream BOARD=icebreaker`, about a minute): the
 sequencer controller behind the UART link placed and routed on the iCE40UP5K, timing met at the
-board's 12 MHz, and its report.json (issue 6) consistent with the controller it holds."""
+board's 12 MHz, and its report.json consistent with the controller it holds."""
 
 from __future__ import annotations
 

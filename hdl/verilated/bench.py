@@ -19,7 +19,7 @@ from hdl.verilated.build import BUILD_ROOT, build_library
 from hdl.verilated.rtl import RtlController
 from sim.loop import run_experiment
 
-TARGET_S = 600.0   # wall seconds for a 1500 s exp1 run on the 2-core machine (issue 5)
+TARGET_S = 600.0   # wall seconds for a 1500 s exp1 run on the 2-core machine
 
 
 def main(argv: list[str] | None = None) -> int:
