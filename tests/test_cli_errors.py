@@ -3,6 +3,7 @@ make targets that call them): one line on stderr naming the bad value, exit stat
 traceback, before any run starts (`sim.cli`)."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -20,8 +21,8 @@ def _one_line(proc, *words, make=False):
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     assert "Traceback" not in proc.stderr and "Traceback" not in proc.stdout
     lines = proc.stderr.strip().splitlines()
-    if make:                          # make adds its own "make: *** [...] Error 2"
-        lines = [ln for ln in lines if not ln.startswith("make: ***")]
+    if make:       # make adds its own "make: *** [...] Error 2" ("make[1]: ***" under make)
+        lines = [ln for ln in lines if not re.match(r"make(\[\d+\])?: \*\*\*", ln)]
     assert len(lines) == 1, proc.stderr
     for w in words:
         assert w in lines[0], (w, lines[0])

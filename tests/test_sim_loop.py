@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+import sim.__main__
 import sim.loop
 from model.frame import Move, Side
 from sim.__main__ import main
@@ -135,6 +136,7 @@ def test_run_files(tmp_path):
 
 def test_cli_writes_the_run_folder(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(sim.loop, "controller_for", lambda backend, seed: BangBang())
+    monkeypatch.setattr(sim.__main__, "BACKENDS", sim.loop.BACKENDS + ("scripted",))
     assert main(["--arena", "exp3", "--backend", "scripted", "--duration", "5", "--seed", "1",
                  "--out", str(tmp_path), "--no-progress"]) == 0
     summary = json.loads((tmp_path / "exp3-scripted" / "summary.json").read_text())

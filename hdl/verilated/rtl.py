@@ -29,7 +29,7 @@ from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, h
 from model import controller as golden_controller
 from model.controller import LOG_CAPACITY, GoldenController, State, _new_state, check_run
 from model.fixed import F_ASE, ONE, derive
-from model.frame import SensorFrame
+from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
 from model.params import ControllerParams, DEFAULT
 
@@ -159,7 +159,9 @@ class RtlController:
         self._ticks += n
         self._cached = None
 
-    run = golden_controller.Controller.run              # the last motor command of run_trace
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        """The motor command after the last of n_ticks ticks with the same frame."""
+        return Move(int(self.run_trace(frame, n_ticks)[-1]))
     tick = golden_controller.Controller.tick
 
     # -- reading ---------------------------------------------------------------------------------
