@@ -33,6 +33,7 @@ SENSING_TARGET_US = 15.0   # sensing and limiter together, per 10-ms step
 
 
 def _per_call_us(fn, poses) -> float:
+    fn(poses[0])                  # compiled on first use: not timed
     start = time.perf_counter()
     for pose in poses:
         fn(pose)
@@ -51,23 +52,18 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
     scanner, rng = Scanner(sensors, walls, sensor_rng(0)), sensor_rng(0)
     readings = [scanner.read(p) for p in poses]
     limiter = Limiter(forward_speed=FORWARD_SPEED_M_S, turn_rate=TURN_RATE_RAD_S)
-    limited = iter(readings * 2)
-
-    def limit(pose):
-        r = next(limited)
-        limiter.apply(Move.FORWARD | Move.LEFT, r.laser, r.sonar)
-
     world = World(arena)
 
     def physics(pose):
         world.robot.drive(Move.LEFT)
         world.step(0.01)
 
-    return {"rays": pioneer.LASER_BEAMS + pioneer.SONAR_POSES.shape[0] * sensors.sonar.rays_per_cone,
-            "walls": len(walls),
+    rays = pioneer.LASER_BEAMS + pioneer.SONAR_POSES.shape[0] * sensors.sonar.rays_per_cone
+    return {"rays": rays, "walls": len(walls),
             "sensing_us": _per_call_us(scanner.read, poses),
             "reference_us": _per_call_us(lambda p: sensors.read(walls, p, rng), poses),
-            "limiter_us": _per_call_us(limit, poses),
+            "limiter_us": _per_call_us(
+                lambda r: limiter.apply(Move.FORWARD | Move.LEFT, r.laser, r.sonar), readings),
             "clearance_us": _per_call_us(lambda p: box_clearance(walls, p), poses),
             "physics_us": _per_call_us(physics, poses)}
 

@@ -126,11 +126,11 @@ class Limiter:
         """The movement to drive for the controller's ``move`` given this step's ranges: the
         first of ``move``, ``move`` without FORWARD, ``move`` without its turn, that keeps the
         nearest point ``clearance_m`` away, or no nearer than it is now; else none."""
+        move = Move(move)
         if move == _STILL:
-            return Move(move)
+            return move
         if laser.min() > self._reach + pioneer.LASER_X_M and sonar.min() > self._sonar_reach:
             return move                 # nothing within reach: the common case, decided fast
-        move = Move(move)
         pts = self.points(laser, sonar)
         if pts.shape[0] == 0:
             return move
