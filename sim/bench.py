@@ -33,7 +33,8 @@ SENSING_TARGET_US = 15.0   # sensing and limiter together, per 10-ms step
 
 
 def _per_call_us(fn, poses) -> float:
-    fn(poses[0])                  # compiled on first use: not timed
+    for pose in poses:            # a first pass: whatever compiles on first use is not timed
+        fn(pose)
     start = time.perf_counter()
     for pose in poses:
         fn(pose)
