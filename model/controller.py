@@ -12,6 +12,7 @@ import numpy as np
 from . import topology as T
 from .fixed import derive, F_ASE, F_MEM, F_SYN, F_TD, ONE
 from .frame import Move, SensorFrame
+from .jit import cached_njit
 from .kernel import make_kernel
 from .params import ControllerParams, DEFAULT
 from .state import LOG_CAPACITY, N_LOG_FIELDS, State, allocate, flatten_constants
@@ -25,6 +26,20 @@ _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
 def _new_state(num, one, seed: int) -> State:
     """The state after reset (`model.state.allocate`), its arrays views into flat buffers."""
     return allocate(num, one, seed)[0]
+
+
+@cached_njit("frame")
+def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, mm_max):
+    """A sensor frame encoded into ``frame`` (5 values) without Python: the golden model's
+    `GoldenController.encode` (whole mm, rounded half to even as Python's ``round``, at most
+    ``mm_max``) for ``mm_max >= 0``, the float reference's (metres as they are) for -1."""
+    if mm_max >= 0:
+        frame[0] = min(np.rint(d_left * 1000.0), mm_max)
+        frame[1] = min(np.rint(d_front * 1000.0), mm_max)
+        frame[2] = min(np.rint(d_right * 1000.0), mm_max)
+    else:
+        frame[0], frame[1], frame[2] = d_left, d_front, d_right
+    frame[3], frame[4] = closest_sonar, follow
 
 
 def check_run(frame: SensorFrame, n_ticks) -> int:
@@ -167,6 +182,18 @@ class Controller:
         self._call(frame, n_ticks, self._moves, _NO_RECORD)
         return Move(int(self._moves[n_ticks - 1]))
 
+    def kernel_call(self, n_ticks: int) -> tuple:
+        """``(kernel, args, mm_max)`` for a caller that runs the compiled kernel itself (the
+        closed loop's compiled step, `sim.step`): ``encode_into(args[7], ..., mm_max)`` then
+        ``kernel(*args)`` is ``run(frame, n_ticks)``, its movements in ``args[9]``. The
+        arguments are the live state: they hold until the next reset."""
+        n_ticks = check_run(SensorFrame(0.0, 0.0, 0.0, 0, 0), n_ticks)
+        nums, ints, log = self._buffers
+        frame = np.zeros(5, np.int64 if self.mm_max >= 0 else np.float64)
+        return self._run, (nums, ints, log, self.hold, self._const_ints, self._const_nums,
+                           self.class_table, frame, n_ticks, np.zeros(n_ticks, np.int64),
+                           _NO_RECORD), self.mm_max
+
     def _call(self, frame, n_ticks, out, actives):
         nums, ints, log = self._buffers
         self._run(nums, ints, log, self.hold, self._const_ints, self._const_nums,
@@ -268,6 +295,7 @@ class GoldenController(Controller):
         from .golden import CLASS_COLUMNS
         self.class_table = np.stack([getattr(self.fixed, col) for col in CLASS_COLUMNS], axis=1)
         self._reset_state(np.int64, ONE)
+        self.mm_max = self.fixed.d_max_mm      # encode_into: whole mm
 
     def encode(self, frame: SensorFrame) -> np.ndarray:
         """Frame as the hardware sees it: distances in whole mm (rounded), sonar, side."""
@@ -289,6 +317,7 @@ class GoldenController(Controller):
 class FloatController(Controller):
     """The paper's equations in double precision (the reference the golden model is held to)."""
     backend = "float"
+    mm_max = -1                             # encode_into: metres as they are
 
     def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
         super().__init__(params=params, seed=seed)

@@ -1,12 +1,15 @@
 """Where a run's wall time goes: ``python -m sim.bench [--arena exp1] [--backend golden]``.
 
 Part 1 times the simulator's own per-step work on poses along a circle in the arena: the
-compiled sensing step (`sim.scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
-minima, closest sonar) beside the numpy reference (`sim.sensors.Sensors.read`), the safety
-limiter, the exact body clearance and one pymunk step, and projects them to a run of
-``--duration`` model seconds. Part 2 runs that experiment with each controller backend asked
-for (by default golden, then float) and splits its wall time into sensing, controller, limiter,
-physics and the rest (Python bookkeeping).
+compiled sensing (`sim.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
+minima, closest sonar) and the limiter's compiled decision (`sim.limiter._decide`) as the
+compiled step (`sim.step`) calls them, the same through their Python interfaces
+(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.sensors.Sensors.read`), the exact
+body clearance and one pymunk step, and projects them to a run of ``--duration`` model seconds.
+Part 2 runs that experiment with each controller backend asked for (by default golden, then
+float) and splits its wall time into the compiled step (sensing, controller and limiter in one
+call; for a backend outside `sim.step` the three apart), physics and the rest (clearance, the
+probe, bookkeeping).
 """
 
 from __future__ import annotations
@@ -21,10 +24,10 @@ from model.frame import Move
 from sim import pioneer
 from sim.arena import load_arena
 from sim.clearance import box_clearance
-from sim.limiter import Limiter
+from sim.limiter import Limiter, _decide
 from sim.loop import controller_for, run_experiment, sensor_rng
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.scan import Scanner
+from sim.scan import Scanner, _scan
 from sim.sensors import Sensors
 from sim.world import World
 
@@ -53,6 +56,10 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
     scanner, rng = Scanner(sensors, walls, sensor_rng(0)), sensor_rng(0)
     readings = [scanner.read(p) for p in poses]
     limiter = Limiter(forward_speed=FORWARD_SPEED_M_S, turn_rate=TURN_RATE_RAD_S)
+    decide_args, turn = limiter.compiled(), int(Move.FORWARD | Move.LEFT)
+
+    def scan(pose):
+        _scan(*pose, scanner.next_row(), *scanner.arguments)
     world = World(arena)
 
     def physics(pose):
@@ -61,9 +68,12 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
 
     rays = pioneer.LASER_BEAMS + pioneer.SONAR_POSES.shape[0] * sensors.sonar.rays_per_cone
     return {"rays": rays, "walls": len(walls),
-            "sensing_us": _per_call_us(scanner.read, poses),
+            "sensing_us": _per_call_us(scan, poses),
+            "read_us": _per_call_us(scanner.read, poses),
             "reference_us": _per_call_us(lambda p: sensors.read(walls, p, rng), poses),
             "limiter_us": _per_call_us(
+                lambda r: _decide(turn, r.laser, r.sonar, *decide_args), readings),
+            "apply_us": _per_call_us(
                 lambda r: limiter.apply(Move.FORWARD | Move.LEFT, r.laser, r.sonar), readings),
             "clearance_us": _per_call_us(lambda p: box_clearance(walls, p), poses),
             "physics_us": _per_call_us(physics, poses)}
@@ -83,10 +93,14 @@ def main(argv: list[str] | None = None) -> int:
     steps = int(round(args.duration * 100))
     print(f"simulator, {args.arena} ({t['walls']} wall segments, {t['rays']} rays per step), "
           f"per 10 ms step:")
-    print(f"  sensing    {t['sensing_us']:7.1f} us   (compiled; the numpy reference "
-          f"{t['reference_us']:.1f} us)")
-    print(f"  limiter    {t['limiter_us']:7.1f} us   (sensing + limiter "
-          f"{t['sensing_us'] + t['limiter_us']:.1f} us, target {SENSING_TARGET_US:.0f} us)")
+    print(f"  sensing    {t['sensing_us']:7.1f} us   (compiled; through Scanner.read "
+          f"{t['read_us']:.1f} us, the numpy reference {t['reference_us']:.1f} us)")
+    print(f"  limiter    {t['limiter_us']:7.1f} us   (compiled; through Limiter.apply "
+          f"{t['apply_us']:.1f} us)")
+    both = t["sensing_us"] + t["limiter_us"]
+    print(f"  => sensing + limiter {both:.1f} us, "
+          f"{'within' if both <= SENSING_TARGET_US else 'OVER'} the {SENSING_TARGET_US:.0f} us "
+          f"target")
     print(f"  clearance  {t['clearance_us']:7.1f} us   (exact; the loop skips most steps)")
     print(f"  physics    {t['physics_us']:7.1f} us   (drive + pymunk step)")
     sim_us = t["sensing_us"] + t["limiter_us"] + t["physics_us"]

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from model.jit import cached_njit
 from sim import pioneer
 from sim.geometry import Walls
 
@@ -19,6 +20,35 @@ __all__ = ["box_clearance", "MinClearance"]
 
 _FRONT, _REAR, _HALF = pioneer.BODY_FRONT_M, pioneer.BODY_REAR_M, pioneer.BODY_WIDTH_M / 2
 _CORNERS = np.array([[-_REAR, -_HALF], [_FRONT, -_HALF], [_FRONT, _HALF], [-_REAR, _HALF]])
+
+
+@cached_njit("clearance")
+def _box_clearance(a, e, x, y, th):
+    """`box_clearance` of the walls with starts ``a`` and extents ``e`` (rows x, y)."""
+    c, s = math.cos(th), math.sin(th)
+    best = math.inf
+    for i in range(a.shape[0]):
+        px, py = a[i, 0] - x, a[i, 1] - y                          # the wall in the robot frame
+        ax, ay = c * px + s * py, -s * px + c * py
+        ex, ey = c * e[i, 0] + s * e[i, 1], -s * e[i, 0] + c * e[i, 1]
+        bx, by = ax + ex, ay + ey
+        dist = min(_end_to_box(ax, ay), _end_to_box(bx, by))
+        side_min, side_max = math.inf, -math.inf                   # corners against the wall line
+        for k in range(4):
+            cx, cy = _CORNERS[k, 0], _CORNERS[k, 1]
+            u = min(max(((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+            dist = min(dist, np.hypot(ax + u * ex - cx, ay + u * ey - cy))
+            side = (cx - ax) * ey - (cy - ay) * ex
+            side_min, side_max = min(side_min, side), max(side_max, side)
+        overlap = (min(ax, bx) <= _FRONT and max(ax, bx) >= -_REAR and min(ay, by) <= _HALF
+                   and max(ay, by) >= -_HALF and side_min <= 0.0 and side_max >= 0.0)
+        best = min(best, 0.0 if overlap else dist)
+    return best
+
+
+@cached_njit("clearance")
+def _end_to_box(qx, qy):
+    return np.hypot(max(-_REAR - qx, qx - _FRONT, 0.0), max(abs(qy) - _HALF, 0.0))
 
 
 def box_clearance(walls: Walls, pose: tuple[float, float, float]) -> float:
@@ -29,27 +59,7 @@ def box_clearance(walls: Walls, pose: tuple[float, float, float]) -> float:
     polygon corner, so the distance is the smaller of end-to-box and corner-to-segment; overlap is
     found by separating axes (the robot's x and y axes and the wall's normal)."""
     x, y, th = pose
-    c, s = math.cos(th), math.sin(th)
-    px, py = walls.a[:, 0] - x, walls.a[:, 1] - y                     # wall ends in the robot frame
-    ax, ay = c * px + s * py, -s * px + c * py
-    ex, ey = c * walls.e[:, 0] + s * walls.e[:, 1], -s * walls.e[:, 0] + c * walls.e[:, 1]
-    bx, by = ax + ex, ay + ey
-
-    def end_to_box(qx, qy):
-        gx = np.maximum(np.maximum(-_REAR - qx, qx - _FRONT), 0.0)
-        gy = np.maximum(np.abs(qy) - _HALF, 0.0)
-        return np.hypot(gx, gy)
-
-    cx, cy = _CORNERS[:, 0:1], _CORNERS[:, 1:2]                        # (4, 1)
-    u = np.clip(((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey), 0.0, 1.0)   # (4, S)
-    corner_to_wall = np.hypot(ax + u * ex - cx, ay + u * ey - cy).min(axis=0)
-    dist = np.minimum(np.minimum(end_to_box(ax, ay), end_to_box(bx, by)), corner_to_wall)
-
-    side = (cx - ax) * ey - (cy - ay) * ex                         # corners against the wall line
-    overlap = ((np.minimum(ax, bx) <= _FRONT) & (np.maximum(ax, bx) >= -_REAR)
-               & (np.minimum(ay, by) <= _HALF) & (np.maximum(ay, by) >= -_HALF)
-               & (side.min(axis=0) <= 0.0) & (side.max(axis=0) >= 0.0))
-    return float(np.where(overlap, 0.0, dist).min())
+    return float(_box_clearance(walls.a, walls.e, x, y, th))
 
 
 class MinClearance:

@@ -32,6 +32,7 @@ import numpy as np
 
 from hdl import schedule
 from hdl.controller import has_hold
+from hdl.verilated.build import LANES
 from model.controller import GoldenController
 from model.frame import Move, SensorFrame
 from sim.loop import run_experiment
@@ -81,7 +82,7 @@ class Lockstep:
 
     backend = "rtl"
 
-    def __init__(self, *, seed: int = 0, state_every: int = 100, lanes: int = 1):
+    def __init__(self, *, seed: int = 0, state_every: int = 100, lanes: int = LANES):
         from hdl.verilated.rtl import RtlController
         if isinstance(state_every, bool) or not isinstance(state_every, int) or state_every < 1:
             raise ValueError(f"state_every must be a positive integer, not {state_every!r}")
@@ -186,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--state-every", type=int, default=100,
                    help="ticks between full-state comparisons (default 100)")
     p.add_argument("--out", default="out/cosim", help="run directories (default out/cosim)")
-    p.add_argument("--lanes", type=int, default=1, help="P, the RTL's lanes (1, 2, 4, 8)")
+    p.add_argument("--lanes", type=int, default=LANES,
+                   help=f"P, the RTL's lanes (1, 2, 4, 8; default {LANES}, the simulator's)")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
     lock = Lockstep(seed=args.seed, state_every=args.state_every, lanes=args.lanes)

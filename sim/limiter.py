@@ -37,7 +37,8 @@ __all__ = ["Limiter", "CLEARANCE_M", "HORIZON_S"]
 CLEARANCE_M = 0.02
 HORIZON_S = 1.0
 _SAMPLES = 5            # predicted poses over the horizon
-_STILL = Move.NONE
+_STILL = int(Move.NONE)
+_FORWARD, _LEFT, _RIGHT = int(Move.FORWARD), int(Move.LEFT), int(Move.RIGHT)
 _REAR_M, _FRONT_M = pioneer.BODY_REAR_M, pioneer.BODY_FRONT_M   # the body outline, for numba
 _HALF_WIDTH_M = pioneer.BODY_WIDTH_M / 2
 _TOLERANCE_M = 0.001  # a movement along a wall keeps its gap to within rounding
@@ -77,6 +78,45 @@ def _first_safe(pts, twists, times, clearance, tolerance):
     return -1
 
 
+@cached_njit("limiter")
+def _decide(move, laser, sonar, laser_dir, laser_x, sonar_origin, sonar_dir, reach, sonar_reach,
+            times, clearance, tolerance, forward_speed, turn_rate):
+    """`Limiter.apply` compiled: the movement (a `Move` code) to drive for ``move``, given the
+    ranges of the laser (beam directions ``laser_dir``, the scanner ``laser_x`` ahead of the
+    axle) and of the sonars (axes from ``sonar_origin`` along ``sonar_dir``)."""
+    if move == _STILL:
+        return move
+    if laser.min() > reach + laser_x and sonar.min() > sonar_reach:
+        return move                 # nothing within reach: the common case, decided fast
+    pts = np.empty((laser.shape[0] + sonar.shape[0], 2))
+    n = 0
+    for i in range(laser.shape[0]):                # the beam ends that a movement could reach
+        px, py = laser_dir[i, 0] * laser[i] + laser_x, laser_dir[i, 1] * laser[i]
+        if np.hypot(px, py) <= reach:
+            pts[n, 0], pts[n, 1] = px, py
+            n += 1
+    for i in range(sonar.shape[0]):                # and the sonar axis ends
+        px = sonar_origin[i, 0] + sonar_dir[i, 0] * sonar[i]
+        py = sonar_origin[i, 1] + sonar_dir[i, 1] * sonar[i]
+        if np.hypot(px, py) <= reach:
+            pts[n, 0], pts[n, 1] = px, py
+            n += 1
+    if n == 0:
+        return move
+    # the candidates: the movement, without its forward part, without its turn
+    candidates = (move, move & ~_FORWARD, move & _FORWARD)
+    twists = np.empty((3, 2))
+    for k in range(3):
+        c = candidates[k]
+        if c == _STILL:
+            twists[k, 0], twists[k, 1] = np.nan, np.nan
+        else:
+            twists[k, 0] = forward_speed * ((c & _FORWARD) != 0)
+            twists[k, 1] = turn_rate * (((c & _LEFT) != 0) - ((c & _RIGHT) != 0))
+    k = _first_safe(pts[:n], twists, times, clearance, tolerance)
+    return candidates[k] if k >= 0 else _STILL
+
+
 class Limiter:
     """Vetoes the parts of a movement that would take the body within ``clearance_m`` of a sensed
     point within ``horizon_s`` (or, with a point already nearer, any nearer than it is now).
@@ -99,43 +139,25 @@ class Limiter:
                                           pioneer.LASER_BEAMS))
         self._laser_dir = np.column_stack([np.cos(bearings), np.sin(bearings)])
         heading = np.radians(pioneer.SONAR_POSES[:, 2])
-        self._sonar_origin = pioneer.SONAR_POSES[:, :2]
+        self._sonar_origin = np.ascontiguousarray(pioneer.SONAR_POSES[:, :2])
         self._sonar_dir = np.column_stack([np.cos(heading), np.sin(heading)])
         self._t = np.linspace(self.horizon_s / _SAMPLES, self.horizon_s, _SAMPLES)
         self._sonar_reach = self._reach + float(np.hypot(*self._sonar_origin.T).max())
-
-    def points(self, laser: np.ndarray, sonar: np.ndarray) -> np.ndarray:
-        """The sensed points (n, 2) in the robot's frame that a movement over the horizon could
-        reach: laser beam ends and sonar axis ends, ranges as ``sim.sensors.Reading`` holds them."""
-        laser_pts = self._laser_dir * np.asarray(laser, dtype=float)[:, None]
-        laser_pts[:, 0] += pioneer.LASER_X_M
-        sonar_pts = self._sonar_origin + self._sonar_dir * np.asarray(sonar, dtype=float)[:, None]
-        pts = np.concatenate([laser_pts, sonar_pts])
-        return pts[np.hypot(pts[:, 0], pts[:, 1]) <= self._reach]
 
     def gap(self, pts: np.ndarray) -> float:
         """The smallest distance (m) from the points (n, 2), robot frame, to the body; 0 inside."""
         return _nearest(pts, 0.0, 0.0, np.zeros(1))
 
-    def _twist(self, move: Move) -> tuple[float, float]:
-        """(v, w) of ``move``: m/s forward, rad/s to the left."""
-        return (self.forward_speed * bool(move & Move.FORWARD),
-                self.turn_rate * (bool(move & Move.LEFT) - bool(move & Move.RIGHT)))
+    def compiled(self) -> tuple:
+        """The arguments of `_decide` after ``move, laser, sonar``: what the compiled closed-loop
+        step (`sim.step`) hands it."""
+        return (self._laser_dir, pioneer.LASER_X_M, self._sonar_origin, self._sonar_dir,
+                self._reach, self._sonar_reach, self._t, self.clearance_m, _TOLERANCE_M,
+                self.forward_speed, self.turn_rate)
 
     def apply(self, move: Move, laser: np.ndarray, sonar: np.ndarray) -> Move:
         """The movement to drive for the controller's ``move`` given this step's ranges: the
         first of ``move``, ``move`` without FORWARD, ``move`` without its turn, that keeps the
         nearest point ``clearance_m`` away, or no nearer than it is now; else none."""
-        move = Move(move)
-        if move == _STILL:
-            return move
-        if laser.min() > self._reach + pioneer.LASER_X_M and sonar.min() > self._sonar_reach:
-            return move                 # nothing within reach: the common case, decided fast
-        pts = self.points(laser, sonar)
-        if pts.shape[0] == 0:
-            return move
-        candidates = (move, Move(move & ~Move.FORWARD), Move(move & Move.FORWARD))
-        twists = np.array([self._twist(c) if c != _STILL else (np.nan, np.nan)
-                           for c in candidates])
-        k = _first_safe(pts, twists, self._t, self.clearance_m, _TOLERANCE_M)
-        return candidates[k] if k >= 0 else _STILL
+        return Move(_decide(int(move), np.asarray(laser, dtype=float),
+                            np.asarray(sonar, dtype=float), *self.compiled()))

@@ -21,6 +21,7 @@ from typing import Protocol
 import numpy as np
 from tqdm import tqdm
 
+from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
 from sim.arena import Arena, load_arena
 from sim.clearance import MinClearance
@@ -31,6 +32,7 @@ from sim.probe import learning_probe
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.scan import Scanner
 from sim.sensors import Sensors
+from sim.step import CompiledStep
 from sim.wanted import learned_as_wanted
 from sim.world import World
 
@@ -82,7 +84,8 @@ class RunResult:
     controller's ``Move`` codes, ``driven`` what the wheels drove (``move`` less what the safety
     limiter, ``sim.limiter``, vetoed). ``timing_s`` splits ``wall_seconds`` into sensing (ray
     casts and noise), controller, limiter, physics (pymunk) and the rest (clearance,
-    bookkeeping)."""
+    bookkeeping); for a model controller run through `sim.step` the first three are one
+    compiled call, "step"."""
     arena: Arena
     backend: str
     seed: int
@@ -170,7 +173,8 @@ def _period(period_ms) -> int:
 def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, duration_s: float,
                    seed: int, period_ms: int = 10, forward_speed: float = FORWARD_SPEED_M_S,
                    turn_rate: float = TURN_RATE_RAD_S, sensors: Sensors | None = None,
-                   limiter: bool | Limiter = True, progress: bool = False) -> RunResult:
+                   limiter: bool | Limiter = True, progress: bool = False,
+                   compiled_step: bool = True) -> RunResult:
     """Run the robot in ``arena`` (an ``Arena``, a name or a path) for ``duration_s`` model seconds.
 
     ``controller`` is a backend name ("float", "golden", "rtl": made by ``controller_for`` with
@@ -179,7 +183,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the
     sensor noise. ``limiter``: True, a ``sim.limiter.Limiter`` at the robot's speeds between the
     command and the wheels; a ``Limiter`` of the caller's; False, none (the command drives the
-    wheels)."""
+    wheels). ``compiled_step``: a float or golden controller runs through `sim.step` (one
+    compiled call a step; the same trajectory as without, faster)."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
@@ -205,35 +210,49 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0
     clearance = MinClearance(walls)
 
-    poses, readings, moves, drives, probes = [], [], [], [], []     # one entry per step
     probe = learning_probe(controller, follow)
-    spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
+    probes = []
+    compiled = None
+    if isinstance(controller, ModelController) and compiled_step:
+        compiled = CompiledStep(controller, scanner, limiter or None, period_ms=period_ms,
+                                follow=int(follow), n_steps=n_steps,
+                                forward_speed=robot.forward_speed, turn_rate=robot.turn_rate)
+        spent = dict.fromkeys(("step", "physics"), 0.0)
+    else:
+        poses, readings, moves, drives = [], [], [], []     # one entry per step
+        spent = dict.fromkeys(("sensing", "controller", "limiter", "physics"), 0.0)
     clock = time.perf_counter
     start = clock()
     with tqdm(total=n_steps, disable=not progress, unit="step", desc=f"{arena.name}-{backend}",
               mininterval=1.0) as bar:
         for k in range(n_steps):
             pose = robot.pose
-            t0 = clock()
-            reading = scanner.read(pose)
-            t1 = clock()
-            move = controller.run(SensorFrame(reading.d_left, reading.d_front, reading.d_right,
-                                              reading.closest_sonar, follow), period_ms)
-            t2 = clock()
-            driven = limiter.apply(move, reading.laser, reading.sonar) if limiter else move
-            t3 = clock()
+            if compiled:
+                t0 = clock()
+                driven = compiled(k, pose)
+                t3 = clock()
+                spent["step"] += t3 - t0
+            else:
+                t0 = clock()
+                reading = scanner.read(pose)
+                t1 = clock()
+                move = controller.run(SensorFrame(reading.d_left, reading.d_front,
+                                                  reading.d_right, reading.closest_sonar, follow),
+                                      period_ms)
+                t2 = clock()
+                driven = limiter.apply(move, reading.laser, reading.sonar) if limiter else move
+                t3 = clock()
+                spent["sensing"] += t1 - t0
+                spent["controller"] += t2 - t1
+                spent["limiter"] += t3 - t2
+                poses.append(pose)
+                readings.append(reading[:4])
+                moves.append(move)
+                drives.append(driven)
             robot.drive(driven)
             world.step(dt)
-            t4 = clock()
-            spent["sensing"] += t1 - t0
-            spent["controller"] += t2 - t1
-            spent["limiter"] += t3 - t2
-            spent["physics"] += t4 - t3
+            spent["physics"] += clock() - t3
             clearance.update(pose)
-            poses.append(pose)
-            readings.append(reading[:4])
-            moves.append(move)
-            drives.append(driven)
             if probe:
                 probes.append(probe())
             if k % _PROGRESS_EVERY == _PROGRESS_EVERY - 1:
@@ -241,11 +260,15 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
         bar.update(n_steps - bar.n)
     wall_seconds = clock() - start
     spent["other"] = wall_seconds - sum(spent.values())
-    pose_log = np.array(poses, np.float64)
-    sense_log = np.array(readings, np.float64)
+    if compiled:
+        pose_log, sense_log = compiled.poses, compiled.sensed
+        move_log, driven_log = compiled.moves, compiled.drives
+    else:
+        pose_log = np.array(poses, np.float64)
+        sense_log = np.array(readings, np.float64)
+        move_log = np.array(moves, np.uint8)
+        driven_log = np.array(drives, np.uint8)
     sonar_log = sense_log[:, 3].astype(np.int8)
-    move_log = np.array(moves, np.uint8)
-    driven_log = np.array(drives, np.uint8)
     probe_log = np.array(probes, np.int8).reshape(n_steps, 2) if probe else None
 
     stats = controller.stats()

@@ -31,11 +31,11 @@ def learning_probe(controller, follow: Side) -> Callable[[], tuple[int, int]] | 
             return (active - base if active >= 0 else -1), int(S.ep[0] != 0)
         return from_state
     rtl = getattr(controller, "rtl", controller)
-    if getattr(rtl, "backend", None) == "rtl" and hasattr(rtl, "readback"):
-        items = [("active", cluster), ("ep", 0)]        # ep word 0: the episode runs
+    if getattr(rtl, "backend", None) == "rtl" and hasattr(rtl, "reader"):
+        read = rtl.reader([("active", cluster), ("ep", 0)])   # ep word 0: the episode runs
 
         def from_readback() -> tuple[int, int]:
-            active, running = (int(v) for v in rtl.readback(items))
+            active, running = (int(v) for v in read())
             return (active - base if active >= 0 else -1), int(running != 0)
         return from_readback
     return None

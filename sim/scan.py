@@ -33,49 +33,93 @@ NOISE_BLOCK_STEPS = 1024     # steps of noise drawn per call of the generator
 
 
 @cached_njit("scan")
+def _hit(seg, w, ox, oy, dx, dy):
+    """Distance along the ray (ox, oy) + t (dx, dy) to wall ``w`` of ``seg`` (rows ax, ay, ex,
+    ey); infinity for a miss."""
+    ax, ay, ex, ey = seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3]
+    den = ey * dx - ex * dy                              # cross(d, e)
+    t_num = (ax * ey - ay * ex) - (ey * ox - ex * oy)
+    u_num = (-ay * dx + ax * dy) + (oy * dx - ox * dy)
+    # t = t_num / den >= 0 and 0 <= u = u_num / den <= 1, without dividing (a ray parallel to
+    # the wall, den = 0, never hits); the division only for a hit
+    if den > 0.0:
+        if t_num >= 0.0 and 0.0 <= u_num <= den:
+            return t_num / den
+    elif den < 0.0:
+        if t_num <= 0.0 and den <= u_num <= 0.0:
+            return t_num / den
+    return math.inf
+
+
+@cached_njit("scan")
 def _cast(seg, ox, oy, dx, dy, max_range):
-    """Distance along the ray (ox, oy) + t (dx, dy) to the first wall of ``seg`` (rows ax, ay,
-    ex, ey), capped at max_range."""
+    """Distance along the ray (ox, oy) + t (dx, dy) to the first wall of ``seg``, capped at
+    max_range."""
     best = max_range
-    for s in range(seg.shape[0]):
-        ax, ay, ex, ey = seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3]
-        den = ey * dx - ex * dy                          # cross(d, e)
-        t_num = (ax * ey - ay * ex) - (ey * ox - ex * oy)
-        u_num = (-ay * dx + ax * dy) + (oy * dx - ox * dy)
-        # t = t_num / den >= 0 and 0 <= u = u_num / den <= 1, without dividing (a ray parallel
-        # to the wall, den = 0, never hits); the division only for a hit
-        if den > 0.0:
-            hit = t_num >= 0.0 and 0.0 <= u_num <= den
-        elif den < 0.0:
-            hit = t_num <= 0.0 and den <= u_num <= 0.0
-        else:
-            hit = False
-        if hit:
-            t = t_num / den
-            if t < best:
-                best = t
+    for w in range(seg.shape[0]):
+        best = min(best, _hit(seg, w, ox, oy, dx, dy))
     return best
 
 
 @cached_njit("scan")
-def _scan(seg, x, y, th, laser_x, beam_dir, bearing_noise, range_noise, laser_max,
-          sonar_mount, sonar_dir, rays_per_cone, sonar_noise, sonar_min, sonar_max,
-          regions, front_offset, d_max, laser_out, sonar_out):
+def _beams_facing(seg, w, ox, oy, th, first, step, margin, n):
+    """The laser beams (index range ``k0 .. k1 - 1`` and, for a wall that straddles the
+    bearing +-pi, a second range) whose bearing, within ``margin``, points at wall ``w`` from
+    the scanner at (ox, oy) heading ``th``: a beam outside them cannot hit the wall. Beam k's
+    bearing is ``first + k * step``."""
+    ax, ay = seg[w, 0] - ox, seg[w, 1] - oy
+    bx, by = ax + seg[w, 2], ay + seg[w, 3]
+    spread = math.atan2(ax * by - ay * bx, ax * bx + ay * by)   # from end a to end b, (-pi, pi]
+    if abs(spread) > math.pi - 1e-6 or min(ax * ax + ay * ay, bx * bx + by * by) < 1e-18:
+        return 0, n, 0, 0            # the scanner on the wall's line or at an end: every beam
+    lo = math.atan2(ay, ax) - th
+    lo -= 2.0 * math.pi * math.floor((lo + math.pi) / (2.0 * math.pi))    # into [-pi, pi)
+    lo += min(spread, 0.0)
+    hi = lo + abs(spread) + margin
+    lo -= margin
+    ranges = [0, 0, 0, 0]
+    at = 0
+    for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):
+        k0 = max(0, int(math.ceil((lo + shift - first) / step)))
+        k1 = min(n, int(math.floor((hi + shift - first) / step)) + 1)
+        if k0 < k1 and at < 4:
+            ranges[at], ranges[at + 1] = k0, k1
+            at += 2
+    return ranges[0], ranges[1], ranges[2], ranges[3]
+
+
+@cached_njit("scan")
+def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_noise,
+          range_noise, laser_max, sonar_mount, sonar_dir, rays_per_cone, sonar_noise,
+          sonar_min, sonar_max, regions, front_offset, d_max, laser_out, sonar_out):
     """Laser ranges (noise added, kept in [0, laser_max]) into laser_out, sonar readings (cone
-    minimum, noise, kept in [sonar_min, sonar_max]) into sonar_out; returns d_left, d_front,
-    d_right (`sim.laser.Laser.regions`: beams [0, i) right, [i, j) front, [j, 361) left) and
-    the closest sonar (`sim.sonar.SonarRing.closest`)."""
+    minimum, noise, kept in [sonar_min, sonar_max]) into sonar_out, the noise from row ``row``
+    of each noise block; returns d_left, d_front, d_right (`sim.laser.Laser.regions`: beams
+    [0, i) right, [i, j) front, [j, 361) left) and the closest sonar
+    (`sim.sonar.SonarRing.closest`). Each wall is cast against only the beams that face it
+    (`_beams_facing`; ``margin`` covers the bearing noise)."""
+    bearing_noise, range_noise, sonar_noise = bearing_noise[row], range_noise[row], sonar_noise[row]
     c, s = math.cos(th), math.sin(th)
     ox, oy = x + laser_x * c, y + laser_x * s
-    for k in range(beam_dir.shape[0]):
+    n_beams = beam_dir.shape[0]
+    dxs, dys = np.empty(n_beams), np.empty(n_beams)
+    for k in range(n_beams):
         n = bearing_noise[k]
         n2 = n * n
         cn = 1.0 - n2 / 2.0 + n2 * n2 / 24.0
         sn = n * (1.0 - n2 / 6.0 + n2 * n2 / 120.0)
         bx = beam_dir[k, 0] * cn - beam_dir[k, 1] * sn          # bearing + noise
         by = beam_dir[k, 1] * cn + beam_dir[k, 0] * sn
-        d = _cast(seg, ox, oy, c * bx - s * by, s * bx + c * by, laser_max) + range_noise[k]
-        laser_out[k] = min(max(d, 0.0), laser_max)
+        dxs[k], dys[k] = c * bx - s * by, s * bx + c * by
+        laser_out[k] = laser_max
+    for w in range(seg.shape[0]):
+        k0, k1, k2, k3 = _beams_facing(seg, w, ox, oy, th, first, step, margin, n_beams)
+        for k in range(k0, k1):
+            laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+        for k in range(k2, k3):
+            laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+    for k in range(n_beams):
+        laser_out[k] = min(max(laser_out[k] + range_noise[k], 0.0), laser_max)
     for i in range(sonar_out.shape[0]):
         nearest = sonar_max
         for r in range(i * rays_per_cone, (i + 1) * rays_per_cone):
@@ -96,57 +140,52 @@ class Scanner:
     would, to rounding.
 
     ``read(pose)`` returns the same `sim.sensors.Reading`; the generator must not be drawn from
-    by anything else while the scanner is in use (it holds a block of drawn noise)."""
+    by anything else while the scanner is in use (it holds a block of drawn noise). The compiled
+    closed-loop step (`sim.step`) calls `_scan` itself with ``next_row()`` and ``arguments``."""
 
     def __init__(self, sensors, walls: Walls, rng: np.random.Generator):
         laser, sonar = sensors.laser, sensors.sonar
-        self._sensors = sensors
-        self._seg = np.ascontiguousarray(np.column_stack([walls.a, walls.e]))
-        self._beam_dir = np.column_stack([np.cos(laser._bearings), np.sin(laser._bearings)])
-        self._sonar_mount = np.ascontiguousarray(sonar._mount)
-        self._sonar_dir = np.column_stack([np.cos(sonar._bearings), np.sin(sonar._bearings)])
         self._rng = rng
         beams, sonars = pioneer.LASER_BEAMS, pioneer.SONAR_POSES.shape[0]
         # (half-width, count) of each noise source, in the order Sensors.read draws them
         self._noise = [(laser.angle_noise_rad, beams), (laser.range_noise_m, beams),
                        (sonar.noise_m, sonars)]
-        self._zeros = {n: np.zeros(n) for _, n in self._noise}
-        self._block: list[np.ndarray] = []
+        self._blocks = [np.zeros((NOISE_BLOCK_STEPS, n)) for _, n in self._noise]
         self._row = NOISE_BLOCK_STEPS
-        self._beams, self._sonars = beams, sonars
-        self._rays_per_cone = sonar.rays_per_cone
-        self._regions = (laser._right.stop, laser._front.stop)
-        self._front_offset = laser.front_offset_m
+        self.laser, self.sonar = np.empty(beams), np.empty(sonars)    # the last ranges read
+        first, step = laser._bearings[0], (laser._bearings[-1] - laser._bearings[0]) / (beams - 1)
+        if np.abs(laser._bearings - (first + step * np.arange(beams))).max() > 1e-12:
+            raise ValueError("the laser's bearings are not evenly spaced")
+        self.arguments = (
+            np.ascontiguousarray(np.column_stack([walls.a, walls.e])), pioneer.LASER_X_M,
+            np.column_stack([np.cos(laser._bearings), np.sin(laser._bearings)]), first, step,
+            laser.angle_noise_rad + 1e-6, *self._blocks[:2], pioneer.LASER_RANGE_M, np.ascontiguousarray(sonar._mount),
+            np.column_stack([np.cos(sonar._bearings), np.sin(sonar._bearings)]),
+            sonar.rays_per_cone, self._blocks[2], pioneer.SONAR_MIN_RANGE_M,
+            pioneer.SONAR_MAX_RANGE_M, (laser._right.stop, laser._front.stop),
+            laser.front_offset_m, D_MAX_M, self.laser, self.sonar)
+        """`_scan`'s arguments after ``x, y, th, row``"""
 
-    def _draw(self) -> None:
-        width = sum(n for half, n in self._noise if half)
-        u = self._rng.random((NOISE_BLOCK_STEPS, width))
-        self._block, at = [], 0
-        for half, n in self._noise:
-            if half:
-                self._block.append(-half + (half - -half) * u[:, at:at + n])
-                at += n
-            else:
-                self._block.append(None)
-        self._rows = [tuple(b[k] if b is not None else self._zeros[n]
-                            for b, (_, n) in zip(self._block, self._noise))
-                      for k in range(NOISE_BLOCK_STEPS)]
-        self._row = 0
+    def next_row(self) -> int:
+        """The row of the noise blocks for the next step, drawing a new block when one is used
+        up (the sources without noise keep their zeros and draw nothing)."""
+        if self._row == NOISE_BLOCK_STEPS:
+            width = sum(n for half, n in self._noise if half)
+            u = self._rng.random((NOISE_BLOCK_STEPS, width))
+            at = 0
+            for block, (half, n) in zip(self._blocks, self._noise):
+                if half:
+                    block[:] = -half + (half - -half) * u[:, at:at + n]
+                    at += n
+            self._row = 0
+        self._row += 1
+        return self._row - 1
 
     def read(self, pose: tuple[float, float, float]):
         """The `Reading` at ``pose = (x_m, y_m, heading_rad)``; a pose that is not finite raises."""
         x, y, th = pose
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
             raise ValueError(f"pose must be three finite numbers, not {pose!r}")
-        if self._row == NOISE_BLOCK_STEPS:
-            self._draw()
-        row = self._row
-        self._row += 1
-        bearing, rng_noise, sonar_noise = self._rows[row]
-        laser, sonar = np.empty(self._beams), np.empty(self._sonars)
-        d_left, d_front, d_right, closest = _scan(
-            self._seg, x, y, th, pioneer.LASER_X_M, self._beam_dir, bearing, rng_noise,
-            pioneer.LASER_RANGE_M, self._sonar_mount, self._sonar_dir, self._rays_per_cone,
-            sonar_noise, pioneer.SONAR_MIN_RANGE_M, pioneer.SONAR_MAX_RANGE_M, self._regions,
-            self._front_offset, D_MAX_M, laser, sonar)
-        return Reading(d_left, d_front, d_right, int(closest), laser, sonar)
+        d_left, d_front, d_right, closest = _scan(x, y, th, self.next_row(), *self.arguments)
+        return Reading(d_left, d_front, d_right, int(closest), self.laser.copy(),
+                       self.sonar.copy())

@@ -27,13 +27,15 @@ def rtl_library():
 
 
 def test_verilog_is_the_regressions(rtl_library):
-    """The loop's Verilog is the cocotb regression's (its default build: seed 0) but for the
-    module name."""
+    """The loop's Verilog is the cocotb regression's (its default build, seed 0, at the loop's
+    P = 4 lanes) but for the module name."""
     from cocotb_tests.runner import TIMESCALE
     from cocotb_tests.test_controller import make_controller
     from amaranth.back import verilog
+    from hdl.verilated.build import LANES
+    assert rtl_library.path.exists()
     theirs = f"`timescale {TIMESCALE[0]} / {TIMESCALE[1]}\n" + verilog.convert(
-        make_controller("default"), name="controller", emit_src=False)
+        make_controller("default", LANES), name="controller", emit_src=False)
     assert rtl_library.verilog.read_text() == theirs
 
 
@@ -79,7 +81,7 @@ def test_readback_and_reset(rtl_library):
     """State after reset and after ticks equals the golden state; reset restores it."""
     from hdl.verilated.rtl import RtlController
     from model.controller import GoldenController
-    r, g = RtlController(seed=3), GoldenController(seed=3)
+    r, g = RtlController(seed=3, lanes=1), GoldenController(seed=3)     # also P = 1
     fresh = g.snapshot()
     assert all(np.array_equal(r.snapshot()[k], v) for k, v in fresh.items())
     frame = SensorFrame(0.5, 1.2, 2.4, 3, 0)

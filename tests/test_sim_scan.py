@@ -60,3 +60,48 @@ def test_a_pose_that_is_not_finite_raises(bad):
         Scanner(sensors, arena.walls, sensor_rng(0)).read(bad)
     with pytest.raises(ValueError, match="finite"):
         sensors.read(arena.walls, bad, sensor_rng(0))
+
+
+def _on_the_walls(arena, off_m):
+    """Poses with the scanner on each wall's line (its ends, beyond them) or ``off_m`` beside
+    it, at 13 headings, and with a wall's end straight ahead or behind (bearing +-pi)."""
+    from sim.pioneer import LASER_X_M
+    poses = []
+    for (ax, ay), (ex, ey) in zip(arena.walls.a, arena.walls.e):
+        nx, ny = -ey / math.hypot(ex, ey), ex / math.hypot(ex, ey)
+        for f in (0.0, 1.0, 1.5, -0.5):
+            px, py = ax + f * ex + off_m * nx, ay + f * ey + off_m * ny
+            for th in np.linspace(-math.pi, math.pi, 13):
+                poses.append((px - LASER_X_M * math.cos(th), py - LASER_X_M * math.sin(th), th))
+        for th in (math.atan2(ey, ex), math.atan2(ey, ex) + math.pi):
+            poses.append((ax - 0.7 * math.cos(th), ay - 0.7 * math.sin(th), th))
+    return np.array(poses)
+
+
+def test_each_wall_is_cast_against_every_beam_that_could_hit_it():
+    """The scanner tests each wall against only the beams that face it (`sim.scan._beams_facing`,
+    widened by the bearing noise). Where that is decided at its limits - the scanner on a wall's
+    line or at its end, an end at bearing +-pi - the readings are bit for bit those of casting
+    every beam against every wall (a margin wider than a turn)."""
+    from sim.scan import _scan
+    arena = load_arena("exp3")
+    poses = _on_the_walls(arena, 0.0)
+    culled = Scanner(Sensors(), arena.walls, sensor_rng(3))
+    every = Scanner(Sensors(), arena.walls, sensor_rng(3))
+    args = list(every.arguments)
+    assert args[5] == culled.arguments[5] and 6e-4 < args[5] < 1e-3   # the margin: the noise
+    args[5] = 10.0
+    for pose in map(tuple, poses):
+        a = _scan(*pose, culled.next_row(), *culled.arguments)
+        b = _scan(*pose, every.next_row(), *args)
+        assert a == b and np.array_equal(culled.laser, every.laser), pose
+    assert len(poses) > 500
+
+
+def test_the_scanner_beside_a_wall_and_its_ends():
+    """A millimetre off each wall's line the readings equal the reference's (exactly on it
+    grazing rays decide hit or miss by rounding, differently in the two formulas)."""
+    arena = load_arena("exp3")
+    for off in (1e-3, -1e-3):
+        worst, sonar_differs = _worst(Sensors(), arena, _on_the_walls(arena, off), seed=3)
+        assert worst <= 1e-9 and sonar_differs == 0, (off, worst, sonar_differs)

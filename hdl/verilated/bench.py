@@ -19,7 +19,7 @@ from hdl.verilated.build import BUILD_ROOT, build_library
 from hdl.verilated.rtl import RtlController
 from sim.loop import run_experiment
 
-TARGET_S = 600.0   # wall seconds for a 1500 s exp1 run on the 2-core machine
+TARGET_S = 150.0   # wall seconds for a 1500 s exp1 run (10x real time) on a quiet machine
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -47,8 +47,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.duration == 1500 and args.arena == "exp1":
         verdict = f" ({'within' if wall <= TARGET_S else 'OVER'} the {TARGET_S:.0f} s target)"
     ticks, cycles = ctl.ticks, ctl.cycles
-    print(f"{args.arena}, rtl backend, {r.model_seconds:.0f} model s ({ticks} ticks): "
-          f"{wall:.1f} s wall{verdict}, {cpu:.1f} s CPU")
+    print(f"{args.arena}, rtl backend at P = {ctl.lanes} lanes, {r.model_seconds:.0f} model s "
+          f"({ticks} ticks): {wall:.1f} s wall, {r.model_seconds / wall:.1f}x real time{verdict}, "
+          f"{cpu:.1f} s CPU")
     parts = {"verilated model": ctl.harness_seconds,
              "controller, Python": r.timing_s["controller"] - ctl.harness_seconds,
              "sensing": r.timing_s["sensing"], "physics": r.timing_s["physics"],

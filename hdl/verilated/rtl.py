@@ -33,7 +33,7 @@ from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
 from model.params import ControllerParams, DEFAULT
 
-from .build import build_library
+from .build import LANES, build_library
 
 __all__ = ["RtlController", "HARNESS_RB_LATENCY"]
 
@@ -72,7 +72,8 @@ class RtlController:
     backend = "rtl"
     stats = golden_controller.Controller.stats          # the golden summary, on read-back state
 
-    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0, lanes: int = 1):
+    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0,
+                 lanes: int = LANES):
         if not isinstance(params, ControllerParams):
             raise TypeError(f"params must be a ControllerParams, not {params!r}")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -90,6 +91,7 @@ class RtlController:
         self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
                                    for f in _EP_WATCH], np.uint32)
         self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK, lanes=lanes) + 64
+        self._epoch_ticks = self.fixed.epoch_ticks
         self.harness_seconds = 0.0      # wall time inside the C harness (the Verilated model)
         self.reset()
 
@@ -108,7 +110,9 @@ class RtlController:
             raise RuntimeError(f"busy high for {n} cycles after reset, expected "
                                f"init_cycles({self.lanes}) + 1 = {init + 1}")
         self._ticks = 0
-        self._ep = np.zeros(len(_EP_WATCH), np.int64)   # episode fields after the last tick
+        self._motors = np.zeros(0, np.uint8)
+        self._ep_rows = np.zeros((0, len(_EP_WATCH)), np.uint64)   # see _buffers
+        self._buffers(64)
         self._log: list[tuple] = []
         self._cached: tuple[int, State] | None = None
         self.last_cycles = np.zeros(0, np.uint32)
@@ -125,26 +129,42 @@ class RtlController:
         step = n if self.fixed.epoch_ticks > n else 1
         motors = np.zeros(n, np.uint8)
         cycles = np.zeros(n, np.uint32)
+        enc = [int(v) for v in self.encode(frame)]
         for k0 in range(0, n, step):
-            self._run(self.encode(frame), motors[k0:k0 + step], cycles[k0:k0 + step])
+            m = min(step, n - k0)
+            self._run(enc, m)
+            motors[k0:k0 + m] = self._motors[:m]
+            cycles[k0:k0 + m] = self._cycles[:m]
         self.last_cycles = cycles
         return motors.astype(np.int64)
 
-    def _run(self, enc: np.ndarray, motors: np.ndarray, cycles: np.ndarray) -> None:
-        n = motors.size
-        ep = np.zeros((n, len(_EP_WATCH)), np.uint64)
+    def _buffers(self, n: int) -> None:
+        """The harness's output buffers for calls of up to n ticks, and their pointers (made
+        once: ctypes' data_as costs more than a short call). Row 0 of the episode buffer holds
+        the fields after the previous call's last tick."""
+        if self._motors.size < n:
+            last = self._ep_rows[0].copy() if self._ep_rows.size else np.zeros(len(_EP_WATCH))
+            self._motors, self._cycles = np.zeros(n, np.uint8), np.zeros(n, np.uint32)
+            self._ep_rows = np.zeros((n + 1, len(_EP_WATCH)), np.uint64)
+            self._ep_rows[0] = last
+            self._ptrs = (_ptr(self._motors, _P_U8), _ptr(self._cycles, _P_U32),
+                          _ptr(self._ep_addrs, _P_U32), len(_EP_WATCH),
+                          _ptr(self._ep_rows[1:], _P_U64), self._max_cycles)
+
+    def _run(self, enc: list[int], n: int) -> None:
+        """n ticks with the encoded frame: motors and cycle counts into the buffers, the ASE
+        log of every epoch that ended."""
+        self._buffers(n)
         t0 = time.perf_counter()
-        rc = self._lib.snn_run(self._h, *(int(v) for v in enc), n, _ptr(motors, _P_U8),
-                               _ptr(cycles, _P_U32), _ptr(self._ep_addrs, _P_U32),
-                               len(_EP_WATCH), _ptr(ep, _P_U64), self._max_cycles)
+        rc = self._lib.snn_run(self._h, *enc, n, *self._ptrs)
         self.harness_seconds += time.perf_counter() - t0
         if rc == -1:
             raise RuntimeError(f"RTL tick {self._ticks}: no done within {self._max_cycles} cycles")
         if rc == -2:
             raise RuntimeError(f"RTL tick {self._ticks}: overrun set")
-        ep = ep.astype(np.int64)
-        before = np.vstack([self._ep[None], ep[:-1]])
-        ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self.fixed.epoch_ticks))
+        rows = self._ep_rows
+        before = rows[:n]                       # the fields before each tick of this call
+        ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self._epoch_ticks))
         if ended.size:
             jm = [(int(before[k, 1]), int(before[k, 2])) for k in ended]
             q = len(jm)
@@ -155,13 +175,18 @@ class RtlController:
                 if len(self._log) < LOG_CAPACITY:
                     self._log.append((self._ticks + int(k), j, m, int(vals[q + i]),
                                       int(vals[i]), int(vals[2 * q + i])))
-        self._ep = ep[-1]
+        rows[0] = rows[n]
         self._ticks += n
         self._cached = None
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         """The motor command after the last of n_ticks ticks with the same frame."""
-        return Move(int(self.run_trace(frame, n_ticks)[-1]))
+        n = check_run(frame, n_ticks)
+        if self.fixed.epoch_ticks <= n:
+            return Move(int(self.run_trace(frame, n)[-1]))
+        self._run([int(v) for v in self.encode(frame)], n)
+        self.last_cycles = self._cycles[:n].copy()
+        return Move(int(self._motors[n - 1]))
     tick = golden_controller.Controller.tick
 
     # -- reading ---------------------------------------------------------------------------------
@@ -176,16 +201,25 @@ class RtlController:
 
     def readback(self, items) -> np.ndarray:
         """rb_data of (region name, index) pairs, signed regions sign-extended, as int64."""
+        return self.reader(items)()
+
+    def reader(self, items):
+        """A function of no arguments that reads back ``items`` as `readback` does, its buffers
+        and pointers made once (for a read repeated every step: `sim.probe`)."""
         regions = [REGION[name] for name, _ in items]
         addrs = np.array([(r.number << INDEX_BITS) | i for r, (_, i) in zip(regions, items)],
                          np.uint32)
         out = np.zeros(len(addrs), np.uint64)
-        self._lib.snn_read(self._h, _ptr(addrs, _P_U32), len(addrs), _ptr(out, _P_U64))
         w = self.library.rb_width
-        vals = out.astype(np.int64)
-        sign = np.array([r.signed for r in regions], bool) & (vals >> (w - 1) & 1).astype(bool)
-        vals[sign] -= 1 << w
-        return vals
+        signed = np.array([r.signed for r in regions], bool)
+        args = (self._h, _ptr(addrs, _P_U32), len(addrs), _ptr(out, _P_U64))
+
+        def read() -> np.ndarray:
+            self._lib.snn_read(*args)
+            vals = out.astype(np.int64)
+            vals[signed & (vals >> (w - 1) & 1).astype(bool)] -= 1 << w
+            return vals
+        return read
 
     def read_region(self, name: str) -> np.ndarray:
         """One state array through the readback port, in the golden array's shape."""
