@@ -56,7 +56,7 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX, turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import _golden_constants, _new_state, new_hold
+from model.controller import golden_constants, initial_state, new_hold
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
@@ -87,7 +87,7 @@ EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
 
 
 # the golden state after reset: its live items are the always-live ones (the first slots)
-_INITIAL = _new_state(np.int64, ONE, 0)
+_INITIAL = initial_state(np.int64, ONE, 0)
 FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
 # the always-live neurons take the first neuron slots: the three layer-5 neurons (so that their
 # input sums, complete after the L5 pass, reach them at a fixed position), then layer 1 and L, M
@@ -160,7 +160,7 @@ class TdRanges:
 def td_ranges(fixed: FixedParams) -> TdRanges:
     """Evaluate the golden reward over every input and propagate intervals through (10), (11),
     (14): the widths of r, V, delta and the unclamped ASE follow."""
-    C = _golden_constants(fixed)
+    C = golden_constants(fixed)
     frame = np.zeros(5, np.int64)
     fwd = []
     for d in range(fixed.d_max_mm + 1):

@@ -18,13 +18,15 @@ from .params import ControllerParams, DEFAULT
 from .state import LOG_CAPACITY, N_LOG_FIELDS, State, allocate, flatten_constants
 
 __all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS",
-           "situations", "State", "LOG_CAPACITY", "N_LOG_FIELDS"]
+           "situations", "State", "LOG_CAPACITY", "N_LOG_FIELDS", "golden_constants",
+           "initial_state", "encode_into"]
 
 _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
 
 
-def _new_state(num, one, seed: int) -> State:
-    """The state after reset (`model.state.allocate`), its arrays views into flat buffers."""
+def initial_state(num, one, seed: int) -> State:
+    """The state after reset (`model.state.allocate`) with arrays of ``num`` (int64 for the
+    golden model, float64 for the float reference), ``one`` the value 1.0 in them."""
     return allocate(num, one, seed)[0]
 
 
@@ -120,7 +122,9 @@ FloatConstants = namedtuple("FloatConstants", _float_constant_values(DEFAULT, de
 GoldenConstants = namedtuple("GoldenConstants", _golden_constant_values(derive(DEFAULT)))
 
 
-def _golden_constants(fx) -> GoldenConstants:
+def golden_constants(fx) -> GoldenConstants:
+    """The golden kernel's constants for the derived parameters ``fx`` (the RTLs' ROMs and
+    constants come from the same values)."""
     return GoldenConstants(**_golden_constant_values(fx))
 
 
@@ -291,7 +295,7 @@ class GoldenController(Controller):
 
     def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0):
         super().__init__(params=params, seed=seed)
-        self.consts = _golden_constants(self.fixed)
+        self.consts = golden_constants(self.fixed)
         from .golden import CLASS_COLUMNS
         self.class_table = np.stack([getattr(self.fixed, col) for col in CLASS_COLUMNS], axis=1)
         self._reset_state(np.int64, ONE)

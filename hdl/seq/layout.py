@@ -22,7 +22,7 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import _golden_constants, new_hold
+from model.controller import golden_constants, new_hold
 from model.fixed import FixedParams
 from model.frame import N_SONARS
 
@@ -64,7 +64,7 @@ class Layout:
     def __init__(self, *, fixed: FixedParams, seed: int):
         self.fixed = fixed
         self.seed = seed
-        self.C = _golden_constants(fixed)
+        self.C = golden_constants(fixed)
         self.ram: dict[str, Region] = {}
         at = 0
         for name, shape in RAM_ARRAYS.items():

@@ -478,7 +478,7 @@ def build(*, fixed: FixedParams, seed: int = 0) -> tuple[Program, Layout]:
 
 
 def init(g: _Gen) -> None:
-    """The golden state after reset (model.controller._new_state, new_hold) in every RAM word
+    """The golden state after reset (model.controller.initial_state, new_hold) in every RAM word
     the program uses: zero first, then the non-zero initial values."""
     b, R = g.b, g.R
     with b.loop(g.L.ram_used):

@@ -27,7 +27,7 @@ import numpy as np
 from hdl import schedule
 from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
 from model import controller as golden_controller
-from model.controller import LOG_CAPACITY, GoldenController, State, _new_state, check_run
+from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
 from model.fixed import F_ASE, ONE, derive
 from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
@@ -87,7 +87,7 @@ class RtlController:
         self.library = build_library(params=params, seed=seed, lanes=lanes)
         self._lib = _load(self.library.path)
         self._h = ctypes.c_void_p(self._lib.snn_new())
-        self._template = _new_state(np.int64, ONE, seed)    # shapes of the golden state
+        self._template = initial_state(np.int64, ONE, seed)    # shapes of the golden state
         self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
                                    for f in _EP_WATCH], np.uint32)
         self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK, lanes=lanes) + 64
