@@ -113,6 +113,9 @@ def main(argv: list[str] | None = None) -> int:
         except RuntimeError as err:
             print(f"full run, {backend}: not measured, {err}")
             continue
+        # a 1-s run first: compiling the step, or loading it from build/numba, is not timed
+        run_experiment(args.arena, controller_for(backend, seed=args.seed), duration_s=1.0,
+                       seed=args.seed)
         r = run_experiment(args.arena, controller, duration_s=args.duration, seed=args.seed,
                            progress=True)
         verdict = ""
