@@ -113,7 +113,8 @@ def slot_word(in0: int, in1: int, neuron: int) -> int:
 
 # the protocol variants of model.params (docs/learning.md) the RTL does not implement, and
 # their "off" values (the others are generated only when on: `Controller`)
-_VARIANTS_OFF = {"turn_epoch_ticks": lambda fx: fx.epoch_ticks}
+_VARIANTS_OFF = {"turn_epoch_ticks": lambda fx: fx.epoch_ticks, "persist_l1": lambda fx: 0,
+                 "stop_l1": lambda fx: 0}
 
 
 def has_hold(fixed: FixedParams) -> bool:

@@ -36,14 +36,18 @@ def check_run(frame: SensorFrame, n_ticks) -> int:
     return int(n_ticks)
 
 
-def new_hold() -> np.ndarray:
+def new_hold(fixed=None) -> np.ndarray:
     """State of the protocol variants of `LearningParams` (model.blocks.learning.HOLD_*),
     kept out of `State` (the RTL has it only in a build with such a variant on: readback region
     "hold", `hdl.controller.has_hold`): the layer-4 winner of each
     cluster, how long it has held (saturating), the turn regime latched at the episode's start,
     how long the follow-side winner has held out of the target distance, (13)'s value when the
-    movement started (turn_from_start)."""
-    return np.array([-1, -1, 0, 0, 0, 0, 0], np.int64)
+    movement started (turn_from_start); with ``fixed.persist_l1`` (`model.blocks.motor`) also
+    whether the latched movement persists and the layer-1 neurons active at its latch."""
+    hold = [-1, -1, 0, 0, 0, 0, 0]
+    if fixed is not None and fixed.persist_l1:
+        hold += [0, -1, -1, -1, -1]
+    return np.array(hold, np.int64)
 
 
 def _float_constant_values(p: ControllerParams, fx) -> dict:
@@ -79,7 +83,8 @@ def _shared_constants(fx) -> dict:
                 start_hold_ticks=fx.start_hold_ticks, turn_epoch_ticks=fx.turn_epoch_ticks,
                 regime_from_start=fx.regime_from_start,
                 regime_from_layer1=fx.regime_from_layer1, relearn_ticks=fx.relearn_ticks,
-                turn_from_start=fx.turn_from_start)
+                turn_from_start=fx.turn_from_start, persist_l1=fx.persist_l1,
+                stop_l1=fx.stop_l1)
 
 
 def _golden_constant_values(fx) -> dict:
@@ -139,7 +144,7 @@ class Controller:
         self.fixed = derive(params)
         self._run = _kernel(self.backend)
         self._moves = np.zeros(1, np.int64)
-        self.hold = new_hold()
+        self.hold = new_hold(self.fixed)
 
     # -- driving ---------------------------------------------------------------------------------
     def encode(self, frame: SensorFrame) -> np.ndarray:

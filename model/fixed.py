@@ -128,6 +128,8 @@ class FixedParams:
     act_max: int
     act_hysteresis: int
     motor_window: int
+    persist_l1: int        # MotorParams.persist_until_layer1_change, stop_at_layer1_change
+    stop_l1: int
 
 
 def derive(p: ControllerParams = DEFAULT) -> FixedParams:
@@ -215,4 +217,6 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
         act_hysteresis=act.hysteresis,
         motor_window=p.motor.window_ms,
+        persist_l1=int(p.motor.persist_until_layer1_change),
+        stop_l1=int(p.motor.stop_at_layer1_change),
     )

@@ -105,7 +105,7 @@ def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARIT
                       forward_cut, turn_cut)
         selforg.connect_layer5(S, ase_init_value(C))
         # -- motor output: latch layer-5 spikes, the learning movement overrides
-        moves_out[it] = motor.step(S, spk, C)
+        moves_out[it] = motor.step(S, H, spk, C)
         if record:
             for c in range(T.N_CLUSTERS):
                 actives_out[it, c] = active[c]

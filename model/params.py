@@ -218,10 +218,24 @@ class MotorParams:
     """CHOICE: the layer-5 spikes that follow one layer-4 spike are gathered for window_ms
     after the first of them and then latched as the movement (the CPG of Sec. III-F keeps it)."""
     window_ms: int = 8
+    # Sec. III-F: "that movement continues until the robot senses a change in the environment
+    # that will cause a change in the active layer 1 neurons"; off: until the next window
+    persist_until_layer1_change: bool = False  # a latched movement holds, and layer-5 spikes
+                                               # open no window, until an active layer-1
+                                               # neuron differs from those at the latch
+    stop_at_layer1_change: bool = False        # with it: the movement ends at that change
+                                               # (no movement until the next window)
 
     def __post_init__(self):
         if not (isinstance(self.window_ms, int) and 1 <= self.window_ms <= 255):
             raise ValueError(f"MotorParams.window_ms must be 1-255, not {self.window_ms!r}")
+        for name in ("persist_until_layer1_change", "stop_at_layer1_change"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"MotorParams.{name} must be true or false, "
+                                 f"not {getattr(self, name)!r}")
+        if self.stop_at_layer1_change and not self.persist_until_layer1_change:
+            raise ValueError("MotorParams.stop_at_layer1_change needs "
+                             "persist_until_layer1_change")
 
 
 @dataclass(frozen=True)

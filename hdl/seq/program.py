@@ -464,6 +464,9 @@ def build(*, fixed: FixedParams, seed: int = 0) -> tuple[Program, Layout]:
         raise ValueError(f"the sequencer does not implement turn epochs of their own: "
                          f"turn_epoch_ticks = {fixed.turn_epoch_ticks} must be "
                          f"{fixed.epoch_ticks}")
+    if fixed.persist_l1 or fixed.stop_l1:
+        raise ValueError("the sequencer does not implement the movement held until layer 1 "
+                         "changes (MotorParams.persist_until_layer1_change); it must be off")
     g = _Gen(fixed, seed)
     g.b.entry("init")
     init(g)

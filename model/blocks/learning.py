@@ -28,6 +28,7 @@ started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_sta
 from numba import njit
 
 from .. import topology as T
+from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
 
 PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
@@ -202,4 +203,6 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                 _mark_epoch_start(S)
                 S.motor[0] = 1 << m   # the movement persists after the episode (CPG)
                 S.motor[1] = 0
+                if C.persist_l1:
+                    motor.arm(S, H)
                 break
