@@ -118,3 +118,48 @@ def main(argv: list[str] | None = None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+def band_losses(run_dir: str | Path, last_s: float = 500.0) -> dict:
+    """Over the last ``last_s`` of the run in ``run_dir``: the samples out of the band, counted
+    by what drove the robot then: a learning movement; the layer-4 winner's learned movement;
+    another movement (latched before the winner took over, or none learned); each further split
+    by whether the winner names the frame's situation and whether its learned movement is the
+    wanted one (`sim.wanted`)."""
+    from model.frame import Move, Side
+    from sim.metrics import BAND_M
+    from sim.wanted import wanted_for
+    run_dir = Path(run_dir)
+    summary = json.loads((run_dir / "summary.json").read_text())
+    follow = 0 if summary["follow"] == "left" else 1
+    side = Side.LEFT if follow == 0 else Side.RIGHT
+    learned = {e["index"]: e for e in summary["learned"] if e["cluster"] == summary["follow"]}
+    rows = list(csv.DictReader((run_dir / "trajectory.csv").open()))
+    t_end = float(rows[-1]["time_s"])
+    side_key = "d_left_m" if follow == 0 else "d_right_m"
+    counts: dict[str, int] = {}
+    total = out = 0
+    for r in rows:
+        if float(r["time_s"]) <= t_end - last_s:
+            continue
+        total += 1
+        d = float(r[side_key])
+        if BAND_M[0] <= d <= BAND_M[1]:
+            continue
+        out += 1
+        l4 = int(r["l4_active"]) if r["l4_active"] not in ("", "-1") else -1
+        e = learned.get(l4)
+        if r["learning"] == "1":
+            what = "learning"
+        elif e is not None and e["complete"] and r["move"] == e["move"]:
+            what = "winner's learned"
+        else:
+            what = "other"
+        names = e is not None and e["situation"] == _frame_situation(
+            float(r["d_front_m"]), d, int(r["closest_sonar"]), follow)
+        wanted = e is not None and e["complete"] and \
+            Move(int(wanted_for(e["situation"], side))).label == e["move"]
+        key = f"{what}; winner {'names' if names else 'misnames'} the frame; " \
+              f"{'wanted' if wanted else 'not wanted'}"
+        counts[key] = counts.get(key, 0) + 1
+    return {"samples": total, "out_of_band": out, "by_cause": counts}
