@@ -11,7 +11,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["Parser", "duration", "finite", "positive_int", "arena", "writable_dir", "fail"]
+__all__ = ["Parser", "duration", "finite", "non_negative", "positive_int", "arena", "writable_dir", "fail"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -35,6 +35,14 @@ def finite(text: str) -> float:
         raise argparse.ArgumentTypeError(f"must be a number, not {text!r}") from None
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
+    return value
+
+
+def non_negative(text: str) -> float:
+    """A finite number >= 0 (argparse type)."""
+    value = finite(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative number, not {text!r}")
     return value
 
 

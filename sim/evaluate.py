@@ -20,14 +20,13 @@ parameter classes themselves.
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import re
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import fields, replace
+from dataclasses import replace
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -35,55 +34,40 @@ from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
+from sim.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override, protocol,
+                            restore)
 from sim.experiments import run_all
-from sim.laser import FRONT_OFFSET_M, Laser
+from sim.laser import FRONT_OFFSET_M
+from sim.report import report, run_rows, strip_plot, table
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.sensors import Sensors
 
-__all__ = ["override", "evaluate", "main", "SEEDS"]
+__all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
+
+EXPERIMENTS = ("exp1", "exp2", "exp3")
 
 SEEDS = "0,1,2,3,4,5,6,7,8,9"   # 0-4: the seeds a setting is tuned on; 5-9: judged on
 
 
-def override(params: ControllerParams, assignment: str) -> ControllerParams:
-    """``params`` with one ``section.field=value`` (or ``synapse.<class>.<field>=value``)
-    changed; anything that does not name a field, or a value its class refuses, raises
-    ValueError naming it."""
-    key, eq, text = assignment.partition("=")
-    if not eq or not key:
-        raise ValueError(f"expected section.field=value, not {assignment!r}")
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError:
-        raise ValueError(f"{key}: the value {text!r} is not JSON (7, 0.5, true, null)") from None
-    path = key.split(".")
-    if path[0] == "synapse":
-        if len(path) != 3:
-            raise ValueError(f"expected synapse.<class>.<field>=value, not {assignment!r}")
+def _stored(out: Path, seed: int, duration_s: float) -> dict | None:
+    """The summaries a finished run of this seed left under ``out`` (all three experiments, of
+    this seed and duration), or None."""
+    found = {}
+    for name in EXPERIMENTS:
+        path = out / f"seed{seed}" / f"{name}-golden" / "summary.json"
         try:
-            cls = params.synapse(path[1])
-        except KeyError as e:
-            raise ValueError(e.args[0]) from None
-        _check_field(cls, path[2], key)
-        return params.with_synapse(path[1], **{path[2]: value})
-    sections = {f.name for f in fields(params) if f.name != "synapses"}
-    if len(path) != 2 or path[0] not in sections:
-        raise ValueError(f"{key!r} does not name a parameter: expected one of "
-                         f"{sorted(sections)} and a field, or synapse.<class>.<field>")
-    section = getattr(params, path[0])
-    _check_field(section, path[1], key)
-    return replace(params, **{path[0]: replace(section, **{path[1]: value})})
-
-
-def _check_field(obj, name: str, key: str) -> None:
-    names = [f.name for f in fields(obj)]
-    if name not in names:
-        raise ValueError(f"{key!r}: {type(obj).__name__} has no field {name!r}; known: {names}")
+            s = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if s.get("seed") != seed or s.get("model_seconds") != duration_s:
+            return None
+        found[name] = s
+    return found
 
 
 def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
-              speeds: tuple[float, float], limiter: bool, out: Path) -> tuple[int, dict]:
-    sensors = Sensors(laser=Laser(front_offset_m=front_offset_m))
+              speeds: tuple[float, float], limiter: bool, out: Path,
+              noise_scale: float = 1.0) -> tuple[int, dict]:
+    sensors = noisy_sensors(front_offset_m=front_offset_m, noise_scale=noise_scale)
     return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
                          params=params, sensors=sensors, forward_speed=speeds[0],
                          turn_rate=speeds[1], limiter=limiter, animate=False)
@@ -92,29 +76,37 @@ def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offs
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
              front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
              turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
-             out: Path,
+             out: Path, noise_scale: float = 1.0, reuse: bool = False,
              progress: bool = True) -> dict[int, dict[str, dict]]:
     """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend, the robot
     at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
-    is False); ``jobs`` seeds at a time, each in its own process (None: one per core; 1: in
-    this one)."""
+    is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
+    each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
+    three runs of this duration are already under ``out`` is read, not run again."""
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
     if jobs is None:
         jobs = os.cpu_count() or 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
+    noisy_sensors(noise_scale=noise_scale)            # refuses a bad scale before any run
     speeds = (forward_speed, turn_rate)
-    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out) for s in seeds]
-    bar = tqdm(total=len(seeds), desc="seeds", unit="seed", disable=not progress)
     results = {}
+    if reuse:
+        for s in seeds:
+            found = _stored(out, s, float(duration_s))
+            if found is not None:
+                results[s] = found
+    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out, noise_scale)
+            for s in seeds if s not in results]
+    bar = tqdm(total=len(args), desc="seeds", unit="seed", disable=not progress or not args)
     if jobs == 1:
         for a in args:
             seed, r = _run_seed(*a)
             results[seed] = r
             bar.update()
-    else:
-        with ProcessPoolExecutor(min(jobs, len(seeds)), mp_context=get_context("spawn")) as pool:
+    elif args:
+        with ProcessPoolExecutor(min(jobs, len(args)), mp_context=get_context("spawn")) as pool:
             for f in as_completed([pool.submit(_run_seed, *a) for a in args]):
                 seed, r = f.result()
                 results[seed] = r
@@ -148,41 +140,88 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
             "regions": sum(len(r["regions"]) for r in runs)}
 
 
-def _label(sets: list[str], paper: bool, front_offset_m: float, limiter: bool,
-           speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
-    parts = (["paper"] if paper else []) + sets + ([f"front{front_offset_m:g}"]
-                                                   if front_offset_m != FRONT_OFFSET_M else [])
+def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 1500.0,
+                     forward_speed: float = FORWARD_SPEED_M_S,
+                     turn_rate: float = TURN_RATE_RAD_S, jobs: int | None = None, out: Path,
+                     reuse: bool = False, progress: bool = True) -> dict[int, dict[str, dict]]:
+    """`evaluate` of a `sim.departures.Setting` (its parameters, front offset, limiter, noise)."""
+    return evaluate(setting.params, seeds=seeds, duration_s=duration_s,
+                    front_offset_m=setting.front_offset_m, forward_speed=forward_speed,
+                    turn_rate=turn_rate, limiter=setting.limiter, jobs=jobs, out=out,
+                    noise_scale=setting.noise_scale, reuse=reuse, progress=progress)
+
+
+def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = "defaults",
+          paper: bool = False,
+          speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
+    """The folder name of an evaluation: what differs from the defaults, in the order the
+    command line applies it."""
+    parts = (["paper"] if paper else []) + (
+        [f"protocol={protocol_name}"] if protocol_name != "defaults" else
+        [f"restore={n}" for n in setting.restored]) + list(sets)
+    restored_front = next(d.front_offset_m for d in DEPARTURES if d.name == "front_offset")
+    if setting.front_offset_m != (restored_front if "front_offset" in setting.restored
+                                  else FRONT_OFFSET_M):
+        parts.append(f"front{setting.front_offset_m:g}")
     if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
         parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
-    if not limiter:
+    if setting.noise_scale != 1.0:
+        parts.append(f"noise{setting.noise_scale:g}")
+    if not setting.limiter and "limiter" not in setting.restored:
         parts.append("nolimiter")
     return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
+
+
+def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) -> dict:
+    """``out/report.json`` and ``out/in_band.png`` (`sim.report`) of ``results``; the report."""
+    rep = report(run_rows(results))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps({"title": title, **rep}, indent=2) + "\n")
+    strip_plot({title: rep}, out / "in_band.png", title=title)
+    return rep
 
 
 def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.evaluate",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
-                   help="change one parameter (repeatable)")
+                   help="change one parameter (repeatable; applied after --protocol/--restore)")
+    p.add_argument("--protocol", default="defaults",
+                   help=f"{' or '.join(PROTOCOLS)}: paper restores every departure of "
+                        "sim.departures (default: defaults)")
+    p.add_argument("--restore", action="append", default=[], metavar="DEPARTURE",
+                   help="restore the paper's value of one departure (repeatable): "
+                        + ", ".join(d.name for d in DEPARTURES if d.restorable))
     p.add_argument("--paper-protocol", action="store_true",
                    help="start from model.params.paper_protocol() (every protocol variant off)")
     p.add_argument("--seeds", default=SEEDS,
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
-    p.add_argument("--front-offset", type=cli.finite, default=FRONT_OFFSET_M,
-                   help=f"m (sim.laser; default {FRONT_OFFSET_M})")
+    p.add_argument("--front-offset", type=cli.finite, default=None,
+                   help=f"m (sim.laser; default {FRONT_OFFSET_M}, or the protocol's)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
                    help=f"rad/s (default {TURN_RATE_RAD_S})")
     p.add_argument("--no-limiter", action="store_true",
                    help="drive the controller's command as it is (no sim.limiter)")
+    p.add_argument("--noise", type=cli.non_negative, default=1.0,
+                   help="scale of the simulator's sensor noise (default 1; 0: none)")
     p.add_argument("--jobs", type=cli.positive_int, default=None,
                    help="seeds run at once, each in its own process (default: one per core)")
+    p.add_argument("--reuse", action="store_true",
+                   help="read a seed's runs of the same duration already in the output folder")
     p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    params = paper_protocol() if args.paper_protocol else DEFAULT
+    base = Setting(params=paper_protocol() if args.paper_protocol else DEFAULT)
+    try:
+        setting = protocol(args.protocol, base)
+        for name in args.restore:
+            setting = restore(setting, name)
+    except ValueError as e:
+        p.error(f"--{'restore' if args.protocol in PROTOCOLS else 'protocol'}: {e}")
+    params = setting.params
     try:
         for assignment in args.set:
             params = override(params, assignment)
@@ -192,26 +231,40 @@ def main(argv: list[str] | None = None) -> int:
         seeds = [int(s) for s in args.seeds.split(",")]
     except ValueError:
         p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
+    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
+    setting = replace(setting, params=params, noise_scale=args.noise,
+                      front_offset_m=(setting.front_offset_m if args.front_offset is None
+                                      else args.front_offset),
+                      limiter=setting.limiter and not args.no_limiter)
+    try:
+        setting.sensors()
+    except ValueError as e:
+        p.error(f"--front-offset: {e}")
     speeds = (args.forward_speed, args.turn_rate)
-    label = _label(args.set, args.paper_protocol, args.front_offset, not args.no_limiter, speeds)
-    out = args.out / label
+    name = label(setting, sets=tuple(args.set), protocol_name=args.protocol,
+                 paper=args.paper_protocol, speeds=speeds)
+    out = args.out / name
     started = time.perf_counter()
-    results = evaluate(params, seeds=seeds, duration_s=args.duration,
-                       front_offset_m=args.front_offset, forward_speed=speeds[0],
-                       turn_rate=speeds[1], limiter=not args.no_limiter, jobs=args.jobs, out=out,
-                       progress=not args.no_progress)
+    results = evaluate_setting(setting, seeds=seeds, duration_s=args.duration,
+                               forward_speed=speeds[0], turn_rate=speeds[1], jobs=args.jobs,
+                               out=out, reuse=args.reuse, progress=not args.no_progress)
     wall_s = time.perf_counter() - started
     fig = figures(results)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "evaluate.json").write_text(json.dumps({"label": label, "sets": args.set,
+    (out / "evaluate.json").write_text(json.dumps({"label": name, "sets": args.set,
+                                                   "protocol": args.protocol,
+                                                   "restored": list(setting.restored),
                                                    "paper_protocol": args.paper_protocol,
                                                    "duration_s": args.duration,
-                                                   "front_offset_m": args.front_offset,
+                                                   "front_offset_m": setting.front_offset_m,
                                                    "forward_speed_m_s": speeds[0],
                                                    "turn_rate_rad_s": speeds[1],
-                                                   "limiter": not args.no_limiter,
+                                                   "limiter": setting.limiter,
+                                                   "noise_scale": setting.noise_scale,
                                                    "wall_seconds": wall_s, **fig}, indent=2) + "\n")
-    print(f"{label}: golden, {args.duration:g} s per run; in band over the last 500 s, "
+    rep = write_report(results, out, title=f"{name}: golden, {args.duration:g} s per run")
+    print(f"{name}: golden, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
     print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
     for seed in seeds:
@@ -224,6 +277,8 @@ def main(argv: list[str] | None = None) -> int:
           f"({fig['vetoed_steps_last_500s']} in the last 500 s); "
           f"{fig['as_wanted']} of {fig['completed']} as wanted; "
           f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
+    print(table(rep))
+    print(f"{out / 'report.json'}, {out / 'in_band.png'}")
     print(f"{len(fig['runs'])} runs of {args.duration:g} model s in {wall_s:.0f} s wall "
           f"({args.jobs or os.cpu_count()} processes)")
     return 0
