@@ -14,8 +14,12 @@ SEED ?= 0
 FRONT_OFFSET ?=
 # LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/limiter.py)
 LIMITER ?=
+# PROTOCOL=paper: every departure from a value the paper states restored (sim/departures.py)
+PROTOCOL ?=
+# NOISE=3: three times the simulator's sensor noise (0: none)
+NOISE ?=
 
-.PHONY: test cocotb curves bench-model sim animate bench-sim experiments evaluate clean cosim compare bench-rtl bench-hdl fit bitstream
+.PHONY: test cocotb curves bench-model sim animate bench-sim experiments evaluate ablate noise search clean cosim compare bench-rtl bench-hdl fit bitstream
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -51,7 +55,7 @@ bench-model: $(STAMP)
 sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
-		--out out/sim
+		$(if $(PROTOCOL),--protocol $(PROTOCOL)) $(if $(NOISE),--noise $(NOISE)) --out out/sim
 
 # the animation of a run (and its page) remade from the run's files: make animate RUN=out/sim/exp1-golden
 RUN ?= out/sim/$(ARENA)-$(or $(BACKEND),rtl)
@@ -64,11 +68,32 @@ experiments: $(STAMP)
 # a parameter change judged on make experiments' sequence at several seeds, golden backend
 # (sim/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
 SET ?=
-# seeds 0-4 tune, 5-9 validate; one process per core
+# seeds 0-4 tune, 5-9 validate; JOBS processes (default one per core); RESTORE="isi epoch":
+# those departures restored (sim/departures.py); out/evaluate/<label>/report.json and in_band.png
 SEEDS ?= 0,1,2,3,4,5,6,7,8,9
+JOBS ?=
+RESTORE ?=
 evaluate: $(STAMP)
 	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
-		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter)
+		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
+		$(if $(PROTOCOL),--protocol $(PROTOCOL)) $(foreach r,$(RESTORE),--restore $(r)) \
+		$(if $(NOISE),--noise $(NOISE)) $(if $(JOBS),--jobs $(JOBS))
+
+# each departure from the paper restored alone (sim/ablate.py): the validation seeds, no limiter;
+# out/ablate/departures.md, the table of docs/model.md (finished seeds are reused)
+ablate: $(STAMP)
+	$(PY) -m sim.ablate --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
+
+# the defaults at 0x, 1x, 3x and 10x the sensor noise (sim/noise.py): the validation seeds, no
+# limiter; out/noise/noise.md and noise.png
+noise: $(STAMP)
+	$(PY) -m sim.noise --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
+
+# Optuna over the CHOICE values and protocol variants (sim/search.py), the tuning seeds only;
+# the study in out/search/ resumes; TRIALS more trials
+TRIALS ?= 10
+search: $(STAMP)
+	$(PY) -m sim.search --trials $(TRIALS) --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
 bench-sim: $(STAMP)
 	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)

@@ -1,20 +1,37 @@
 """Run one experiment and write its files: ``python -m sim --arena exp1 --backend golden
---duration 1500 --seed 0 --out out/sim`` writes ``out/sim/exp1-golden/`` (see ``sim.output``)."""
+--duration 1500 --seed 0 --out out/sim`` writes ``out/sim/exp1-golden/`` (see ``sim.output``).
+
+``--protocol paper`` runs the paper's version (`sim.departures`: every departure from a value
+the paper states restored, the limiter off); the controller's parameters then reach the
+golden, float and RTL backends (a board or an oracle keeps its own)."""
 
 from __future__ import annotations
 
 import argparse
 import os
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from sim import cli
 from sim.arena import known_arenas
-from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
+from model.params import DEFAULT
+from sim.departures import PROTOCOLS, protocol
+from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.loop import BACKENDS, run_experiment
 from sim.output import write_run
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.sensors import Sensors
+
+PARAMETRISED = ("float", "golden", "rtl")   # the backends that take ControllerParams
+
+
+def controller_with(backend: str, *, seed: int, params):
+    """The ``backend``'s controller built from ``params`` (a backend of `PARAMETRISED`)."""
+    if backend == "rtl":
+        from hdl.verilated.rtl import RtlController
+        return RtlController(params=params, seed=seed)
+    from model.controller import make_controller
+    return make_controller(backend, seed=seed, params=params)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -32,13 +49,33 @@ def main(argv: list[str] | None = None) -> int:
                    help="physics/sensing period (default 10)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S, help="m/s")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S, help="rad/s")
-    p.add_argument("--front-offset", type=cli.finite, default=FRONT_OFFSET_M,
-                   help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}; "
-                        f"{FRONT_OF_BODY_M:.3f}: from the front of the body; 0: from the laser)")
+    p.add_argument("--front-offset", type=cli.finite, default=None,
+                   help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}, "
+                        f"or the protocol's; {FRONT_OF_BODY_M:.3f}: from the front of the body; "
+                        "0: from the laser)")
+    p.add_argument("--protocol", default="defaults",
+                   help=f"{' or '.join(PROTOCOLS)} (sim.departures; default: defaults)")
+    p.add_argument("--noise", type=cli.non_negative, default=1.0,
+                   help="scale of the simulator's sensor noise (default 1; 0: none)")
     p.add_argument("--no-limiter", action="store_true",
                    help="drive the controller's command as it is (no sim.limiter)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
+    try:
+        setting = protocol(args.protocol)
+    except ValueError as e:
+        p.error(f"--protocol: {e}")
+    if args.front_offset is not None:
+        setting = replace(setting, front_offset_m=args.front_offset)
+    setting = replace(setting, noise_scale=args.noise, limiter=setting.limiter
+                      and not args.no_limiter)
+    try:
+        sensors = setting.sensors()
+    except ValueError as e:
+        p.error(f"--front-offset: {e}")
+    if setting.params != DEFAULT and args.backend not in PARAMETRISED:
+        p.error(f"--protocol {args.protocol} needs a backend that takes the controller's "
+                f"parameters ({', '.join(PARAMETRISED)}), not {args.backend!r}")
     # the run's own folder (sim.output.write_run), checked before the run
     try:
         cli.writable_dir(str(args.out / f"{Path(args.arena).stem}-{args.backend}"))
@@ -51,11 +88,12 @@ def main(argv: list[str] | None = None) -> int:
                     "PORT=/dev/ttyUSB1 (or set SNN_BOARD_PORT)")
         if not os.path.exists(port):
             p.error(f"serial port {port!r} (SNN_BOARD_PORT) does not exist")
-    result = run_experiment(args.arena, args.backend, duration_s=args.duration, seed=args.seed,
+    controller = (controller_with(args.backend, seed=args.seed, params=setting.params)
+                  if setting.params != DEFAULT else args.backend)
+    result = run_experiment(args.arena, controller, duration_s=args.duration, seed=args.seed,
                             period_ms=args.period_ms, forward_speed=args.forward_speed,
                             turn_rate=args.turn_rate, progress=not args.no_progress,
-                            sensors=Sensors(laser=Laser(front_offset_m=args.front_offset)),
-                            limiter=not args.no_limiter)
+                            sensors=sensors, limiter=setting.limiter)
     run_dir = write_run(result, args.out)
     s = result.summary()
     print(f"{run_dir}: {s['model_seconds']:.0f} model s in {s['wall_seconds']:.1f} s; "

@@ -1,0 +1,141 @@
+"""`make ablate`: each departure from the paper removed alone from the defaults, measured.
+
+The base is the defaults without the safety limiter (no headline figure may depend on it); each
+restorable row of `sim.departures.DEPARTURES` but the limiter's (which the base already
+removes) is restored alone, and every setting runs `make experiments`' sequence (exp1, exp2
+continuing exp1's network, exp3) at the validation seeds 5-9, golden backend. Each setting's
+runs go to ``<out>/<label>/`` as `make evaluate` writes them (a seed already finished there at
+this duration is read, not run again, so an interrupted ablation resumes and shares the base
+with ``make evaluate LIMITER=0``). The table (``departures.md``: the paper's value, ours, median
+and worst in band per experiment, collisions) and its figures (``ablate.json``, ``in_band.png``)
+go to ``--table-dir``, rewritten after each setting, so a partial ablation has the rows it
+measured.
+
+    python -m sim.ablate                        # every row, seeds 5-9, 1500 s
+    python -m sim.ablate --only isi --only epoch --jobs 2
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from sim import cli
+from sim.departures import DEPARTURES, Setting, departure, restore
+from sim.evaluate import evaluate_setting, label
+from sim.report import VALIDATION_SEEDS, report, run_rows, strip_plot
+
+__all__ = ["settings", "markdown", "main"]
+
+BASE = "defaults"
+
+
+def settings(only: list[str] | None = None) -> dict[str, Setting]:
+    """The base (defaults, no limiter) and each restorable departure restored alone on it, by
+    row name; ``only``: those rows (and the base). An unknown or unrestorable name raises."""
+    base = Setting(limiter=False)
+    names = [d.name for d in DEPARTURES if d.restorable and d.name != "limiter"]
+    if only:
+        for n in only:
+            d = departure(n)
+            if not d.restorable or n == "limiter":
+                raise ValueError(f"departure {n!r} has no ablation of its own: "
+                                 + ("the base runs without the limiter" if n == "limiter"
+                                    else d.ours))
+        names = [n for n in names if n in only]
+    return {BASE: base, **{n: restore(base, n) for n in names}}
+
+
+def _cells(rep: dict | None, base: dict | None) -> list[str]:
+    """Median / worst in band and collisions of exp1, exp2, exp3 (the median's change from the
+    base in brackets)."""
+    if rep is None:
+        return ["not measured"] * 3
+    cells = []
+    for arena in ("exp1", "exp2", "exp3"):
+        f = rep["experiments"][arena]["all"]
+        text = f"{f['median_in_band']:.1%} / {f['worst_in_band']:.1%}"
+        if base is not None and base is not rep:
+            delta = f["median_in_band"] - base["experiments"][arena]["all"]["median_in_band"]
+            text += f" ({100 * delta:+.1f})"
+        text += f", {f['collisions']} coll."
+        if arena == "exp3":
+            text += f", {f['escaped']}/{f['regions']} left"
+        cells.append(text)
+    return cells
+
+
+def markdown(reports: dict[str, dict | None], *, seeds: list[int], duration_s: float) -> str:
+    """The ablation table: a row per departure (with the base first), the measured figures
+    where ``reports`` has them."""
+    base = reports.get(BASE)
+    lines = [f"Golden backend, {duration_s:g} s per run, seeds {','.join(map(str, seeds))}, no "
+             "safety limiter; each cell: median / worst in band over the last 500 s (the "
+             "median's change from the base, points), collisions summed over the seeds, and for "
+             "exp3 the cul-de-sacs left.", "",
+             "| departure | paper | where | ours | restored by | exp1 | exp2 | exp3 |",
+             "|---|---|---|---|---|---|---|---|",
+             "| (base: the defaults, `LIMITER=0`) | | | | | " + " | ".join(_cells(base, base))
+             + " |"]
+    for d in DEPARTURES:
+        if d.name == "limiter":
+            cells = ["the base runs without it"] * 3
+        elif not d.restorable:
+            cells = ["no setting restores it"] * 3
+        else:
+            cells = _cells(reports.get(d.name), base)
+        lines.append(f"| {d.name} | {d.paper} | {d.section} | {d.ours} | "
+                     f"{'`' + d.overrides() + '`' if d.restorable else '-'} | "
+                     + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = cli.Parser(prog="python -m sim.ablate", description=__doc__.splitlines()[0])
+    p.add_argument("--only", action="append", default=[], metavar="DEPARTURE",
+                   help="ablate only this departure (repeatable; the base always runs)")
+    p.add_argument("--seeds", default=",".join(map(str, VALIDATION_SEEDS)),
+                   help="comma-separated (default the validation seeds 5-9)")
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--jobs", type=cli.positive_int, default=None,
+                   help="seeds run at once, each in its own process (default: one per core)")
+    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate",
+                   help="the settings' runs, one folder each (default out/evaluate)")
+    p.add_argument("--table-dir", type=cli.writable_dir, default="out/ablate")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    try:
+        todo = settings(args.only)
+    except ValueError as e:
+        p.error(f"--only: {e}")
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
+    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
+        p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
+    reports: dict[str, dict | None] = {}
+    for name, setting in tqdm(todo.items(), desc="settings", unit="setting",
+                              disable=args.no_progress):
+        results = evaluate_setting(setting, seeds=seeds, duration_s=args.duration,
+                                   jobs=args.jobs, out=args.out / label(setting), reuse=True,
+                                   progress=False)
+        reports[name] = report(run_rows(results))
+        table = markdown(reports, seeds=seeds, duration_s=args.duration)
+        (args.table_dir / "departures.md").write_text(table)
+        (args.table_dir / "ablate.json").write_text(json.dumps(
+            {"seeds": seeds, "duration_s": args.duration,
+             "labels": {n: label(todo[n]) for n in reports}, "reports": reports},
+            indent=2) + "\n")
+        strip_plot(reports, args.table_dir / "in_band.png",
+                   title=f"each departure restored alone (seeds {args.seeds}, no limiter)")
+    print(table, end="")
+    print(f"{args.table_dir / 'departures.md'}, {args.table_dir / 'in_band.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

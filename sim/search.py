@@ -1,0 +1,159 @@
+"""`make search`: Optuna over the CHOICE values and protocol variants, on the tuning seeds only.
+
+Each trial picks a setting from `SPACE` (booleans for the protocol variants of
+`model.params.LearningParams`, a few values for the numeric CHOICE fields, the front laser
+region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety
+limiter at each tuning seed (0-4; a validation seed is refused), and scores it by the worst
+time in band over the last 500 s of those runs less ``--collision-penalty`` per collision. The
+study lives in ``out/search/study.db`` (SQLite) under a name that holds the duration and the
+seeds, so a later call continues it; the first trial of a new study is the defaults. At the end
+the best trial is printed as ``--set`` arguments for `make evaluate`, where it is then judged
+on the validation seeds.
+
+    python -m sim.search --trials 20 --jobs 2
+"""
+
+from __future__ import annotations
+
+import sys
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
+from pathlib import Path
+
+from model.params import DEFAULT, ControllerParams
+from sim import cli
+from sim.departures import Setting, override
+from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
+from sim.report import TUNING_SEEDS
+
+__all__ = ["SPACE", "assignments", "objective_value", "main"]
+
+# name -> the values a trial may take (the first is the default); "front_offset_m" is the
+# simulator's, every other name a `--set` field
+SPACE: dict[str, tuple] = {
+    "learning.interrupt_on_winner_change": (True, False),
+    "learning.regime_from_start": (True, False),
+    "learning.regime_from_layer1": (False, True),
+    "learning.turn_from_start": (True, False),
+    "activity.hysteresis": (2048, 0, 1024, 4096),
+    "learning.start_hold_ms": (300, 0, 150, 600),
+    "learning.relearn_after_ms": (20000, 0, 10000, 40000),
+    "learning.turn_small_difference_na": (1.5, 0.75, 3.0),
+    "receptors.isi_at_zero_ms": (159.0, 160.0),
+    "front_offset_m": (FRONT_OFFSET_M, round(FRONT_OF_BODY_M, 3), 0.3, 0.5),
+}
+# the turn regime bounds follow the layer-1 side classes that the ISI at zero places
+_BOUNDS = {159.0: (0.95, 1.15), 160.0: (0.9, 1.1)}
+
+
+def _check_defaults() -> None:
+    for name, values in SPACE.items():
+        if name == "front_offset_m":
+            continue
+        section, field = name.split(".")
+        if getattr(getattr(DEFAULT, section), field) != values[0]:
+            raise AssertionError(f"SPACE[{name!r}] must start with the default")
+
+
+def assignments(choice: dict) -> tuple[list[str], float]:
+    """The ``--set`` assignments and the front offset of a trial's ``choice`` (name -> value)."""
+    sets = []
+    for name, value in choice.items():
+        if name == "front_offset_m":
+            continue
+        text = "true" if value is True else "false" if value is False else repr(value)
+        sets.append(f"{name}={text}")
+    near, far = _BOUNDS[float(choice["receptors.isi_at_zero_ms"])]
+    sets += [f"learning.turn_near_m={near!r}", f"learning.turn_far_m={far!r}"]
+    return sets, float(choice["front_offset_m"])
+
+
+def _params(sets: list[str]) -> ControllerParams:
+    params = DEFAULT
+    for s in sets:
+        params = override(params, s)
+    return params
+
+
+def _tuning_runs(params: ControllerParams, seed: int, duration_s: float,
+                 front_offset_m: float) -> list[dict]:
+    """exp1 then exp2 on exp1's network at ``seed``, no limiter, no files: per run the arena,
+    in band over the last 500 s, collisions."""
+    from model.controller import make_controller
+    from sim.loop import run_experiment
+    ctrl = make_controller("golden", seed=seed, params=params)
+    sensors = Setting(front_offset_m=front_offset_m).sensors()
+    out = []
+    for arena in ("exp1", "exp2"):
+        s = run_experiment(arena, ctrl, duration_s=duration_s, seed=seed, sensors=sensors,
+                           limiter=False).summary()
+        out.append({"seed": seed, "arena": arena,
+                    "in_band_last_500s": s["in_band_fraction_last_500s"],
+                    "collisions": s["collisions"]})
+    return out
+
+
+def objective_value(runs: list[dict], *, collision_penalty: float) -> float:
+    """The worst in band over ``runs`` less ``collision_penalty`` per collision."""
+    return (min(r["in_band_last_500s"] for r in runs)
+            - collision_penalty * sum(r["collisions"] for r in runs))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = cli.Parser(prog="python -m sim.search", description=__doc__.splitlines()[0])
+    p.add_argument("--trials", type=cli.positive_int, required=True, help="trials to add")
+    p.add_argument("--seeds", default=",".join(map(str, TUNING_SEEDS)),
+                   help="comma-separated tuning seeds (default 0-4; 5 and above are refused)")
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--collision-penalty", type=cli.non_negative, default=0.02,
+                   help="subtracted from the objective per collision (default 0.02)")
+    p.add_argument("--jobs", type=cli.positive_int, default=2,
+                   help="seeds run at once, each in its own process (default 2)")
+    p.add_argument("--out", type=cli.writable_dir, default="out/search")
+    p.add_argument("--sampler-seed", type=int, default=0)
+    args = p.parse_args(argv)
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
+    if not seeds or len(set(seeds)) != len(seeds) or any(s not in TUNING_SEEDS for s in seeds):
+        p.error(f"--seeds: expected distinct tuning seeds ({TUNING_SEEDS[0]}-"
+                f"{TUNING_SEEDS[-1]}), not {args.seeds!r}")
+    _check_defaults()
+    import optuna
+
+    storage = f"sqlite:///{Path(args.out).resolve() / 'study.db'}"
+    name = f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}"
+    study = optuna.create_study(study_name=name, storage=storage, direction="maximize",
+                                sampler=optuna.samplers.TPESampler(seed=args.sampler_seed),
+                                load_if_exists=True)
+    if not study.trials:
+        study.enqueue_trial({k: v[0] for k, v in SPACE.items()})
+
+    with ProcessPoolExecutor(min(args.jobs, len(seeds)), mp_context=get_context("spawn")) as pool:
+        def objective(trial: optuna.Trial) -> float:
+            choice = {k: trial.suggest_categorical(k, list(v)) for k, v in SPACE.items()}
+            sets, front = assignments(choice)
+            params = _params(sets)
+            runs = [r for f in [pool.submit(_tuning_runs, params, s, args.duration, front)
+                                for s in seeds] for r in f.result()]
+            trial.set_user_attr("runs", runs)
+            trial.set_user_attr("sets", sets)
+            trial.set_user_attr("front_offset_m", front)
+            return objective_value(runs, collision_penalty=args.collision_penalty)
+
+        study.optimize(objective, n_trials=args.trials, show_progress_bar=True)
+    best = study.best_trial
+    sets, front = best.user_attrs["sets"], best.user_attrs["front_offset_m"]
+    runs = best.user_attrs["runs"]
+    print(f"{name}: {len(study.trials)} trials in {storage}; best #{best.number}: "
+          f"objective {best.value:.3f} (worst in band "
+          f"{min(r['in_band_last_500s'] for r in runs):.1%}, "
+          f"{sum(r['collisions'] for r in runs)} collisions over {len(runs)} tuning runs)")
+    print(" ".join(f"--set {s}" for s in sets)
+          + (f" --front-offset {front:g}" if front != FRONT_OFFSET_M else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
