@@ -1,0 +1,113 @@
+"""sim.report and the files of make evaluate, ablate, noise and search, from hand-made run
+results (every expected figure below is worked out by hand from the inputs)."""
+
+import json
+
+import pytest
+
+import sim.evaluate as ev
+from sim.ablate import markdown as ablate_markdown
+from sim.noise import markdown as noise_markdown
+from sim.report import report, run_rows, split_of, table
+from sim.search import SPACE, _check_defaults, assignments, objective_value
+
+
+def _summary(band, collisions=0, vetoed=0, regions=None):
+    return {"in_band_fraction_last_500s": band, "collisions": collisions,
+            "limiter": {"vetoed_steps": vetoed, "vetoed_steps_last_500s": vetoed // 2},
+            "regions": {k: {"escaped": v, "entered": True} for k, v in (regions or {}).items()},
+            "learned_as_wanted": {"as_wanted": 1, "completed": 2}}
+
+
+# seeds 0, 1 tune; 5, 6, 7 validate; 12 is held out
+RESULTS = {
+    0: {"exp1": _summary(0.96), "exp3": _summary(0.90, regions={"A": True, "B": True})},
+    1: {"exp1": _summary(0.80, 2, 10), "exp3": _summary(0.70, regions={"A": True, "B": False})},
+    5: {"exp1": _summary(0.95), "exp3": _summary(0.99, regions={"A": False, "B": False})},
+    6: {"exp1": _summary(0.99), "exp3": _summary(0.60, 1, regions={"A": True, "B": True})},
+    7: {"exp1": _summary(0.50, 7, 100), "exp3": _summary(0.97, regions={"A": True, "B": True})},
+    12: {"exp1": _summary(0.20), "exp3": _summary(0.10, regions={"A": False, "B": True})},
+}
+
+
+def test_splits():
+    assert [split_of(s) for s in (0, 4, 5, 9, 10, 12)] == \
+        ["tuning", "tuning", "validation", "validation", "held-out", "held-out"]
+
+
+def test_report_figures_by_hand():
+    rep = report(run_rows(RESULTS))
+    e1, e3 = rep["experiments"]["exp1"], rep["experiments"]["exp3"]
+    assert list(e1) == ["all", "tuning", "validation", "held-out"]
+    # exp1, all: 0.20 0.50 0.80 0.95 0.96 0.99 -> median (0.80 + 0.95) / 2
+    assert e1["all"]["median_in_band"] == pytest.approx(0.875)
+    assert (e1["all"]["worst_in_band"], e1["all"]["worst_seed"]) == (0.20, 12)
+    assert e1["all"]["at_or_above_target"] == 3           # 0.95 counts
+    assert (e1["all"]["collisions"], e1["all"]["runs_with_collisions"]) == (9, 2)
+    assert e1["all"]["vetoed_steps"] == 110
+    assert e1["tuning"]["median_in_band"] == pytest.approx(0.88)
+    assert (e1["tuning"]["worst_in_band"], e1["tuning"]["worst_seed"]) == (0.80, 1)
+    assert (e1["tuning"]["at_or_above_target"], e1["tuning"]["runs"]) == (1, 2)
+    assert e1["validation"]["median_in_band"] == 0.95
+    assert (e1["validation"]["worst_in_band"], e1["validation"]["worst_seed"]) == (0.50, 7)
+    assert e1["validation"]["at_or_above_target"] == 2
+    assert (e1["validation"]["collisions"], e1["validation"]["runs_with_collisions"]) == (7, 1)
+    assert e1["held-out"]["seeds"] == [12]
+    # exp3: left 2 + 1 + 0 + 2 + 2 + 1 of 12; all left in 3 runs (seeds 0, 6, 7)
+    assert (e3["all"]["escaped"], e3["all"]["regions"], e3["all"]["runs_all_escaped"]) == \
+        (8, 12, 3)
+    assert (e3["validation"]["escaped"], e3["validation"]["regions"]) == (4, 6)
+    assert e3["validation"]["median_in_band"] == 0.97
+    assert e3["validation"]["at_or_above_target"] == 2
+    assert e3["tuning"]["at_or_above_target"] == 0
+    runs = {(r["seed"], r["arena"]): r for r in rep["runs"]}
+    assert runs[(1, "exp3")]["escaped"] == ["A"] and runs[(7, "exp1")]["split"] == "validation"
+    lines = table(rep).splitlines()
+    assert "| exp1 | validation (5-7) | 95.0% | 50.0% (7) | 2 of 3 | 7 (1) | - |" in lines
+    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 |" in lines
+
+
+def test_evaluate_writes_report_json_and_the_plot(monkeypatch, tmp_path, capsys):
+    monkeypatch.setattr(ev, "evaluate_setting", lambda setting, **kw: RESULTS)
+    assert ev.main(["--seeds", "0,1,5,6,7,12", "--no-limiter", "--out", str(tmp_path),
+                    "--no-progress"]) == 0
+    out = tmp_path / "nolimiter"
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["experiments"]["exp1"]["validation"]["worst_in_band"] == 0.50
+    assert rep["experiments"]["exp1"]["validation"]["at_or_above_target"] == 2
+    assert (out / "in_band.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    fig = json.loads((out / "evaluate.json").read_text())      # the old figures stay
+    assert fig["collisions"] == 10 and fig["escaped"] == 8 and fig["limiter"] is False
+    assert fig["mean_in_band_last_500s"] == pytest.approx(
+        (0.96 + 0.80 + 0.95 + 0.99 + 0.50 + 0.20 + 0.90 + 0.70 + 0.99 + 0.60 + 0.97 + 0.10) / 12)
+    assert "| exp1 | validation (5-7) | 95.0% |" in capsys.readouterr().out
+
+
+def test_ablation_and_noise_tables():
+    base = report(run_rows({5: {"exp1": _summary(0.90), "exp2": _summary(0.80),
+                                "exp3": _summary(0.70, regions={"A": True, "B": False})}}))
+    isi = report(run_rows({5: {"exp1": _summary(0.95, 3), "exp2": _summary(0.60),
+                               "exp3": _summary(0.70, regions={"A": True, "B": True})}}))
+    text = ablate_markdown({"defaults": base, "isi": isi}, seeds=[5], duration_s=1500)
+    row = next(ln for ln in text.splitlines() if ln.startswith("| isi |"))
+    assert row.endswith("| 95.0% / 95.0% (+5.0), 3 coll. | 60.0% / 60.0% (-20.0), 0 coll. | "
+                        "70.0% / 70.0% (+0.0), 0 coll., 2/2 left |")
+    assert "| epoch |" in text and "not measured" in text
+    text = noise_markdown({0.0: base, 3.0: isi}, seeds=[5], duration_s=1500)
+    assert "| 3x | 95.0% / 95.0%, 1 of 1 >= 95 %, 3 coll. |" in text
+
+
+def test_search_space_and_objective():
+    _check_defaults()                                   # each value list starts at the default
+    sets, front = assignments({k: v[0] for k, v in SPACE.items()})
+    assert "learning.turn_near_m=0.95" in sets and "learning.turn_far_m=1.15" in sets
+    assert front == 0.4
+    choice = {k: v[-1] for k, v in SPACE.items()}      # ISI 160: the paper's class bounds
+    sets, front = assignments(choice)
+    assert "receptors.isi_at_zero_ms=160.0" in sets and "learning.turn_near_m=0.9" in sets
+    assert "learning.turn_from_start=false" in sets and front == 0.5
+    runs = [{"in_band_last_500s": 0.97, "collisions": 0},
+            {"in_band_last_500s": 0.91, "collisions": 2},
+            {"in_band_last_500s": 0.99, "collisions": 1}]
+    assert objective_value(runs, collision_penalty=0.02) == pytest.approx(0.91 - 0.06)
+    assert objective_value(runs, collision_penalty=0.0) == 0.91
