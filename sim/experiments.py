@@ -98,6 +98,17 @@ def results_markdown(results: dict[str, dict[str, dict]], duration_s: float, see
     return "\n".join(lines)
 
 
+# docs/results.md from this heading on holds the figures over seeds (make evaluate, make ablate,
+# make noise); make experiments regenerates the part above it and keeps this part as it is
+ACROSS_SEEDS = "## Across seeds"
+
+
+def keep_across_seeds(new: str, old: str) -> str:
+    """``new`` (the regenerated page) followed by ``old``'s part from `ACROSS_SEEDS` on."""
+    at = old.find(ACROSS_SEEDS)
+    return new if at < 0 else new.rstrip("\n") + "\n\n" + old[at:]
+
+
 def _vetoed(s: dict) -> str:
     lim = s["limiter"]
     return f"{lim['vetoed_steps']} ({lim['vetoed_steps_last_500s']})" if lim["on"] else "off"
@@ -134,7 +145,9 @@ def main(argv=None) -> None:
     ap.add_argument("--results", type=Path, default=Path("docs/results.md"))
     args = ap.parse_args(argv)
     results = {b: run_all(b, args.duration, args.seed, args.out) for b in args.backends.split(",")}
-    args.results.write_text(results_markdown(results, args.duration, args.seed))
+    old = args.results.read_text() if args.results.exists() else ""
+    args.results.write_text(keep_across_seeds(results_markdown(results, args.duration, args.seed),
+                                              old))
     index = write_index(args.out, results)
     print(f"wrote {args.results} and {args.out}/; the runs' pages: {index}")
 

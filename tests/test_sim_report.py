@@ -111,3 +111,12 @@ def test_search_space_and_objective():
             {"in_band_last_500s": 0.99, "collisions": 1}]
     assert objective_value(runs, collision_penalty=0.02) == pytest.approx(0.91 - 0.06)
     assert objective_value(runs, collision_penalty=0.0) == 0.91
+
+
+def test_make_experiments_keeps_the_figures_across_seeds():
+    from sim.experiments import keep_across_seeds
+    old = "# Results\n\nold table\n\n## Across seeds\n\n| measured |\n"
+    assert keep_across_seeds("# Results\n\nnew table\n", old) == \
+        "# Results\n\nnew table\n\n## Across seeds\n\n| measured |\n"
+    assert keep_across_seeds("# Results\n\nnew table\n", "# Results\n\nold\n") == \
+        "# Results\n\nnew table\n"
