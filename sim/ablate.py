@@ -45,7 +45,7 @@ def settings(only: list[str] | None = None) -> dict[str, Setting]:
                 raise ValueError(f"departure {n!r} has no ablation of its own: "
                                  + ("the base runs without the limiter" if n == "limiter"
                                     else d.ours))
-        names = [n for n in names if n in only]
+        names = [n for n in dict.fromkeys(only)]       # in the order asked
     return {BASE: base, **{n: restore(base, n) for n in names}}
 
 
