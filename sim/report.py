@@ -118,8 +118,7 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
             x = i + (j - (len(rows) - 1) / 2) * min(0.5 / max(len(rows), 1), 0.06)
             split = r["split"]
             ax.scatter(x, 100 * r["in_band_last_500s"], s=22, color=_COLOURS[split],
-                       marker="x" if r["collisions"] else "o", zorder=3,
-                       label=split if split not in seen else None)
+                       marker="x" if r["collisions"] else "o", zorder=3)
             seen.add(split)
         med = reports[label]["experiments"][arena]["all"]["median_in_band"]
         ax.plot([i - 0.3, i + 0.3], [100 * med] * 2, color="black", lw=1.5, zorder=2)
@@ -131,7 +130,10 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
     ax.set_ylabel("in 0.8-1.2 m band, last 500 s (%)")
     ax.set_ylim(0, 101)
     ax.set_title(title, fontsize=9)
+    for split in (s for s in _COLOURS if s in seen):
+        ax.scatter([], [], marker="o", color=_COLOURS[split], label=f"{split} seed")
     ax.scatter([], [], marker="x", color="black", label="run with a collision")
+    ax.plot([], [], color="black", lw=1.5, label="median")
     ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     path = Path(path)
