@@ -4,13 +4,21 @@ A learned run moves by up to 40 points between seeds at the same setting (docs/l
 one run says little about a change. This runs the golden model through exp1, exp2 (continuing
 exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per run, the time in
 band over the last 500 s, the collisions and how many completed layer-4 neurons learned the
-wanted movement (`sim.wanted`); then the means over all runs. Each run's files go to
-``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json``.
+wanted movement (`sim.wanted`); then the means over all runs, and per experiment the median,
+the worst and the runs at or above 95 %, over all seeds and split into the tuning seeds 0-4 and
+the validation seeds 5-9 (`sim.report`). Each run's files go to
+``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json`` and
+``report.json``, a strip plot of in band per experiment to ``in_band.png``.
 
     python -m sim.evaluate                                   # the defaults
     python -m sim.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
     python -m sim.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
     python -m sim.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
+    python -m sim.evaluate --protocol paper                  # the paper's version
+    python -m sim.evaluate --restore isi --no-limiter --noise 3
+
+``--protocol paper`` restores every departure of `sim.departures` from a value the paper states,
+``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
 
 ``--set section.field=value`` changes one field of `model.params.ControllerParams` (``activity``,
 ``learning``, ``neuron``, ``receptors``, ``motor``; ``synapse.<class>.<field>`` for a synapse
