@@ -6,10 +6,11 @@ removes) is restored alone, and every setting runs `make experiments`' sequence 
 continuing exp1's network, exp3) at the validation seeds 5-9, golden backend. Each setting's
 runs go to ``<out>/<label>/`` as `make evaluate` writes them (a seed already finished there at
 this duration is read, not run again, so an interrupted ablation resumes and shares the base
-with ``make evaluate LIMITER=0``). The table (``departures.md``: the paper's value, ours, median
+with ``make evaluate LIMITER=0``). Every (setting, seed) run is queued in one pool of ``--jobs``
+processes, in the table's order. The table (``departures.md``: the paper's value, ours, median
 and worst in band per experiment, collisions) and its figures (``ablate.json``, ``in_band.png``)
-go to ``--table-dir``, rewritten after each setting, so a partial ablation has the rows it
-measured.
+go to ``--table-dir``, rewritten after each run, so a partial ablation has the rows it measured
+(a row of fewer seeds says which, and its change is from the base on the same seeds).
 
     python -m sim.ablate                        # every row, seeds 5-9, 1500 s
     python -m sim.ablate --only isi --only epoch --jobs 2
@@ -18,19 +19,23 @@ measured.
 from __future__ import annotations
 
 import json
+import os
 import sys
-from pathlib import Path
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
 
 from tqdm import tqdm
 
 from sim import cli
 from sim.departures import DEPARTURES, Setting, departure, restore
-from sim.evaluate import evaluate_setting, label
+from sim.evaluate import _run_seed, _stored, label
 from sim.report import VALIDATION_SEEDS, report, run_rows, strip_plot
+from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["settings", "markdown", "main"]
 
 BASE = "defaults"
+SPEEDS = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)
 
 
 def settings(only: list[str] | None = None) -> dict[str, Setting]:
@@ -49,11 +54,13 @@ def settings(only: list[str] | None = None) -> dict[str, Setting]:
     return {BASE: base, **{n: restore(base, n) for n in names}}
 
 
-def _cells(rep: dict | None, base: dict | None) -> list[str]:
+def _cells(rep: dict | None, base: dict | None, n_seeds: int) -> list[str]:
     """Median / worst in band and collisions of exp1, exp2, exp3 (the median's change from the
-    base in brackets)."""
+    base on the same seeds in brackets); a row of fewer than ``n_seeds`` seeds says which."""
     if rep is None:
         return ["not measured"] * 3
+    seeds = rep["experiments"]["exp1"]["all"]["seeds"]
+    partial = f" (seeds {','.join(map(str, seeds))} only)" if len(seeds) < n_seeds else ""
     cells = []
     for arena in ("exp1", "exp2", "exp3"):
         f = rep["experiments"][arena]["all"]
@@ -64,33 +71,54 @@ def _cells(rep: dict | None, base: dict | None) -> list[str]:
         text += f", {f['collisions']} coll."
         if arena == "exp3":
             text += f", {f['escaped']}/{f['regions']} left"
-        cells.append(text)
+        cells.append(text + partial)
     return cells
 
 
-def markdown(reports: dict[str, dict | None], *, seeds: list[int], duration_s: float) -> str:
+def markdown(reports: dict[str, dict | None], *, seeds: list[int], duration_s: float,
+             bases: dict[str, dict] | None = None) -> str:
     """The ablation table: a row per departure (with the base first), the measured figures
-    where ``reports`` has them."""
+    where ``reports`` has them; ``bases``: by row, the base's report on that row's seeds
+    (default the base's report)."""
     base = reports.get(BASE)
+    bases = bases or {}
     lines = [f"Golden backend, {duration_s:g} s per run, seeds {','.join(map(str, seeds))}, no "
              "safety limiter; each cell: median / worst in band over the last 500 s (the "
              "median's change from the base, points), collisions summed over the seeds, and for "
              "exp3 the cul-de-sacs left.", "",
              "| departure | paper | where | ours | restored by | exp1 | exp2 | exp3 |",
              "|---|---|---|---|---|---|---|---|",
-             "| (base: the defaults, `LIMITER=0`) | | | | | " + " | ".join(_cells(base, base))
-             + " |"]
+             "| (base: the defaults, `LIMITER=0`) | | | | | "
+             + " | ".join(_cells(base, base, len(seeds))) + " |"]
     for d in DEPARTURES:
         if d.name == "limiter":
             cells = ["the base runs without it"] * 3
         elif not d.restorable:
             cells = ["no setting restores it"] * 3
         else:
-            cells = _cells(reports.get(d.name), base)
+            cells = _cells(reports.get(d.name), bases.get(d.name, base), len(seeds))
         lines.append(f"| {d.name} | {d.paper} | {d.section} | {d.ours} | "
                      f"{'`' + d.overrides() + '`' if d.restorable else '-'} | "
                      + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _write(results: dict[str, dict[int, dict]], seeds: list[int], args) -> str:
+    """departures.md, ablate.json and in_band.png of the runs so far; the table."""
+    reports = {n: report(run_rows({s: r[s] for s in seeds if s in r}))
+               for n, r in results.items() if r}
+    base = results[BASE]
+    bases = {n: report(run_rows({s: base[s] for s in r if s in base}))
+             for n, r in results.items() if r and n != BASE and any(s in base for s in r)}
+    table = markdown(reports, seeds=seeds, duration_s=args.duration, bases=bases)
+    (args.table_dir / "departures.md").write_text(table)
+    (args.table_dir / "ablate.json").write_text(json.dumps(
+        {"seeds": seeds, "duration_s": args.duration, "reports": reports}, indent=2) + "\n")
+    if reports:
+        strip_plot(reports, args.table_dir / "in_band.png",
+                   title=f"each departure restored alone (seeds {','.join(map(str, seeds))}, "
+                         "no limiter)")
+    return table
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -117,21 +145,38 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
     if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
         p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
-    reports: dict[str, dict | None] = {}
-    for name, setting in tqdm(todo.items(), desc="settings", unit="setting",
-                              disable=args.no_progress):
-        results = evaluate_setting(setting, seeds=seeds, duration_s=args.duration,
-                                   jobs=args.jobs, out=args.out / label(setting), reuse=True,
-                                   progress=False)
-        reports[name] = report(run_rows(results))
-        table = markdown(reports, seeds=seeds, duration_s=args.duration)
-        (args.table_dir / "departures.md").write_text(table)
-        (args.table_dir / "ablate.json").write_text(json.dumps(
-            {"seeds": seeds, "duration_s": args.duration,
-             "labels": {n: label(todo[n]) for n in reports}, "reports": reports},
-            indent=2) + "\n")
-        strip_plot(reports, args.table_dir / "in_band.png",
-                   title=f"each departure restored alone (seeds {args.seeds}, no limiter)")
+    # every (setting, seed) run in one pool, in the table's order, so that no process idles
+    # between settings; the table is rewritten as each run ends
+    results: dict[str, dict[int, dict]] = {name: {} for name in todo}
+    tasks = []
+    for name, setting in todo.items():
+        out = args.out / label(setting)
+        for seed in seeds:
+            found = _stored(out, seed, float(args.duration))
+            if found is not None:
+                results[name][seed] = found
+            else:
+                tasks.append((name, seed, (setting.params, seed, args.duration,
+                                           setting.front_offset_m, SPEEDS, setting.limiter, out,
+                                           setting.noise_scale)))
+    table = _write(results, seeds, args)
+    jobs = args.jobs or os.cpu_count() or 1
+    bar = tqdm(total=len(tasks), desc="runs of 3 experiments", unit="seed",
+               disable=args.no_progress)
+    if jobs == 1:
+        for name, seed, a in tasks:
+            results[name][seed] = _run_seed(*a)[1]
+            table = _write(results, seeds, args)
+            bar.update()
+    elif tasks:
+        with ProcessPoolExecutor(min(jobs, len(tasks)), mp_context=get_context("spawn")) as pool:
+            futures = {pool.submit(_run_seed, *a): (name, seed) for name, seed, a in tasks}
+            for f in as_completed(futures):
+                name, seed = futures[f]
+                results[name][seed] = f.result()[1]
+                table = _write(results, seeds, args)
+                bar.update()
+    bar.close()
     print(table, end="")
     print(f"{args.table_dir / 'departures.md'}, {args.table_dir / 'in_band.png'}")
     return 0

@@ -120,3 +120,36 @@ def test_make_experiments_keeps_the_figures_across_seeds():
         "# Results\n\nnew table\n\n## Across seeds\n\n| measured |\n"
     assert keep_across_seeds("# Results\n\nnew table\n", "# Results\n\nold\n") == \
         "# Results\n\nnew table\n"
+
+
+def test_ablate_runs_each_row_alone_and_writes_partial_rows(monkeypatch, tmp_path, capsys):
+    import sim.ablate as ab
+    from sim.departures import Setting, restore
+    ran = []
+    band = {"nolimiter": 0.90, "restore=isi_nolimiter": 0.80, "restore=epoch_nolimiter": 0.97}
+
+    def run_seed(params, seed, duration, front, speeds, limiter, out, noise):
+        ran.append((out.name, seed))
+        assert limiter is False and noise == 1.0
+        return seed, {e: _summary(band[out.name], regions={"A": True} if e == "exp3" else {})
+                      for e in ("exp1", "exp2", "exp3")}
+    monkeypatch.setattr(ab, "_run_seed", run_seed)
+    # seed 6 of the base is already there, run earlier at this duration
+    stored = {e: _summary(0.90, regions={"A": True} if e == "exp3" else {})
+              for e in ("exp1", "exp2", "exp3")}
+    monkeypatch.setattr(ab, "_stored", lambda out, seed, d: stored
+                        if (out.name, seed) == ("nolimiter", 6) else None)
+    assert ab.main(["--only", "epoch", "--only", "isi", "--seeds", "5,6", "--duration", "10",
+                    "--jobs", "1", "--out", str(tmp_path / "runs"), "--table-dir",
+                    str(tmp_path / "t"), "--no-progress"]) == 0
+    assert ran == [("nolimiter", 5), ("restore=epoch_nolimiter", 5),
+                   ("restore=epoch_nolimiter", 6), ("restore=isi_nolimiter", 5),
+                   ("restore=isi_nolimiter", 6)]
+    text = (tmp_path / "t" / "departures.md").read_text()
+    row = next(ln for ln in text.splitlines() if ln.startswith("| isi |"))
+    assert "| 80.0% / 80.0% (-10.0), 0 coll. |" in row
+    row = next(ln for ln in text.splitlines() if ln.startswith("| epoch |"))
+    assert "| 97.0% / 97.0% (+7.0), 0 coll. |" in row
+    assert "| relearning |" in text and "not measured" in text
+    assert (tmp_path / "t" / "in_band.png").exists()
+    assert restore(Setting(limiter=False), "isi").restored == ("isi",)
