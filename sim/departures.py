@@ -100,7 +100,9 @@ DEPARTURES: tuple[Departure, ...] = (
               sets=(f"synapse.decision_gate.tau_in_ms={_L3.tau_in_ms!r}",
                     f"synapse.decision_gate.ase_na={_L3.ase_na!r}")),
     Departure("motor_persistence", "a movement continues until the active layer-1 neurons "
-              "change", "III-F", "latched until the next layer-5 window (needs a model change)"),
+              "change", "III-E/F", "latched until the next layer-5 window; the paper's reading, "
+              "motor.persist_until_layer1_change, is in the golden and float models only (the "
+              "RTLs refuse it), so it is not restored here: docs/learning.md measures it"),
 )
 
 PROTOCOLS = ("defaults", "paper")
