@@ -62,30 +62,20 @@ def _cast(seg, ox, oy, dx, dy, max_range):
 
 
 @cached_njit("scan")
-def _beams_facing(seg, w, ox, oy, th, first, step, margin, n):
-    """The laser beams (index range ``k0 .. k1 - 1`` and, for a wall that straddles the
-    bearing +-pi, a second range) whose bearing, within ``margin``, points at wall ``w`` from
-    the scanner at (ox, oy) heading ``th``: a beam outside them cannot hit the wall. Beam k's
-    bearing is ``first + k * step``."""
+def _bearing_interval(seg, w, ox, oy, th, margin):
+    """``(lo, hi, every)``: the bearings (rad, relative to the heading ``th``, widened by
+    ``margin``) at which wall ``w`` lies seen from the scanner at (ox, oy); a beam whose bearing
+    is outside [lo, hi] modulo 2 pi cannot hit it. ``every``: the scanner is on the wall's line
+    or at an end, and every beam is to be cast."""
     ax, ay = seg[w, 0] - ox, seg[w, 1] - oy
     bx, by = ax + seg[w, 2], ay + seg[w, 3]
     spread = math.atan2(ax * by - ay * bx, ax * bx + ay * by)   # from end a to end b, (-pi, pi]
     if abs(spread) > math.pi - 1e-6 or min(ax * ax + ay * ay, bx * bx + by * by) < 1e-18:
-        return 0, n, 0, 0            # the scanner on the wall's line or at an end: every beam
+        return 0.0, 0.0, True
     lo = math.atan2(ay, ax) - th
     lo -= 2.0 * math.pi * math.floor((lo + math.pi) / (2.0 * math.pi))    # into [-pi, pi)
     lo += min(spread, 0.0)
-    hi = lo + abs(spread) + margin
-    lo -= margin
-    ranges = [0, 0, 0, 0]
-    at = 0
-    for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):
-        k0 = max(0, int(math.ceil((lo + shift - first) / step)))
-        k1 = min(n, int(math.floor((hi + shift - first) / step)) + 1)
-        if k0 < k1 and at < 4:
-            ranges[at], ranges[at + 1] = k0, k1
-            at += 2
-    return ranges[0], ranges[1], ranges[2], ranges[3]
+    return lo - margin, lo + abs(spread) + margin, False
 
 
 @cached_njit("scan")
@@ -97,7 +87,7 @@ def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_no
     of each noise block; returns d_left, d_front, d_right (`sim.laser.Laser.regions`: beams
     [0, i) right, [i, j) front, [j, 361) left) and the closest sonar
     (`sim.sonar.SonarRing.closest`). Each wall is cast against only the beams that face it
-    (`_beams_facing`; ``margin`` covers the bearing noise)."""
+    (`_bearing_interval`; ``margin`` covers the bearing noise)."""
     bearing_noise, range_noise, sonar_noise = bearing_noise[row], range_noise[row], sonar_noise[row]
     c, s = math.cos(th), math.sin(th)
     ox, oy = x + laser_x * c, y + laser_x * s
@@ -113,11 +103,16 @@ def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_no
         dxs[k], dys[k] = c * bx - s * by, s * bx + c * by
         laser_out[k] = laser_max
     for w in range(seg.shape[0]):
-        k0, k1, k2, k3 = _beams_facing(seg, w, ox, oy, th, first, step, margin, n_beams)
-        for k in range(k0, k1):
-            laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
-        for k in range(k2, k3):
-            laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+        lo, hi, every = _bearing_interval(seg, w, ox, oy, th, margin)
+        if every:
+            for k in range(n_beams):
+                laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+            continue
+        for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):   # beam k's bearing: first + k step
+            k0 = max(0, int(math.ceil((lo + shift - first) / step)))
+            k1 = min(n_beams, int(math.floor((hi + shift - first) / step)) + 1)
+            for k in range(k0, k1):
+                laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
     for k in range(n_beams):
         laser_out[k] = min(max(laser_out[k] + range_noise[k], 0.0), laser_max)
     for i in range(sonar_out.shape[0]):
@@ -174,8 +169,9 @@ class Scanner:
             u = self._rng.random((NOISE_BLOCK_STEPS, width))
             at = 0
             for block, (half, n) in zip(self._blocks, self._noise):
-                if half:
-                    block[:] = -half + (half - -half) * u[:, at:at + n]
+                if half:     # -half + (half - -half) * u, in place (addition commutes)
+                    np.multiply(u[:, at:at + n], half - -half, out=block)
+                    block += -half
                     at += n
             self._row = 0
         self._row += 1

@@ -79,7 +79,7 @@ def _on_the_walls(arena, off_m):
 
 
 def test_each_wall_is_cast_against_every_beam_that_could_hit_it():
-    """The scanner tests each wall against only the beams that face it (`sim.scan._beams_facing`,
+    """The scanner tests each wall against only the beams that face it (`sim.scan._bearing_interval`,
     widened by the bearing noise). Where that is decided at its limits - the scanner on a wall's
     line or at its end, an end at bearing +-pi - the readings are bit for bit those of casting
     every beam against every wall (a margin wider than a turn)."""
