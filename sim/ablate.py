@@ -28,8 +28,8 @@ from tqdm import tqdm
 
 from sim import cli
 from sim.departures import DEPARTURES, Setting, departure, restore
-from sim.evaluate import _run_seed, _stored, label
-from sim.report import VALIDATION_SEEDS, report, run_rows, strip_plot
+from sim.evaluate import _run_seed, _stored, label, sweep_options
+from sim.report import report, run_rows, strip_plot
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["settings", "markdown", "main"]
@@ -125,26 +125,14 @@ def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.ablate", description=__doc__.splitlines()[0])
     p.add_argument("--only", action="append", default=[], metavar="DEPARTURE",
                    help="ablate only this departure (repeatable; the base always runs)")
-    p.add_argument("--seeds", default=",".join(map(str, VALIDATION_SEEDS)),
-                   help="comma-separated (default the validation seeds 5-9)")
-    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
-    p.add_argument("--jobs", type=cli.positive_int, default=None,
-                   help="seeds run at once, each in its own process (default: one per core)")
-    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate",
-                   help="the settings' runs, one folder each (default out/evaluate)")
-    p.add_argument("--table-dir", type=cli.writable_dir, default="out/ablate")
-    p.add_argument("--no-progress", action="store_true")
+    sweep_options(p, table_dir="out/ablate",
+                  out_help="the settings' runs, one folder each (default out/evaluate)")
     args = p.parse_args(argv)
     try:
         todo = settings(args.only)
     except ValueError as e:
         p.error(f"--only: {e}")
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
-    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
+    seeds = args.seeds
     # every (setting, seed) run in one pool, in the table's order, so that no process idles
     # between settings; the table is rewritten as each run ends
     results: dict[str, dict[int, dict]] = {name: {} for name in todo}

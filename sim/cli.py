@@ -57,6 +57,18 @@ def positive_int(text: str) -> int:
     return value
 
 
+def seed_list(text: str) -> list[int]:
+    """Comma-separated distinct non-negative integers (``--seeds 0,1,2``)."""
+    try:
+        seeds = [int(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, not {text!r}") \
+            from None
+    if any(v < 0 for v in seeds) or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct non-negative integers, not {text!r}")
+    return seeds
+
+
 def duration(text: str) -> float:
     """A finite, positive number of seconds (argparse type)."""
     try:

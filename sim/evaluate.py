@@ -46,7 +46,7 @@ from sim.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, overr
                             restore)
 from sim.experiments import run_all
 from sim.laser import FRONT_OFFSET_M
-from sim.report import report, run_rows, strip_plot, table
+from sim.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
@@ -189,6 +189,19 @@ def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) 
     return rep
 
 
+
+def sweep_options(p, *, table_dir: str, out_help: str | None = None) -> None:
+    """The options `sim.ablate` and `sim.noise` share: validation seeds, duration, jobs, where
+    the runs and the table go, progress."""
+    p.add_argument("--seeds", type=cli.seed_list, default=",".join(map(str, VALIDATION_SEEDS)),
+                   help="comma-separated (default the validation seeds 5-9)")
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--jobs", type=cli.positive_int, default=None,
+                   help="seeds run at once, each in its own process (default: one per core)")
+    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate", help=out_help)
+    p.add_argument("--table-dir", type=cli.writable_dir, default=table_dir)
+    p.add_argument("--no-progress", action="store_true")
+
 def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.evaluate",
                                 description=__doc__.splitlines()[0])
@@ -202,7 +215,7 @@ def main(argv: list[str] | None = None) -> int:
                         + ", ".join(d.name for d in DEPARTURES if d.restorable))
     p.add_argument("--paper-protocol", action="store_true",
                    help="start from model.params.paper_protocol() (every protocol variant off)")
-    p.add_argument("--seeds", default=SEEDS,
+    p.add_argument("--seeds", type=cli.seed_list, default=SEEDS,
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
@@ -235,12 +248,7 @@ def main(argv: list[str] | None = None) -> int:
             params = override(params, assignment)
     except ValueError as e:
         p.error(f"--set: {e}")
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
-    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
+    seeds = args.seeds
     setting = replace(setting, params=params, noise_scale=args.noise,
                       front_offset_m=(setting.front_offset_m if args.front_offset is None
                                       else args.front_offset),

@@ -22,8 +22,8 @@ from tqdm import tqdm
 
 from sim import cli
 from sim.departures import Setting
-from sim.evaluate import evaluate_setting, label
-from sim.report import TARGET, VALIDATION_SEEDS, report, run_rows
+from sim.evaluate import evaluate_setting, label, sweep_options
+from sim.report import TARGET, report, run_rows, save_figure
 
 __all__ = ["SCALES", "markdown", "plot", "main"]
 
@@ -75,12 +75,7 @@ def plot(reports: dict[float, dict], path: Path, *, title: str) -> Path:
     ax.set_ylim(0, 101)
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=7, loc="lower left")
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def _scales(text: str) -> list[float]:
@@ -98,25 +93,13 @@ def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.noise", description=__doc__.splitlines()[0])
     p.add_argument("--scales", default=",".join(f"{s:g}" for s in SCALES),
                    help="comma-separated multiples of the sensor noise (default 0,1,3,10)")
-    p.add_argument("--seeds", default=",".join(map(str, VALIDATION_SEEDS)),
-                   help="comma-separated (default the validation seeds 5-9)")
-    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
-    p.add_argument("--jobs", type=cli.positive_int, default=None,
-                   help="seeds run at once, each in its own process (default: one per core)")
-    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
-    p.add_argument("--table-dir", type=cli.writable_dir, default="out/noise")
-    p.add_argument("--no-progress", action="store_true")
+    sweep_options(p, table_dir="out/noise")
     args = p.parse_args(argv)
     try:
         scales = _scales(args.scales)
     except ValueError as e:
         p.error(f"--scales: {e}")
-    try:
-        seeds = [int(s) for s in args.seeds.split(",")]
-    except ValueError:
-        p.error(f"--seeds: expected comma-separated integers, not {args.seeds!r}")
-    if any(s < 0 for s in seeds) or len(set(seeds)) != len(seeds):
-        p.error(f"--seeds: expected distinct non-negative integers, not {args.seeds!r}")
+    seeds = args.seeds
     reports: dict[float, dict] = {}
     for scale in tqdm(scales, desc="noise levels", unit="level", disable=args.no_progress):
         setting = Setting(limiter=False, noise_scale=scale)
@@ -130,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
             {"seeds": seeds, "duration_s": args.duration,
              "reports": {f"{s:g}": r for s, r in reports.items()}}, indent=2) + "\n")
         plot(reports, args.table_dir / "noise.png",
-             title=f"the defaults, no limiter, seeds {args.seeds}")
+             title=f"the defaults, no limiter, seeds {','.join(map(str, seeds))}")
     print(table, end="")
     print(f"{args.table_dir / 'noise.md'}, {args.table_dir / 'noise.png'}")
     return 0

@@ -12,7 +12,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-__all__ = ["TUNING_SEEDS", "VALIDATION_SEEDS", "TARGET", "split_of", "run_rows",
+__all__ = ["TUNING_SEEDS", "VALIDATION_SEEDS", "TARGET", "split_of", "run_rows", "save_figure",
            "experiment_figures", "report", "table", "strip_plot"]
 
 TUNING_SEEDS = (0, 1, 2, 3, 4)
@@ -135,6 +135,12 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
     ax.scatter([], [], marker="x", color="black", label="run with a collision")
     ax.plot([], [], color="black", lw=1.5, label="median")
     ax.legend(fontsize=7, loc="lower left")
+    return save_figure(fig, path)
+
+
+def save_figure(fig, path) -> Path:
+    """``fig`` laid out and written to ``path`` (PNG, its folder made), then closed."""
+    import matplotlib.pyplot as plt
     fig.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
