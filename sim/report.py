@@ -17,7 +17,7 @@ __all__ = ["TUNING_SEEDS", "VALIDATION_SEEDS", "TARGET", "split_of", "run_rows",
 
 TUNING_SEEDS = (0, 1, 2, 3, 4)
 VALIDATION_SEEDS = (5, 6, 7, 8, 9)
-TARGET = 0.95          # in band over the last 500 s (issue 23, item 2)
+TARGET = 0.95          # the fraction of the last 500 s in band that a run must reach (the target)
 SPLITS = ("all", "tuning", "validation", "held-out")
 
 
