@@ -44,13 +44,19 @@ def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, mm_max):
     frame[3], frame[4] = closest_sonar, follow
 
 
-def check_run(frame: SensorFrame, n_ticks) -> int:
-    """The arguments of every backend's ``run_trace``, checked; n_ticks as an int."""
+def check_ticks(n_ticks) -> int:
+    """A run's tick count, checked; as an int."""
     if isinstance(n_ticks, bool) or not isinstance(n_ticks, (int, np.integer)) or n_ticks < 1:
         raise ValueError(f"n_ticks must be a positive integer, not {n_ticks!r}")
+    return int(n_ticks)
+
+
+def check_run(frame: SensorFrame, n_ticks) -> int:
+    """The arguments of every backend's ``run_trace``, checked; n_ticks as an int."""
+    n_ticks = check_ticks(n_ticks)
     if not isinstance(frame, SensorFrame):
         raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
-    return int(n_ticks)
+    return n_ticks
 
 
 def new_hold(fixed=None) -> np.ndarray:
@@ -196,7 +202,7 @@ class Controller:
         closed loop's compiled step, `sim.step`): ``encode_into(args[7], ..., mm_max)`` then
         ``kernel(*args)`` is ``run(frame, n_ticks)``, its movements in ``args[9]``. The
         arguments are the live state: they hold until the next reset."""
-        n_ticks = check_run(SensorFrame(0.0, 0.0, 0.0, 0, 0), n_ticks)
+        n_ticks = check_ticks(n_ticks)
         nums, ints, log = self._buffers
         frame = np.zeros(5, np.int64 if self.mm_max >= 0 else np.float64)
         return self._run, (nums, ints, log, self.hold, self._const_ints, self._const_nums,
