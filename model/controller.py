@@ -92,6 +92,7 @@ def _float_constant_values(p: ControllerParams, fx) -> dict:
         v0=p.learning.v0, v_coef=arr(p.learning.v_coef), gamma=p.learning.gamma,
         eta=p.learning.eta_na, ase_init=p.learning.ase_init_na, ase_max=p.learning.ase_max_na,
         turn_small_difference=p.learning.turn_small_difference_na,
+        forward_stop=p.learning.forward_stop_m,
     )
     fields.update(_shared_constants(fx))
     return _values_only(fields)
@@ -112,7 +113,8 @@ def _shared_constants(fx) -> dict:
 
 def _golden_constant_values(fx) -> dict:
     fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
-    fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0)
+    fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0,
+                  forward_stop=fx.forward_stop_mm)
     return _values_only(fields)
 
 

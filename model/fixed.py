@@ -122,6 +122,7 @@ class FixedParams:
     regime_from_layer1: int
     relearn_ticks: int
     turn_from_start: int
+    forward_stop_mm: int   # LearningParams.forward_stop_m; 0: off
     # activity and motor
     act_shift: int
     act_inc: int
@@ -214,6 +215,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         regime_from_start=int(lp.regime_from_start),
         regime_from_layer1=int(lp.regime_from_layer1), relearn_ticks=lp.relearn_after_ms,
         turn_from_start=int(lp.turn_from_start),
+        forward_stop_mm=round(lp.forward_stop_m * 1000),
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
         act_hysteresis=act.hysteresis,
         motor_window=p.motor.window_ms,

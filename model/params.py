@@ -192,6 +192,11 @@ class LearningParams:
     relearn_after_ms: int = 20000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
+    forward_stop_m: float = 0.4     # CHOICE (docs/learning.md): a learning forward whose dfront
+                                    # falls to this ends there: its epoch is scored (12) at
+                                    # once, the movement is finished (cut or kept as (12) left
+                                    # its ASE) and the latched movement cleared, so the robot
+                                    # stops with room to turn in place; 0: off (Sec. III-F)
 
     def __post_init__(self):
         for name in ("eta_na", "v0", "ase_init_na", "ase_max_na", "front_far_m",
@@ -207,6 +212,10 @@ class LearningParams:
             raise ValueError("LearningParams.ase_init_na must be below ase_max_na")
         if self.turn_small_difference_na < 0:
             raise ValueError("LearningParams.turn_small_difference_na must not be negative")
+        if isinstance(self.forward_stop_m, bool) or not isinstance(self.forward_stop_m, (int, float)) \
+                or not 0.0 <= self.forward_stop_m <= self.front_far_m:
+            raise ValueError(f"LearningParams.forward_stop_m must be 0 (off) to front_far_m "
+                             f"({self.front_far_m} m), not {self.forward_stop_m!r}")
         for name in ("start_hold_ms", "turn_epoch_ms", "relearn_after_ms"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 65535:
@@ -277,4 +286,4 @@ def paper_protocol(p: ControllerParams = DEFAULT) -> ControllerParams:
                    learning=replace(p.learning, interrupt_on_winner_change=False, start_hold_ms=0,
                                     turn_epoch_ms=0, regime_from_start=False,
                                     regime_from_layer1=False, relearn_after_ms=0,
-                                    turn_from_start=False))
+                                    turn_from_start=False, forward_stop_m=0.0))

@@ -17,7 +17,7 @@ from sim import cli
 from sim.arena import known_arenas
 from model.params import DEFAULT
 from sim.departures import PROTOCOLS, protocol
-from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
+from sim.laser import FRONT_OFFSET_M
 from sim.loop import BACKENDS, run_experiment
 from sim.output import write_run
 from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -50,9 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S, help="m/s")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S, help="rad/s")
     p.add_argument("--front-offset", type=cli.finite, default=None,
-                   help=f"m subtracted from the front laser region (default {FRONT_OFFSET_M}, "
-                        f"or the protocol's; {FRONT_OF_BODY_M:.3f}: from the front of the body; "
-                        "0: from the laser)")
+                   help=f"m subtracted from the front laser region (default "
+                        f"{FRONT_OFFSET_M:.3f}: from the front of the body; 0: from the laser)")
     p.add_argument("--protocol", default="defaults",
                    help=f"{' or '.join(PROTOCOLS)} (sim.departures; default: defaults)")
     p.add_argument("--noise", type=cli.non_negative, default=1.0,

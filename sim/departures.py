@@ -2,14 +2,13 @@
 
 A row names the departure, gives the paper's value and where it is stated, ours, and the
 overrides that restore the paper's value: ``section.field=value`` assignments of
-`model.params.ControllerParams` (as ``--set`` takes them), the front laser region's offset, the
-safety limiter. The paper's version (``PROTOCOL=paper``) is the defaults with every row
+`model.params.ControllerParams` (as ``--set`` takes them) or the safety limiter. The paper's version (``PROTOCOL=paper``) is the defaults with every row
 restored; an ablation restores one row at a time. What the paper leaves open (the speeds, the
 laser regions, the ideal sonar off the target distance, the "small difference", the activity
 measure's time constant...) is not a row: it stays at our choice in both.
 
-A `Setting` is what one evaluation runs: the controller's parameters and the simulator's
-settings that the rows touch (front offset, limiter) plus the sensor-noise scale.
+A `Setting` is what one evaluation runs: the controller's parameters, the simulator's front
+region offset and limiter, and the sensor-noise scale.
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from dataclasses import dataclass, fields, replace
 
 from model.params import DEFAULT, ControllerParams
 from sim import pioneer
-from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
+from sim.laser import FRONT_OFFSET_M, Laser
 from sim.sensors import Sensors
 from sim.sonar import SONAR_NOISE_M, SonarRing
 
@@ -32,8 +31,8 @@ __all__ = ["Departure", "DEPARTURES", "Setting", "PROTOCOLS", "override", "depar
 class Departure:
     """One departure of the defaults from a value the paper states.
 
-    ``sets``: assignments to the controller's parameters (`override`); ``front_offset_m`` and
-    ``limiter``: the simulator's settings; each None or empty where the row does not touch it.
+    ``sets``: assignments to the controller's parameters (`override`); ``limiter``: the
+    simulator's safety limiter; each None or empty where the row does not touch it.
     A row with no override at all names a departure that needs a change of the model to
     restore (listed, not ablated)."""
     name: str
@@ -41,18 +40,15 @@ class Departure:
     section: str
     ours: str
     sets: tuple[str, ...] = ()
-    front_offset_m: float | None = None
     limiter: bool | None = None
 
     @property
     def restorable(self) -> bool:
-        return bool(self.sets) or self.front_offset_m is not None or self.limiter is not None
+        return bool(self.sets) or self.limiter is not None
 
     def overrides(self) -> str:
         """The overrides as command-line words (for the table), or "-"."""
         words = [f"--set {s}" for s in self.sets]
-        if self.front_offset_m is not None:
-            words.append(f"FRONT_OFFSET={self.front_offset_m:.3f}")
         if self.limiter is False:
             words.append("LIMITER=0")
         return " ".join(words) or "-"
@@ -71,10 +67,6 @@ DEPARTURES: tuple[Departure, ...] = (
     Departure("epoch", "r(S) every second; a movement lasts 3 s", "III-F, (14)",
               "2-s epochs, 6-s movements (the robot at half speed)",
               sets=("learning.epoch_ms=1000", "learning.turn_epoch_ms=0")),
-    Departure("front_offset", f"dfront from the front of the robot ({FRONT_OF_BODY_M:.3f} m "
-              "ahead of the laser)", "III-A",
-              f"{FRONT_OFFSET_M:g} m ahead of the laser (the body and about 2 s of travel)",
-              front_offset_m=FRONT_OF_BODY_M),
     Departure("turn_reward", "r = smin / 7 at the end of each second", "(13)",
               "the change since the movement started: (6 + value now - value at start) / 7",
               sets=("learning.turn_from_start=false",)),
@@ -89,6 +81,11 @@ DEPARTURES: tuple[Departure, ...] = (
     Departure("hysteresis", "the active neuron has the highest spike frequency of its "
               "cluster", "III", "a challenger must exceed the incumbent's counter by 2048",
               sets=("activity.hysteresis=0",)),
+    Departure("forward_stop", "a learning movement lasts three epochs, interrupted only after "
+              "an epoch in which the active layer-1 neurons changed", "III-F",
+              f"a learning forward also ends, scored, when dfront falls to "
+              f"{DEFAULT.learning.forward_stop_m:g} m (the latched forward cleared)",
+              sets=("learning.forward_stop_m=0.0",)),
     Departure("relearning", "learning once, for each novel environment", "III-F, V",
               "a situation out of the target distance for 20 s is learned again",
               sets=("learning.relearn_after_ms=0",)),
@@ -190,8 +187,6 @@ def restore(setting: Setting, name: str) -> Setting:
     for assignment in d.sets:
         params = override(params, assignment)
     return replace(setting, params=params,
-                   front_offset_m=(setting.front_offset_m if d.front_offset_m is None
-                                   else d.front_offset_m),
                    limiter=setting.limiter if d.limiter is None else d.limiter,
                    restored=setting.restored + ((name,) if name not in setting.restored else ()))
 

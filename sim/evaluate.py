@@ -167,9 +167,7 @@ def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = 
     parts = (["paper"] if paper else []) + (
         [f"protocol={protocol_name}"] if protocol_name != "defaults" else
         [f"restore={n}" for n in setting.restored]) + list(sets)
-    restored_front = next(d.front_offset_m for d in DEPARTURES if d.name == "front_offset")
-    if setting.front_offset_m != (restored_front if "front_offset" in setting.restored
-                                  else FRONT_OFFSET_M):
+    if setting.front_offset_m != FRONT_OFFSET_M:
         parts.append(f"front{setting.front_offset_m:g}")
     if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
         parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
@@ -219,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
-                   help=f"m (sim.laser; default {FRONT_OFFSET_M}, or the protocol's)")
+                   help=f"m (sim.laser; default {FRONT_OFFSET_M:.3f}: from the front of the body)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,

@@ -9,12 +9,10 @@ boundaries; ours are two bearings, by default -30 and +30 degrees::
     dright: [-90, -30)    dfront: [-30, +30]    dleft: (+30, +90]
 
 and each region reports its smallest range, clamped at 2 m (Sec. IV; ``model.frame.D_MAX_M``).
-The front region can report the distance from the front of the body instead of from the laser
-(``front_offset_m``, subtracted before the clamp; ``FRONT_OF_BODY_M`` = 0.192 m): the paper's
-0.9 m is "an acceptable distance from the front of the robot" (Sec. III-A). The default,
-``FRONT_OFFSET_M`` = 0.4 m, is that plus about 0.2 m: the robot's travel at 0.1 m/s during the
-2-s lag of the SNN's perception, so that the turn at an inner corner starts in time
-(docs/learning.md, "The front measured ahead of the body").
+The front region reports the distance from the front of the body (``front_offset_m``,
+subtracted before the clamp; by default ``FRONT_OF_BODY_M`` = 0.192 m, the laser's distance to
+the body's front): the paper's 0.9 m is "an acceptable distance from the front of the robot"
+(Sec. III-A). 0 gives the distance from the laser.
 With these, a wall 1 m to the side (the band centre) is seen at 2 m or more by the edge beam of
 the front region, so the front region does not see the wall being followed.
 """
@@ -32,7 +30,7 @@ __all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M"
 
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
 FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
-FRONT_OFFSET_M = 0.4   # CHOICE (docs/learning.md): the body's 0.192 m and about 2 s of travel
+FRONT_OFFSET_M = FRONT_OF_BODY_M   # dfront from the front of the body (Sec. III-A)
 
 
 def _non_negative(name: str, value) -> float:

@@ -155,8 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--frames-of", metavar="BACKEND",
                    help="drive with this backend and replay its frames into the golden model")
     p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
-                   help=f"metres off the front laser region (sim.laser; default {FRONT_OFFSET_M}, "
-                        f"0.192: from the body)")
+                   help=f"metres off the front laser region (sim.laser; default "
+                        f"{FRONT_OFFSET_M:.3f}: from the front of the body)")
     args = p.parse_args(argv)
     probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)
     sensors = Sensors(laser=Laser(front_offset_m=args.front_offset))

@@ -5,8 +5,8 @@ Each trial picks a setting from `SPACE` (booleans for the protocol variants of
 region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety
 limiter at each tuning seed (0-4; a validation seed is refused), and scores it by the worst
 time in band over the last 500 s of those runs less ``--collision-penalty`` per collision. The
-study lives in ``out/search/study.db`` (SQLite) under a name that holds the duration and the
-seeds, so a later call continues it; the first trial of a new study is the defaults. At the end
+study lives in ``out/search/study.db`` (SQLite) under a name that holds the duration, the
+seeds and a digest of `SPACE`, so a later call with the same space continues it; the first trial of a new study is the defaults. At the end
 the best trial is printed as ``--set`` arguments for `make evaluate`, where it is then judged
 on the validation seeds.
 
@@ -15,6 +15,7 @@ on the validation seeds.
 
 from __future__ import annotations
 
+import hashlib
 import sys
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -23,7 +24,7 @@ from pathlib import Path
 from model.params import DEFAULT, ControllerParams
 from sim import cli
 from sim.departures import Setting, override
-from sim.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
+from sim.laser import FRONT_OFFSET_M
 from sim.report import TUNING_SEEDS
 
 __all__ = ["SPACE", "assignments", "objective_value", "main"]
@@ -36,11 +37,13 @@ SPACE: dict[str, tuple] = {
     "learning.regime_from_layer1": (False, True),
     "learning.turn_from_start": (True, False),
     "activity.hysteresis": (2048, 0, 1024, 4096),
+    "activity.decay_shift": (9, 8, 10),
     "learning.start_hold_ms": (300, 0, 150, 600),
     "learning.relearn_after_ms": (20000, 0, 10000, 40000),
     "learning.turn_small_difference_na": (1.5, 0.75, 3.0),
     "receptors.isi_at_zero_ms": (159.0, 160.0),
-    "front_offset_m": (FRONT_OFFSET_M, round(FRONT_OF_BODY_M, 3), 0.3, 0.5),
+    "learning.forward_stop_m": (0.4, 0.0, 0.25, 0.5),
+    "front_offset_m": (FRONT_OFFSET_M, 0.3, 0.4),
 }
 # the turn regime bounds follow the layer-1 side classes that the ISI at zero places
 _BOUNDS = {159.0: (0.95, 1.15), 160.0: (0.9, 1.1)}
@@ -123,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     import optuna
 
     storage = f"sqlite:///{Path(args.out).resolve() / 'study.db'}"
-    name = f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}"
+    space = hashlib.sha256(repr(sorted(SPACE.items())).encode()).hexdigest()[:8]
+    name = f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}-space{space}"
     study = optuna.create_study(study_name=name, storage=storage, direction="maximize",
                                 sampler=optuna.samplers.TPESampler(seed=args.sampler_seed),
                                 load_if_exists=True)

@@ -27,9 +27,13 @@ def test_accepts_the_default_and_the_paper_protocol():
     assert not has_hold(derive(PAPER))
 
 
-def test_refuses_turn_epochs():
-    with pytest.raises(ValueError, match="turn_epoch_ticks = 1500"):
-        Controller(fixed=derive(_with("learning", "turn_epoch_ms", 1500)))
+@pytest.mark.parametrize("params, message", [
+    (_with("learning", "turn_epoch_ms", 1500), "turn_epoch_ticks = 1500"),
+    (_with("motor", "persist_until_layer1_change", True), "persist_l1 = 1"),
+])
+def test_refuses_what_it_does_not_implement(params, message):
+    with pytest.raises(ValueError, match=message):
+        Controller(fixed=derive(params))
 
 
 @functools.cache

@@ -4,19 +4,29 @@ takes the lane controller's indices (`hdl.controller.Region`)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 
 from hdl.controller import RB_LATENCY
 from hdl.link import BoardLink
 from hdl.seq import SequencerController
 from model.fixed import derive
-from model.params import DEFAULT
+from model.params import DEFAULT, MotorParams
+
+
+def _with(section, **changes):
+    return replace(DEFAULT, **{section: replace(getattr(DEFAULT, section), **changes)})
 
 
 @pytest.mark.parametrize("kwargs, error, message", [
     (dict(fixed=DEFAULT), TypeError, "FixedParams"),
     (dict(fixed=derive(DEFAULT), seed=-1), ValueError, "seed"),
     (dict(fixed=derive(DEFAULT), ram="bram"), ValueError, "'bram'"),
+    # protocol variants of the golden model that the sequencer does not implement
+    (dict(fixed=derive(_with("learning", turn_epoch_ms=1500))), ValueError, "turn_epoch_ticks"),
+    (dict(fixed=derive(replace(DEFAULT, motor=MotorParams(persist_until_layer1_change=True)))),
+     ValueError, "persist_until_layer1_change"),
 ])
 def test_bad_arguments(kwargs, error, message):
     with pytest.raises(error, match=message):

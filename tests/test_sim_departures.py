@@ -37,7 +37,8 @@ def test_the_paper_protocol_restores_every_stated_value():
     s = protocol("paper")
     learning = replace(DEFAULT.learning, epoch_ms=1000, turn_near_m=0.9, turn_far_m=1.1,
                        turn_from_start=False, regime_from_start=False,
-                       interrupt_on_winner_change=False, start_hold_ms=0, relearn_after_ms=0)
+                       interrupt_on_winner_change=False, start_hold_ms=0, relearn_after_ms=0,
+                       forward_stop_m=0.0)
     expected = replace(DEFAULT, receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
                        activity=replace(DEFAULT.activity, hysteresis=0), learning=learning)
     expected = expected.with_synapse("decision_gate", tau_in_ms=3.0, ase_na=15.83)
@@ -51,19 +52,19 @@ def test_the_paper_protocol_restores_every_stated_value():
 
 # each row alone changes exactly these (hand-written from the paper's values)
 ROWS = {
-    "isi": ({"receptors.isi_at_zero_ms"}, 0.4, True),
-    "regime_bounds": ({"learning.turn_near_m", "learning.turn_far_m"}, 0.4, True),
-    "epoch": ({"learning.epoch_ms"}, 0.4, True),
-    "front_offset": (set(), 0.192, True),
-    "turn_reward": ({"learning.turn_from_start"}, 0.4, True),
-    "regime_timing": ({"learning.regime_from_start"}, 0.4, True),
-    "interruption": ({"learning.interrupt_on_winner_change", "learning.start_hold_ms"}, 0.4,
+    "isi": ({"receptors.isi_at_zero_ms"}, 0.192, True),
+    "regime_bounds": ({"learning.turn_near_m", "learning.turn_far_m"}, 0.192, True),
+    "epoch": ({"learning.epoch_ms"}, 0.192, True),
+    "forward_stop": ({"learning.forward_stop_m"}, 0.192, True),
+    "turn_reward": ({"learning.turn_from_start"}, 0.192, True),
+    "regime_timing": ({"learning.regime_from_start"}, 0.192, True),
+    "interruption": ({"learning.interrupt_on_winner_change", "learning.start_hold_ms"}, 0.192,
                      True),
-    "hysteresis": ({"activity.hysteresis"}, 0.4, True),
-    "relearning": ({"learning.relearn_after_ms"}, 0.4, True),
-    "limiter": (set(), 0.4, False),
+    "hysteresis": ({"activity.hysteresis"}, 0.192, True),
+    "relearning": ({"learning.relearn_after_ms"}, 0.192, True),
+    "limiter": (set(), 0.192, False),
     "decision_gate": ({"synapse.decision_gate.tau_in_ms", "synapse.decision_gate.ase_na"},
-                      0.4, True),
+                      0.192, True),
 }
 
 
@@ -111,7 +112,7 @@ def test_make_sim_protocol_paper_reaches_the_controller_and_the_simulator(monkey
     with pytest.raises(_Stop):
         entry.main(["--backend", "golden"])                       # the defaults: by name
     assert seen["controller"] == "golden" and seen["limiter"] is True
-    assert seen["sensors"].laser.front_offset_m == 0.4
+    assert seen["sensors"].laser.front_offset_m == pytest.approx(0.192)
 
 
 def test_make_evaluate_protocol_paper_reaches_the_setting(monkeypatch, tmp_path):

@@ -215,6 +215,14 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.or_(chg, chg, a)
     b.st(R["ep"], chg, 4)
     b.seq(tk, tk, int(C.epoch_ticks))
+    stop = None
+    if C.forward_stop_mm:            # C.forward_stop: a forward at dfront <= the stop ends now
+        stop = b.reg("stop")
+        b.ld(stop, R["frame"], 1)
+        b.slt(stop, stop, int(C.forward_stop_mm) + 1)
+        b.seq(a, m, LP.FORWARD)
+        b.and_(stop, stop, a)
+        b.or_(tk, tk, stop)
     b.mul(mj, m, J36)
     b.add(mj, mj, j)
     with b.when(tk):
@@ -242,12 +250,18 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.st(R["ase"], a, 0, mj)
         b.st(R["r_prev"], r, 0, mj)
         b.st(R["v_prev"], v, 0, mj)
+        if stop is not None:         # the stopped forward is finished: epoch[j, m] = epochs
+            b.li(c0, int(C.epochs))
+            b.cmov(t, c0, stop)
         b.st(R["epoch"], t, 0, mj)
         g.free_k()
         b.seq(t, t, int(C.epochs))
         with b.when(t):
             _finish(g, j, m, a)
             b.st(R["ep"], ZERO, 0)
+        if stop is not None:
+            with b.when(stop):
+                b.st(R["motor"], ZERO, 0)                 # the latched forward does not go on
         g.not_(t, t)
         b.and_(rp, t, chg)
         with b.when(rp):
@@ -258,6 +272,8 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
             _mark_epoch_start(g)
         b.free(t, r, rp, vp, c0, c1, v, d)
     b.free(j, m, tk, chg, a, c, mj)
+    if stop is not None:
+        b.free(stop)
 
 
 def _finish(g, j, m, a_new) -> None:

@@ -158,10 +158,11 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
             S.ep[4] = 1
         if C.winner_interrupt and S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j:
             S.ep[4] = 1
-        if S.ep[3] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
+        stop = m == FORWARD and C.forward_stop > 0 and frame[1] <= C.forward_stop
+        if stop or S.ep[3] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
             t = S.epoch[j, m] + 1
             r, delta = td_epoch(S, j, m, t, frame, value, C)
-            S.epoch[j, m] = t
+            S.epoch[j, m] = C.epochs if stop else t
             n = S.log_n[0]
             if n < S.log.shape[0]:
                 S.log[n, 0] = S.clock[0]
@@ -172,9 +173,11 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                 S.log[n, 5] = r
                 S.log[n, 6] = delta
                 S.log_n[0] = n + 1
-            if t == C.epochs:
+            if stop or t == C.epochs:
                 _finish(S, j, m, forward_cut, turn_cut, C)
                 S.ep[0] = 0
+                if stop:
+                    S.motor[0] = 0    # C.forward_stop: the latched forward does not go on
             elif S.ep[4]:
                 S.ep[0] = 0       # interrupted: resumed at this neuron's next output spike
             else:
