@@ -9,8 +9,8 @@ ARENA ?= exp1
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
-# metres subtracted from the front laser region (unset: sim.laser.FRONT_OFFSET_M, 0.4; 0.192:
-# from the front of the body; 0: from the laser)
+# metres subtracted from the front laser region (unset: sim.laser.FRONT_OFFSET_M, 0.192, from
+# the front of the body; 0: from the laser)
 FRONT_OFFSET ?=
 # LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/limiter.py)
 LIMITER ?=
