@@ -39,9 +39,9 @@ from cocotb.clock import Clock
 from cocotb.triggers import Event, FallingEdge, Timer, with_timeout
 from cocotb.utils import get_sim_time
 
-from cocotb_tests.runner import BUILD_ROOT, run_cocotb, stimulus_seed
-from hdl.schedule import FULL_NETWORK, cycles_per_tick
 from hdl.link import protocol as P
+from hdl.schedule import FULL_NETWORK, cycles_per_tick
+from hdl.verilated.cocotb_runner import BUILD_ROOT, run_cocotb, stimulus_seed
 
 BAUDS = (115_200, 3_000_000)   # the FTDI parts' usual rate and their fastest (FT231X, FT2232H)
 BAUD = int(os.environ.get("SNN_BOARD_BAUD", BAUDS[0]))

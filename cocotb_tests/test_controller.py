@@ -48,7 +48,6 @@ FULL_EVERY-th; defaults: every tick at P = 1, every 4th at P = 4, `BUILDS`).
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import random
@@ -56,80 +55,34 @@ import subprocess
 import sys
 import time
 
-from dataclasses import replace
-
 import cocotb
 import numpy as np
 import pytest
 from cocotb.triggers import FallingEdge, RisingEdge
 from cocotb.utils import get_sim_time
 
-from cocotb_tests.runner import CLOCK_PERIOD_NS, REPO, Tb, run_cocotb, stimulus_seed
+from cocotb_tests.stimulus import (CONFIGS, closed_loop_frames, golden, make_controller,
+                                   random_frames)
 from hdl import schedule
-from hdl.controller import (EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, TID, Controller,
-                            has_hold, term_info)
+from hdl.controller import EP_FIELDS, REGION, Controller, has_hold
+from hdl.verilated.cocotb_runner import CLOCK_PERIOD_NS, REPO, Tb, run_cocotb, stimulus_seed
+from hdl.verilated.probe import (FIELDS, STATIC, Direct, compare, encode, golden_state,
+                                 readback_all, same)
 from model import topology as T
 from model.blocks.learning import FORWARD, HOLD_REGIME, HOLD_TICKS, HOLD_VALUE, TURN_KEPT
 from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
-from model.fixed import ONE, derive
-from model.frame import N_SONARS, SensorFrame
-from model.params import DEFAULT, paper_protocol
+from model.fixed import derive
+from model.params import DEFAULT
 
-SEED = 0                  # controller seed (movement orders), also the closed-loop run's seed
 LOOP_TICKS = int(os.environ.get("SNN_CTRL_LOOP_TICKS", "40000"))
 RANDOM_TICKS = int(os.environ.get("SNN_CTRL_RANDOM_TICKS", "20000"))
 FULL_TICKS = int(os.environ.get("SNN_CTRL_FULL_TICKS", str(10 ** 9)))
 FULL_EVERY = int(os.environ.get("SNN_CTRL_FULL_EVERY", "1"))
 CHECKPOINTS = 4           # readback-port comparisons per stream (plus one after reset, one at end)
-FRAME_TICKS = 10          # sim.loop: one sensor frame per 10 ms physics step
-
-# golden State fields compared after every (full) tick; the static tables via the readback port
-FIELDS = ("rec_phase", "tx", "ty", "tu", "t_live", "nv", "nref", "n_live", "n_in", "spk_out",
-          "act", "active", "map2", "cnt2", "map3", "cnt3", "l5_conn", "complete", "ase", "epoch",
-          "cut", "r_prev", "v_prev", "ep", "motor", "clock")
-STATIC = ("t_src", "t_cls", "n_cls", "order")
-CLOCK_BITS = 32
 HEADER = 10               # d_left, d_front, d_right, sonar, follow, move, 3 live counts, full
 
-
-# Two builds: the controller's parameters, and a learning stress test (40-ms epochs,
-# eta = 120 nA) in which neurons complete, every cut rule fires and ASE saturates at 0 and at
-# 255 nA within 15 000 ticks (with the real parameters saturation never happens, and in the
-# 40-s closed loop one neuron completes)
-CONFIGS = {
-    "default": DEFAULT,
-    # with the variants off (`paper_protocol`), so the RTL without them stays verified too
-    "learning_stress": replace(paper_protocol(), learning=replace(paper_protocol().learning,
-                                                                  epoch_ms=40, eta_na=120.0)),
-}
 STRESS_TICKS = int(os.environ.get("SNN_CTRL_STRESS_TICKS", "15000"))
-# The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change
-# interruption, 300-ms hold, regime from the start, relearning, the turn scored on its change),
-# with 500-ms epochs, eta 120 nA and relearning after 200 ms, so that every variant acts within
-# either stream (golden counts at seed 0 / stimulus seed 1: closed loop, 30 000 ticks, 4
-# winner-change marks, 4 interruptions, 27 delayed starts, 1 relearning (at tick 28 246), 2
-# latched regimes, 9 turns scored from a start value other than 6; random, 25 000 ticks, 6, 3,
-# 13, 1, 2, 14). With 40-ms epochs a layer-4 winner never changes within an episode; longer
-# ones complete no neuron to relearn.
-# (15) and the turn regimes are the paper's (160 ms at zero, 0.9 / 1.1 m): with the defaults'
-# (159 ms, 0.95 / 1.15 m) no turn epoch of the closed-loop stream ends on a regime other than
-# its latched one, in 45 000 ticks.
-CONFIGS["variants"] = replace(
-    DEFAULT, activity=replace(DEFAULT.activity, hysteresis=2048),
-    receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
-    learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
-                     interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
-                     relearn_after_ms=200, turn_from_start=True, turn_near_m=0.9,
-                     turn_far_m=1.1))
-# The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
-# exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
-# case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus
-# seed 1). It also scores the turn rewards against the layer-1 regime (regime_from_layer1, off
-# in the best combination, docs/learning.md)
-CONFIGS["variants_boundary"] = replace(
-    CONFIGS["variants"], activity=replace(CONFIGS["variants"].activity, hysteresis=8),
-    learning=replace(CONFIGS["variants"].learning, regime_from_layer1=True))
 VARIANT_CONFIGS = ("variants", "variants_boundary")
 VARIANT_LOOP_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_LOOP_TICKS", "30000"))
 VARIANT_TICKS = int(os.environ.get("SNN_CTRL_VARIANT_TICKS", "25000"))
@@ -145,10 +98,6 @@ def config_name() -> str:
     return os.environ.get("SNN_CTRL_CONFIG", "default")
 
 
-def golden(name: str | None = None) -> GoldenController:
-    return GoldenController(params=CONFIGS[name or config_name()], seed=SEED)
-
-
 def fields(name: str | None = None) -> tuple[str, ...]:
     """The state compared: FIELDS, and the variants' state H (``hold``) if the build has it."""
     return FIELDS + (("hold",) if has_hold(derive(CONFIGS[name or config_name()])) else ())
@@ -158,74 +107,12 @@ def lanes() -> int:
     return int(os.environ.get("SNN_CTRL_LANES", "1"))
 
 
-def make_controller(name: str = "default", lanes: int = 1) -> Controller:
-    return Controller(fixed=derive(CONFIGS[name]), seed=SEED, clock_bits=CLOCK_BITS, lanes=lanes)
-
-
 # ---- golden side (worker process) ---------------------------------------------------------------
 
-def golden_state(g: GoldenController) -> dict[str, np.ndarray]:
-    S = g.state
-    out = {k: np.asarray(getattr(S, k)).reshape(-1).astype(np.int64) for k in FIELDS + STATIC
-           if k != "clock"}
-    out["clock"] = np.array([int(S.clock[0]) % (1 << CLOCK_BITS)], np.int64)
-    out["hold"] = np.array(g.hold, np.int64)
-    return out
-
-
 def state_sizes() -> dict[str, int]:
-    g = golden()
+    g = golden(config_name())
     st = golden_state(g)
     return {k: st[k].size for k in fields()}
-
-
-def encode(g: GoldenController, mm, sonar: int, follow: int) -> SensorFrame:
-    """The SensorFrame whose golden encoding is the hardware's frame (distances clamped)."""
-    frame = SensorFrame(*(d / 1000.0 for d in mm), sonar, follow)
-    enc = g.encode(frame)
-    assert list(enc) == [min(d, g.fixed.d_max_mm) for d in mm] + [sonar, follow], (mm, enc)
-    return frame
-
-
-# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, the speeds it was first
-# recorded at (twice sim.robot's defaults now), without the safety limiter (sim.limiter, which
-# came later): more changes of situation per tick to compare
-STIMULUS_SPEEDS = {"forward_speed": 0.2, "turn_rate": 0.3}
-
-
-def closed_loop_frames(n_ticks: int, name: str = "default"):
-    """exp1, golden backend with configuration ``name``, seed SEED, the robot at
-    STIMULUS_SPEEDS: the recorded per-step sensor frames (mm, as encoded)."""
-    from sim.loop import run_experiment
-    steps = -(-n_ticks // FRAME_TICKS)
-    r = run_experiment("exp1", golden(name), duration_s=steps * FRAME_TICKS / 1000.0, seed=SEED,
-                       period_ms=FRAME_TICKS, limiter=False, **STIMULUS_SPEEDS)
-    g = GoldenController(seed=SEED)
-    follow = int(r.arena.follow)
-    for k in range(r.steps):
-        frame = SensorFrame(float(r.d_left[k]), float(r.d_front[k]), float(r.d_right[k]),
-                            int(r.closest_sonar[k]), follow)
-        mm = tuple(int(v) for v in g.encode(frame)[:3])
-        yield FRAME_TICKS, mm, int(r.closest_sonar[k]), follow
-
-
-def random_frames(rng: random.Random, d_max: int):
-    """Situations held 10 ms to 9 s (frames of 10 ticks with jitter, sometimes 1-tick frames),
-    distances 0..2047 (above d_max clamped), sonar changes, follow-side changes."""
-    over = (1 << d_max.bit_length()) - 1
-    while True:
-        hold = rng.choice((1, 10, 10, 100, 300)) * rng.randrange(1, 30)
-        base = [rng.randrange(0, d_max + 1) for _ in range(3)]
-        if rng.random() < 0.2:
-            base[rng.randrange(3)] = rng.choice((0, d_max, over))
-        sonar = rng.randrange(N_SONARS)
-        follow = rng.randrange(2) if rng.random() < 0.3 else 0
-        step = 1 if rng.random() < 0.1 else FRAME_TICKS
-        for _ in range(0, hold, step):
-            mm = tuple(min(over, max(0, b + rng.randrange(-30, 31))) for b in base)
-            if rng.random() < 0.05:
-                sonar = rng.randrange(N_SONARS)
-            yield step, mm, sonar, follow
 
 
 class VariantEvents:
@@ -383,236 +270,6 @@ class Golden:
 
 # ---- RTL side ----------------------------------------------------------------------------------
 
-@functools.cache
-def _weights(w: int) -> np.ndarray:
-    return np.int64(1) << np.arange(w, dtype=np.int64)
-
-
-def _fields(bits: str, count: int, signed: bool) -> np.ndarray:
-    """A vector's binary string (MSB first, as the simulator gives it) as ``count`` equal
-    fields, field 0 in the least significant bits."""
-    b = np.frombuffer(bits.encode(), np.uint8)[::-1] - ord("0")
-    w = len(b) // count
-    assert w * count == len(b), (len(b), count)
-    v = b.astype(np.int64) if w == 1 else b.reshape(count, w) @ _weights(w)
-    if signed:
-        v -= (v >> (w - 1)) << w
-    return v
-
-
-def _wide(handle) -> int:
-    """A word wider than get_signal_val_long's 32 bits, unsigned."""
-    return int(handle.get_signal_val_binstr(), 2)
-
-
-class Direct:
-    """Every state variable straight from the simulator, no clock cycles: the memories element by
-    element (the per-lane banks put back into golden index order through the slot maps), the
-    registers as the flat vectors Amaranth emits (names: docs/hardware.md). Uses cocotb's raw
-    simulator handles (``_handle``): the public ``.value`` costs several times more per
-    element. A full read (`read`) takes the live slots of the memories it needs (the banks of
-    `BANKED`, t_slot, connection_slot_of) and unpacks the registers with numpy."""
-
-    REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
-                 "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
-                 "ep_chg", "ep_l1", "motor_latch", "motor_win", "motor_fired", "clock",
-                 "t_count", "n_count")
-    BANKED = ("tx", "ty", "tu", "nv", "nref", "act", "nw", "ase")   # read by `read`, per lane
-    PACKED = {"r_prev": False, "v_prev": True}    # 3 values per word (signed?)
-    BANKS = BANKED + ("ti",)                      # ti: checked by `stale_copies`
-    MAPS = ("t_slot", "connection_slot_of")
-    HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out", "hold_value")
-
-    @staticmethod
-    def copies_of(lanes: int) -> dict[str, str]:
-        """The neuron and layer-5 passes' copies of y: copy (r, b) must equal ty_b."""
-        return {f"y{r}_{b}": f"ty_{b}" for r in range(2 * lanes) for b in range(lanes)}
-
-    @classmethod
-    def signals(cls, lanes: int) -> dict[str, tuple[str, ...]]:
-        """What `Direct` reads, by submodule (`run_cocotb`'s ``public``): the banks of every
-        lane, y's copies, the packed and map memories, the registers."""
-        banks = [f"{k}_{b}" for k in cls.BANKS for b in range(lanes)]
-        return {"core": tuple(banks) + tuple(cls.copies_of(lanes)) + tuple(cls.PACKED)
-                + cls.MAPS + cls.REGISTERS + cls.HOLD, "core.receptors": ("phase",)}
-
-    def __init__(self, dut, lanes: int, hold: bool):
-        core = dut.core
-        self.lanes = P = lanes
-        depth = {"t": -(-T.N_TERMINALS // P), "n": -(-T.N_NEURONS // P),
-                 "a": -(-3 * T.N_L4 // P)}
-        self.banks = {f"{k}_{b}": depth["a" if k == "ase" else "t" if k[0] == "t" else "n"]
-                      for k in self.BANKS for b in range(P)}
-        self.copies = self.copies_of(P)
-        self.banks.update({k: depth["t"] for k in self.copies})
-        self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4, t_slot=T.N_TERMINALS,
-                          connection_slot_of=T.N_L4)
-        self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
-                    for k, d in self.banks.items()}
-        self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
-        # the memories `read` needs, one reader per word
-        self.reader = {k: self._readers(k) for k in
-                       list(self.MAPS) + [f"{k}_{b}" for k in self.BANKED for b in range(P)]}
-        # the variants' state H, where the build has it (the counters only if their variant is
-        # on; golden 0 otherwise)
-        self.hold = [k for k in self.HOLD if hold and hasattr(core, k)]
-        names = self.REGISTERS + tuple(self.hold)
-        self.reg = {k: getattr(core, k)._handle for k in names}
-        self.phase = core.receptors.phase._handle
-
-    def _readers(self, k) -> list:
-        """One call per word of memory k, its value as an unsigned int."""
-        if self.width[k] <= 32:
-            return [h.get_signal_val_long for h in self.mem[k]]
-        return [functools.partial(_wide, h) for h in self.mem[k]]
-
-    def _mem(self, k):
-        return [f() for f in self._readers(k)]
-
-    def _reg(self, k, count=1, signed=False) -> np.ndarray:
-        bits = self.reg[k].get_signal_val_binstr()
-        if count == 1 and not signed:
-            return np.array([int(bits, 2)], np.int64)
-        return _fields(bits, count, signed)
-
-    def _slots(self, name: str) -> list[int]:
-        """A banked memory in slot order (slot s = address s // P in bank s % P)."""
-        P = self.lanes
-        banks = [self._mem(f"{name}_{b}") for b in range(P)]
-        return [banks[s % P][s // P] for s in range(len(banks[0]) * P)]
-
-    def stale_copies(self) -> list[str]:
-        """The y copies whose contents differ from their bank (ty_b), and "ti" if a live slot's
-        terminal info word is not its terminal's (`term_info` of t_slot)."""
-        stale = [k for k, bank in self.copies.items() if self._mem(k) != self._mem(bank)]
-        t_count = int(self._reg("t_count")[0])
-        t_slot = self._mem("t_slot")[:t_count]
-        if self._slots("ti")[:t_count] != [term_info(k) for k in t_slot]:
-            stale.append("ti")
-        return stale
-
-    def _words(self, k: str, n: int) -> np.ndarray:
-        """The first n words of memory k."""
-        return np.array([f() for f in self.reader[k][:n]], np.int64)
-
-    def _live(self, k: str, n: int) -> np.ndarray:
-        """Slots 0..n-1 of banked memory k (slot s = address s // P in bank s % P)."""
-        P = self.lanes
-        per = -(-n // P)
-        words = np.array([f() for b in range(P) for f in self.reader[f"{k}_{b}"][:per]],
-                         np.int64)
-        return words.reshape(P, per).T.reshape(-1)[:n]
-
-    def read(self) -> dict[str, np.ndarray]:
-        """The state; of the memories only the live slots (the golden state of a slot that is
-        not live is its rest value, whatever the word holds, so the others are not read)."""
-        out = {}
-        # terminals: slots 0..t_count-1 hold the live ones (t_slot: terminal of each slot)
-        t_count = int(self._reg("t_count")[0])
-        t_slot = self._words("t_slot", t_count)
-        for k, rest in (("tx", int(ONE)), ("ty", 0), ("tu", 0)):
-            v = np.full(T.N_TERMINALS, rest, np.int64)
-            v[t_slot] = self._live(k, t_count)
-            out[k] = v
-        # neurons: slots 0..n_count-1 (slot word: in0, in1 as terminal slots or -1, neuron)
-        n_count = int(self._reg("n_count")[0])
-        word = self._live("nw", n_count)
-        w = TID.width
-        n = word >> 2 * w
-        n_in = np.full((T.N_NEURONS, 2), -1, np.int64)
-        for i in range(2):
-            slot = (word >> w * i) & ((1 << w) - 1)
-            slot -= (slot >> (w - 1)) << w
-            # a slot past the live ones names no terminal: a value no golden n_in holds
-            n_in[n, i] = np.where(slot < 0, -1, np.where(
-                slot < t_count, t_slot[np.minimum(slot, t_count - 1)], T.N_TERMINALS + slot))
-        for k in ("nv", "nref", "act"):
-            v = np.zeros(T.N_NEURONS, np.int64)
-            v[n] = self._live(k, n_count)
-            out[k] = v
-        out["n_in"] = n_in.reshape(-1)
-        # ASE by item 3 l + m of the connection slot l of j (0 while j is not connected)
-        l5_conn = self._reg("l5_conn", T.N_L4)
-        j = np.flatnonzero(l5_conn)
-        ase = np.zeros((T.N_L4, 3), np.int64)
-        if j.size:
-            item = 3 * self._words("connection_slot_of", T.N_L4)[j, None] + np.arange(3)
-            ase[j] = self._live("ase", int(item.max()) + 1)[item]
-        out["ase"] = ase.reshape(-1)
-        for k, sg in self.PACKED.items():   # word N-1 first: word 0 in the low bits
-            out[k] = _fields("".join([h.get_signal_val_binstr() for h in self.mem[k][::-1]]),
-                             3 * T.N_L4, sg)
-        for k, count in (("spk_out", T.N_NEURONS), ("n_live", T.N_NEURONS),
-                         ("t_live", T.N_TERMINALS), ("complete", T.N_L4), ("cut", 3 * T.N_L4),
-                         ("epoch", 3 * T.N_L4), ("cnt2", 2), ("cnt3", 2)):
-            out[k] = self._reg(k, count)
-        out["l5_conn"] = l5_conn
-        for k, count in (("active", T.N_CLUSTERS), ("map2", 2 * T.N_L2), ("map3", 2 * T.N_L3)):
-            out[k] = self._reg(k, count, True)
-        out["ep"] = np.concatenate([self._reg("ep_run"), self._reg("ep_j"), self._reg("ep_m"),
-                                    self._reg("ep_t"), self._reg("ep_chg"),
-                                    self._reg("ep_l1", 4, True)])
-        out["motor"] = np.concatenate([self._reg("motor_latch"), self._reg("motor_win"),
-                                       self._reg("motor_fired")])
-        out["clock"] = self._reg("clock")
-        if self.hold:
-            h = self.hold
-            zeros = np.zeros(2, np.int64)
-            out["hold"] = np.concatenate([
-                self._reg("hold_winner", 2, True),
-                self._reg("hold_ticks", 2) if "hold_ticks" in h else zeros,
-                self._reg("hold_regime") - 1,
-                self._reg("hold_out") if "hold_out" in h else zeros[:1],
-                self._reg("hold_value") if "hold_value" in h else zeros[:1]])
-        out["rec_phase"] = _fields(self.phase.get_signal_val_binstr(), 5, False)
-        return out
-
-
-async def readback_all(tb: Tb, rb_width: int, names) -> dict[str, np.ndarray]:
-    """The regions ``names`` through the readback port, one address per cycle (pipelined)."""
-    dut = tb.dut
-    regions = [r for r in REGIONS if r.name in names]
-    addrs = [(r, (r.number << INDEX_BITS) | (row * r.stride + col))
-             for r in regions for row in range(r.depth // r.stride) for col in range(r.columns)]
-    vals = []
-    for i in range(len(addrs) + RB_LATENCY):
-        if i < len(addrs):
-            dut.rb_addr.value = addrs[i][1]
-        await RisingEdge(dut.clk)
-        if i >= RB_LATENCY:
-            vals.append(tb.get("rb_data"))
-    out: dict[str, list[int]] = {r.name: [] for r in regions}
-    for (r, _), v in zip(addrs, vals):
-        if r.signed and v >> (rb_width - 1):
-            v -= 1 << rb_width
-        out[r.name].append(v)
-    return {k: np.array(v, np.int64) for k, v in out.items()}
-
-
-def same(rtl: dict, gold: dict, names) -> bool:
-    """Every field of ``names`` equal: one comparison of the concatenations (`compare` then
-    says where they differ)."""
-    if any(rtl[k].shape != gold[k].shape for k in names):
-        return False
-    return np.array_equal(np.concatenate([rtl[k] for k in names]),
-                          np.concatenate([gold[k] for k in names]))
-
-
-def compare(rtl: dict, gold: dict, names, tick: int, log, errors: list) -> int:
-    """The fields of ``names`` that differ (counted; the first few logged and kept)."""
-    bad = 0
-    for k in names:
-        a, b = rtl[k], gold[k]
-        if a.shape != b.shape or not np.array_equal(a, b):
-            bad += 1
-            if len(errors) < 12:
-                where = np.flatnonzero(a != b)[:6] if a.shape == b.shape else None
-                errors.append(f"tick {tick}: {k} differs" + (
-                    f" at {list(where)}: rtl {list(a[where])} golden {list(b[where])}"
-                    if where is not None else f": shapes {a.shape} {b.shape}"))
-                log.error(errors[-1])
-    return bad
-
 
 class Run:
     """The DUT and the golden worker, one tick at a time."""
@@ -622,7 +279,7 @@ class Run:
         self.tb = Tb(dut)
         self.golden = Golden()
         self.rb_width = len(dut.rb_data)
-        g0 = golden()
+        g0 = golden(config_name())
         self.initial = golden_state(g0)               # the state after reset (no tick run)
         self.static = {k: self.initial[k] for k in STATIC}
         self.fields = fields()
@@ -840,7 +497,8 @@ async def overrun_and_reset(dut):
     dut.tick.value = 1
     await RisingEdge(dut.clk)
     dut.tick.value = 0
-    shortest = schedule.cycles_per_tick(*schedule.live_counts(golden().state), lanes=lanes())
+    shortest = schedule.cycles_per_tick(*schedule.live_counts(golden(config_name()).state),
+                                       lanes=lanes())
     for _ in range(shortest // 2):          # the network only grows: no tick is shorter
         await RisingEdge(dut.clk)
     assert run.get("busy")

@@ -20,9 +20,9 @@ from amaranth.hdl import Module
 from amaranth.lib import wiring
 from amaranth.lib.wiring import Out
 
-from cocotb_tests.runner import Tb, loop, run_cocotb, stimulus_seed, stream
 from hdl.consts import bits_for
 from hdl.neuron import GateInput, Layer5Input, MembraneUnit, input_bound
+from hdl.verilated.cocotb_runner import Tb, loop, run_cocotb, stimulus_seed, stream
 from model import golden
 from model.controller import GoldenController
 from model.fixed import ASE_BITS, MEM_MAX, ONE, derive

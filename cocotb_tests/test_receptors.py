@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from cocotb.triggers import FallingEdge
 
-from cocotb_tests.runner import Tb, run_cocotb, stimulus_seed
 from hdl.receptors import N_RECEPTORS, ReceptorBank
+from hdl.verilated.cocotb_runner import Tb, run_cocotb, stimulus_seed
 from model import golden
 from model.blocks import receptors as receptor_blocks
 from model.controller import GoldenController

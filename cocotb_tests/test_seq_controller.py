@@ -9,7 +9,7 @@ the start and at the end, the whole RAM is read from the simulator and compared 
 golden state array (`Layout.state`), at the start and the end also through the readback port
 ``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 399 cycles (counted with a
 Timer, `Run.cycles_later`, so that Python wakes once per tick). They are the first ticks of the
-closed-loop frames of exp1 and of the random frames of `cocotb_tests.test_controller`;
+closed-loop frames of exp1 and of the random frames of `cocotb_tests.stimulus`;
 then requests during the init run and during a tick (ignored, sticky ``overrun``) and a reset
 in the middle of a tick (the init run again, the initial state). The long streams (20 000 ticks
 each, the learning stress configuration too) run through the Verilator harness:
@@ -30,9 +30,9 @@ import numpy as np
 import pytest
 from cocotb.triggers import ClockCycles, FallingEdge, Timer
 
-from cocotb_tests.runner import CLOCK_PERIOD_NS, Tb, run_cocotb, stimulus_seed
-from cocotb_tests.test_controller import CONFIGS, SEED, closed_loop_frames, random_frames
+from cocotb_tests.stimulus import CONFIGS, SEED, closed_loop_frames, random_frames
 from hdl.seq.controller import SequencerController
+from hdl.verilated.cocotb_runner import CLOCK_PERIOD_NS, Tb, run_cocotb, stimulus_seed
 from model.controller import GoldenController
 from model.fixed import derive
 from model.frame import SensorFrame

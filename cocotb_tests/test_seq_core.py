@@ -41,10 +41,10 @@ from pathlib import Path
 import cocotb
 import pytest
 
-from cocotb_tests.runner import BUILD_ROOT, Tb, run_cocotb, stimulus_seed
 from hdl.seq import isa
 from hdl.seq.core import FRAME_WIDTHS, SequencerCore
 from hdl.seq.isa import Insn, Machine, Op, latency
+from hdl.verilated.cocotb_runner import BUILD_ROOT, Tb, run_cocotb, stimulus_seed
 
 CASE_ENV = "SEQ_CORE_CASE"
 N_DATA = 27                     # r1-r27 hold data; r28-r30 are pointers (values known here)

@@ -11,8 +11,8 @@ import random
 import cocotb
 import pytest
 
-from cocotb_tests.runner import Tb, loop, run_cocotb, stimulus_seed, stream
 from hdl.synapse import SynapseUnit
+from hdl.verilated.cocotb_runner import Tb, loop, run_cocotb, stimulus_seed, stream
 from model import golden
 from model.controller import GoldenController
 from model.fixed import ONE, derive

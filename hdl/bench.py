@@ -4,11 +4,11 @@
                                     # OPT_FAST the C++ flags of the model (-O2)
 
 For each P the controller (`hdl.controller.Controller(lanes=P)`, default parameters, seed 0) is
-built under Verilator (cocotb, `cocotb_tests.runner`) and, after the INIT sweep, the fully grown
-network of `model.grown.grow_fully` is written into the simulator's registers and memories
-(live masks, slot maps, grown wiring, maps and counts, layer-5 connections and their ASE; every
-other variable is at its initial value, as in the grown golden state). Then TICKS ticks of
-random frames run, and for each P it prints
+built under Verilator (cocotb, `hdl.verilated.cocotb_runner`) and, after the INIT sweep, the
+fully grown network of `model.grown.grow_fully` is written into the simulator's registers and
+memories (live masks, slot maps, grown wiring, maps and counts, layer-5 connections and their
+ASE; every other variable is at its initial value, as in the grown golden state). Then TICKS
+ticks of random frames run, and for each P it prints
 
     cycles/tick   measured: request cycle to ``done`` (every tick; they must all be equal)
     bound         ceil(updates / P), updates = neurons + terminals + 3 x L5 connections
@@ -124,7 +124,7 @@ DEPOSITED = ("c_count", "t_slot_of", "n_slot_of", "c_slot", "c_terminal_slot")
 
 def public(lanes: int) -> dict[str, tuple[str, ...]]:
     """The signals the bench reads and writes (`run_cocotb`'s ``public``)."""
-    from cocotb_tests.test_controller import Direct
+    from hdl.verilated.probe import Direct
     sig = Direct.signals(lanes)
     return {**sig, "core": sig["core"] + DEPOSITED}
 
@@ -150,9 +150,9 @@ if cocotb is not None:
 
     @cocotb.test()
     async def bench(dut):
-        from cocotb_tests.runner import CLOCK_PERIOD_NS, Tb
-        from cocotb_tests.test_controller import FIELDS, Direct, compare, encode, golden_state
         from hdl.controller import has_hold
+        from hdl.verilated.cocotb_runner import CLOCK_PERIOD_NS, Tb
+        from hdl.verilated.probe import FIELDS, Direct, compare, encode, golden_state
         from model.controller import GoldenController
         from model.grown import grow_fully
         lanes = int(os.environ["SNN_BENCH_LANES"])
@@ -203,15 +203,16 @@ if cocotb is not None:
 
 
 def measure(lanes: int, ticks: int = TICKS) -> dict:
-    from cocotb_tests.runner import BUILD_ROOT, _environ, run_cocotb
     from hdl.controller import Controller
+    from hdl.verilated.cocotb_runner import BUILD_ROOT, patched_environ, run_cocotb
+    from hdl.verilated.toolchain import PCH_FIX
     from model.fixed import derive
     from model.params import DEFAULT
     # its own build directory: sharing the regression's would let a concurrent run of both
     # overwrite each other's logs and results
     name = f"bench_p{lanes}"
     out = BUILD_ROOT / name / "bench.json"
-    with _environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} CFG_CXXFLAGS_PCH_I=-include"):
+    with patched_environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} {PCH_FIX}"):
         run_cocotb(Controller(fixed=derive(DEFAULT), seed=SEED, lanes=lanes),
                    name=name, test_module="hdl.bench", public=public(lanes),
                    extra_env={"SNN_BENCH_LANES": str(lanes), "SNN_BENCH_TICKS": str(ticks),

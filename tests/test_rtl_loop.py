@@ -29,10 +29,11 @@ def rtl_library():
 def test_verilog_is_the_regressions(rtl_library):
     """The loop's Verilog is the cocotb regression's (its default build, seed 0, at the loop's
     P = 4 lanes) but for the module name."""
-    from cocotb_tests.runner import TIMESCALE
-    from cocotb_tests.test_controller import make_controller
     from amaranth.back import verilog
+
+    from cocotb_tests.stimulus import make_controller
     from hdl.verilated.build import LANES
+    from hdl.verilated.toolchain import TIMESCALE
     assert rtl_library.path.exists()
     theirs = f"`timescale {TIMESCALE[0]} / {TIMESCALE[1]}\n" + verilog.convert(
         make_controller("default", LANES), name="controller", emit_src=False)

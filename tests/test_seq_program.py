@@ -3,7 +3,7 @@
 The program runs on the instruction set's reference interpreter (`isa.Machine`, which also
 checks the timing contract on every slot) for a short stream and on its compiled twin
 (`hdl.seq.fast.FastMachine`) for long ones, in the four configurations of the lane
-controller's regressions (`cocotb_tests.test_controller.CONFIGS`) and on their frame streams.
+controller's regressions (`cocotb_tests.stimulus.CONFIGS`) and on their frame streams.
 Every golden state array the layout holds is compared (`Layout.state`), with the motor command
 of every tick."""
 
@@ -15,7 +15,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from cocotb_tests.test_controller import CONFIGS, SEED, random_frames
+from cocotb_tests.stimulus import CONFIGS, SEED, random_frames
 from hdl.seq import isa
 from hdl.seq.fast import FastMachine
 from hdl.seq.program import build

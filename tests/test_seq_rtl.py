@@ -4,7 +4,7 @@ golden model: long streams, tick by tick.
 The Verilated model is driven through the C harness of the lane controller's closed loop
 (`hdl.verilated`: the same ports, the same readback latency), one C call per frame, so streams
 of 20 000 ticks of 8 000-odd cycles each run in seconds. The streams are those of the lane
-controller's regression (`cocotb_tests.test_controller`): the recorded closed-loop frames of
+controller's regression (`cocotb_tests.stimulus`): the recorded closed-loop frames of
 exp1 and random frames for the default parameters, random frames for the learning stress
 configuration. Every tick: the motor command and the exact cycle count
 (`SequencerController.cycles_per_tick`); every CHECK_EVERY ticks and at the end, the whole RAM
@@ -21,7 +21,7 @@ import random
 import numpy as np
 import pytest
 
-from cocotb_tests.test_controller import CONFIGS, SEED, closed_loop_frames, random_frames
+from cocotb_tests.stimulus import CONFIGS, SEED, closed_loop_frames, random_frames
 from model.controller import GoldenController
 from model.fixed import derive
 from model.frame import SensorFrame

@@ -185,7 +185,7 @@ def reference_verdicts(cases) -> list[dict]:
 
 def rtl_verdicts(cases, *, name: str = "board_fuzz") -> list[dict]:
     """The same verdicts from the Verilated `FrameParser` (cocotb_tests.test_board_fuzz)."""
-    from cocotb_tests.runner import BUILD_ROOT, run_cocotb
+    from hdl.verilated.cocotb_runner import BUILD_ROOT, run_cocotb
     from .parser import FrameParser
     build = BUILD_ROOT / name
     build.mkdir(parents=True, exist_ok=True)
