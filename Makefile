@@ -109,7 +109,7 @@ cosim: $(STAMP)
 		--state-every $(STATE_EVERY) --lanes $(LANES) --no-progress
 
 bench-rtl: $(STAMP)
-	$(PY) -m hdl.verilated.bench --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.bench_rtl --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
 
 # out/compare/: golden vs RTL traces, golden vs float error, paper figures, index.html
 compare: $(STAMP)
