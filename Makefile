@@ -128,13 +128,13 @@ export SNN_BOARD_PORT = $(PORT)
 bitstream: $(STAMP)
 	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))
 
-# The link under corruption (hdl/link/fuzz.py): 100 000 corrupted requests through the reference
+# The link under corruption (sim/fuzz_link.py): 100 000 corrupted requests through the reference
 # parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000 corrupted
 # responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
 FUZZ_SEED ?= 0
 .PHONY: fuzz-link
 fuzz-link: $(STAMP)
-	$(PY) -m hdl.link.fuzz --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
+	$(PY) -m sim.fuzz_link --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
 
 # The proof that the request parser passes a frame on only if its CRC checks and never while a
 # tick runs (hdl/link/formal.py: SymbiYosys with z3, k-induction); files in build/formal/

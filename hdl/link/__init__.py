@@ -1,7 +1,8 @@
 """The board's UART link: receiver and transmitter, the request parser, the tick runner, the
 telemetry responder, and `BoardLink`, the controller behind them (docs/protocol.md).
 `protocol` is the pure-Python layout and host-side codec the RTL is generated from;
-`reference` a Python reference of the board's side, `fuzz` and `formal` its checks."""
+`reference` a Python reference of the board's side, `formal` the proof of its parser (the
+differential fuzz, which also runs the host's reader, is `sim.fuzz_link`)."""
 
 from .board import BoardLink
 from .parser import FrameParser

@@ -1,6 +1,6 @@
 """Differential fuzzing of the link (docs/protocol.md, "Where it is tested").
 
-    python -m hdl.link.fuzz [--requests 100000] [--responses 100000] [--seed 0]
+    python -m sim.fuzz_link [--requests 100000] [--responses 100000] [--seed 0]
                                                                     (make fuzz-link)
 
 Requests: seeded corrupted requests, each derived from good ones (`corrupt_request`: random
@@ -23,8 +23,8 @@ import random
 import sys
 import time
 
-from . import protocol as P
-from .reference import ERROR, GAP, ReferenceParser, response_bytes
+from hdl.link import protocol as P
+from hdl.link.reference import ERROR, GAP, ReferenceParser, response_bytes
 
 __all__ = ["REQUEST_KINDS", "RESPONSE_KINDS", "good_request", "corrupt_request",
            "corrupt_response", "line_events", "reference_verdicts", "fuzz_responses",
@@ -185,8 +185,8 @@ def reference_verdicts(cases) -> list[dict]:
 
 def rtl_verdicts(cases, *, name: str = "board_fuzz") -> list[dict]:
     """The same verdicts from the Verilated `FrameParser` (cocotb_tests.test_board_fuzz)."""
+    from hdl.link.parser import FrameParser
     from hdl.verilated.cocotb_runner import BUILD_ROOT, run_cocotb
-    from .parser import FrameParser
     build = BUILD_ROOT / name
     build.mkdir(parents=True, exist_ok=True)
     stim, result = build / "cases.json", build / "verdicts.json"
@@ -277,7 +277,7 @@ def fuzz_responses(n: int, seed: int) -> dict:
 
 def main(argv=None) -> int:
     from sim.cli import Parser, positive_int
-    ap = Parser(prog="python -m hdl.link.fuzz", description=__doc__.splitlines()[0])
+    ap = Parser(prog="python -m sim.fuzz_link", description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=positive_int, default=100_000)
     ap.add_argument("--responses", type=positive_int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)
