@@ -44,7 +44,7 @@ bench-hdl: $(STAMP)
 
 # Yosys fit checks: iCE40UP5K the sequencer, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
 fit: $(STAMP)
-	$(PY) -m hdl.fit $(FIT)
+	$(PY) -m fpga.fit $(FIT)
 
 curves: $(STAMP)
 	$(PY) -m model.curves --out out/curves

@@ -21,13 +21,13 @@ import sys
 import time
 from pathlib import Path
 
-from hdl.fit import ABC9_MAX_LANES, ECP5_ABC_SYNTH
 from hdl.schedule import FULL_NETWORK, check_lanes, cycles_per_tick
 from hdl.seq.controller import cycles_per_tick as sequencer_cycles_per_tick
 from model.fixed import derive
 from model.params import DEFAULT
 from sim import cli
 from .boards import BOARDS, board as get_board
+from .fit import ABC9_MAX_LANES, ECP5_ABC_SYNTH
 from .top import BoardTop
 
 __all__ = ["build", "main"]
@@ -97,8 +97,8 @@ def _resources(spec, nextpnr: dict | None, packed: dict, cells: dict[str, int]) 
 
 
 def _synth_options(family: str, lanes: int) -> dict:
-    """The ECP5 flow maps LUTs as `hdl.fit` does: synth_ecp5's ABC9 up to P = ABC9_MAX_LANES,
-    ABC between synth_ecp5's steps beyond (`hdl.fit.ECP5_ABC_SYNTH`)."""
+    """The ECP5 flow maps LUTs as `fpga.fit` does: synth_ecp5's ABC9 up to P = ABC9_MAX_LANES,
+    ABC between synth_ecp5's steps beyond (`fpga.fit.ECP5_ABC_SYNTH`)."""
     if family != "ecp5" or lanes <= ABC9_MAX_LANES:
         return {}
     first, *rest = ECP5_ABC_SYNTH

@@ -1,9 +1,9 @@
 """`make fit`: does the controller fit the target FPGAs? Yosys synthesis (YoWASP, from PyPI), no
 place and route.
 
-    python -m hdl.fit                      # iCE40UP5K: the sequencer; ECP5-85F: P=8 lanes
-    python -m hdl.fit ecp5:8 ice40:1       # chosen (device, P) pairs; "seq" for the sequencer
-    python -m hdl.fit --units              # per-unit cells (the four per-lane units), both parts,
+    python -m fpga.fit                     # iCE40UP5K: the sequencer; ECP5-85F: P=8 lanes
+    python -m fpga.fit ecp5:8 ice40:1      # chosen (device, P) pairs; "seq" for the sequencer
+    python -m fpga.fit --units             # per-unit cells (the four per-lane units), both parts,
                                            # and the multiplier bound on cycles per tick
 
 For each pair the controller (default parameters, seed 0: the lane controller at P lanes, or

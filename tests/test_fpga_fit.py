@@ -1,8 +1,9 @@
-"""`hdl.fit.multiplier_bound`: the cycles a fully grown tick needs on a part's multiplier blocks."""
+"""`fpga.fit.multiplier_bound`: the cycles a fully grown tick needs on a part's multiplier
+blocks."""
 
 import pytest
 
-from hdl.fit import multiplier_bound
+from fpga.fit import multiplier_bound
 
 # The fully grown network (docs/hardware.md): 100 neurons, 110 terminals, 36 layer-4 neurons,
 # each connected to the three layer-5 neurons.
