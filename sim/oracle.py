@@ -12,7 +12,7 @@ movement the reward rules keep when it is learned from that situation), read fro
   active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
   layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
-  stands for the situation of layer-3 neuron i; `sim.perception.PerceivedSituations`).
+  stands for the situation of layer-3 neuron i; `sim.perceived.PerceivedSituations`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from model.blocks.receptors import orientation
 from model.controller import make_controller
 from model.frame import Move, SensorFrame
 from model.params import DEFAULT, ControllerParams
-from sim.perception import PerceivedSituations
+from sim.perceived import PerceivedSituations
 from sim.wanted import (FRONT_FAR, FRONT_NEAR, SIDE_FAR, SIDE_NEAR, SIDE_TARGET, wanted_for,
                         wanted_move)
 

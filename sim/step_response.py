@@ -4,7 +4,7 @@ A fresh golden model gets constant sensor frames, open loop: the front clear, th
 on the follow side, the follow-side distance held at one value after another. The first holds
 grow the network (every side class with the front clear); then each step from one class's
 distance to another's is measured. For layers 1-4 of the follow side (named as
-``sim.perception.PerceivedSituations`` names them) a step's latency is the time from the step
+``sim.perceived.PerceivedSituations`` names them) a step's latency is the time from the step
 until the layer's active neuron names the new situation and keeps naming it to the end of the
 hold; at layer 1 also how often the old and the new class's neurons fire during the hold (a
 facilitating synapse remembers the old ISI, Sec. III-A, and a neuron just outside its range fires
@@ -24,7 +24,7 @@ from model import topology as T
 from model.controller import make_controller
 from model.frame import SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
-from sim.perception import PerceivedSituations
+from sim.perceived import PerceivedSituations
 
 __all__ = ["Step", "step_responses", "steady_spikes", "main"]
 
