@@ -8,14 +8,19 @@
 //                             episode fields through the readback port after every tick
 //   snn_read                  readback of a list of addresses (pipelined, one per cycle)
 //
-// A cycle is clk 0 -> eval -> inputs applied -> clk 1 -> eval (inputs change while clk is low,
-// sampled at the rising edge). Errors are returned as negative codes, never thrown.
+// A cycle is inputs applied (clk low) -> clk 1 -> eval -> clk 0 (inputs change while clk is low,
+// sampled at the rising edge). The falling edge is not evaluated: the design has no logic on it,
+// and an eval there would only recompute the input-combinational logic with unchanged inputs
+// (measured 6 % of the time per cycle); the edge detector's previous clock value is set to 0
+// instead, exactly what that eval would leave. Errors are returned as negative codes, never
+// thrown.
 
 #include <cstdint>
 #include <memory>
 
 #include "Vcontroller.h"
 #include "verilated.h"
+#include "Vcontroller___024root.h"   // the scheduler's clock-edge state (see cycle())
 
 namespace {
 
@@ -34,11 +39,14 @@ struct Harness {
         top->eval();
     }
 
+    // One rising edge. The falling edge is not evaluated (no logic on it): the edge detector is
+    // told the clock went low, as the eval of the falling edge would tell it. If a Verilator
+    // release renames this member, the harness stops compiling rather than miscounting edges.
     void cycle() {
         top->clk = 1;
         top->eval();
         top->clk = 0;
-        top->eval();
+        top->rootp->__Vtrigprevexpr___TOP__clk__0 = 0;
         ++cycles;
     }
 };
