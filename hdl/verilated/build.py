@@ -144,8 +144,10 @@ def build_library(*, params: ControllerParams = DEFAULT, seed: int = 0, lanes: i
                        time.perf_counter() - t0)
     if not quiet:
         print(f"[rtl] building the Verilated controller in {out} "
-              f"({'about two minutes: built twice, profile-guided' if pgo else 'about a minute'})",
+              f"({'about three minutes: built twice, profile-guided' if pgo else 'about a minute'})",
               file=sys.stderr, flush=True)
+    # a failed build's objects or profile counts must not reach this one
+    shutil.rmtree(out / "obj", ignore_errors=True)
     out.mkdir(parents=True, exist_ok=True)
     (out / f"{TOP}.v").write_bytes(verilog.read_bytes())
     log = out / "build.log"
