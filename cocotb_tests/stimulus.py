@@ -11,7 +11,7 @@ import random
 from dataclasses import replace
 
 from hdl.controller import Controller
-from hdl.verilated.probe import CLOCK_BITS
+from hdl.verilated.build import CLOCK_BITS
 from model.controller import GoldenController
 from model.fixed import derive
 from model.frame import N_SONARS, SensorFrame

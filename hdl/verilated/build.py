@@ -46,7 +46,7 @@ REPO = Path(__file__).resolve().parents[2]
 BUILD_ROOT = REPO / "build" / "rtl"
 HARNESS = Path(__file__).resolve().parent / "harness.cpp"
 TOP = "controller"
-CLOCK_BITS = 32           # as the cocotb regression (cocotb_tests/test_controller.py)
+CLOCK_BITS = 32           # the tick counter's width, in the loop and in the cocotb regressions
 # The lanes of the controller the simulator runs: P = 4 takes 86 cycles for a tick of the full
 # network against 324 at P = 1 (hdl.schedule.cycles_per_tick), and the cocotb regression holds
 # P = 4 to the golden model as it does P = 1.
@@ -173,7 +173,7 @@ def build_library(*, params: ControllerParams = DEFAULT, seed: int = 0, lanes: i
 def _compile(out: Path, log: Path, jobs: str, opt: list[str]) -> None:
     """Compile the verilated model in out/obj with C++ flags `opt` and link it with the harness
     into out/libsnn.so.tmp (the PyPI verilated.mk's missing PCH flag as in
-    cocotb_tests.runner.run_cocotb)."""
+    `hdl.verilated.cocotb_runner.run_cocotb`)."""
     root = verilator_root()
     o = " ".join(opt)
     _run(["make", "-C", "obj", "-f", f"V{TOP}.mk", "-j", jobs, f"OPT_FAST={o}", f"OPT_GLOBAL={o}",

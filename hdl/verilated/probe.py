@@ -18,9 +18,10 @@ from model.controller import GoldenController
 from model.fixed import ONE
 from model.frame import SensorFrame
 
+from .build import CLOCK_BITS
 from .cocotb_runner import Tb
 
-__all__ = ["FIELDS", "STATIC", "CLOCK_BITS", "golden_state", "encode", "Direct", "readback_all",
+__all__ = ["FIELDS", "STATIC", "golden_state", "encode", "Direct", "readback_all",
            "same", "compare"]
 
 # golden State fields compared after every (full) tick; the static tables via the readback port
@@ -28,7 +29,6 @@ FIELDS = ("rec_phase", "tx", "ty", "tu", "t_live", "nv", "nref", "n_live", "n_in
           "act", "active", "map2", "cnt2", "map3", "cnt3", "l5_conn", "complete", "ase", "epoch",
           "cut", "r_prev", "v_prev", "ep", "motor", "clock")
 STATIC = ("t_src", "t_cls", "n_cls", "order")
-CLOCK_BITS = 32
 
 
 def golden_state(g: GoldenController) -> dict[str, np.ndarray]:
