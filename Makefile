@@ -44,7 +44,7 @@ bench-hdl: $(STAMP)
 
 # Yosys fit checks: iCE40UP5K the sequencer, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
 fit: $(STAMP)
-	$(PY) -m hdl.fit $(FIT)
+	$(PY) -m fpga.fit $(FIT)
 
 curves: $(STAMP)
 	$(PY) -m model.curves --out out/curves
@@ -109,7 +109,7 @@ cosim: $(STAMP)
 		--state-every $(STATE_EVERY) --lanes $(LANES) --no-progress
 
 bench-rtl: $(STAMP)
-	$(PY) -m hdl.verilated.bench --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.bench_rtl --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
 
 # out/compare/: golden vs RTL traces, golden vs float error, paper figures, index.html
 compare: $(STAMP)
@@ -128,13 +128,13 @@ export SNN_BOARD_PORT = $(PORT)
 bitstream: $(STAMP)
 	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))
 
-# The link under corruption (hdl/link/fuzz.py): 100 000 corrupted requests through the reference
+# The link under corruption (sim/fuzz_link.py): 100 000 corrupted requests through the reference
 # parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000 corrupted
 # responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
 FUZZ_SEED ?= 0
 .PHONY: fuzz-link
 fuzz-link: $(STAMP)
-	$(PY) -m hdl.link.fuzz --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
+	$(PY) -m sim.fuzz_link --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
 
 # The proof that the request parser passes a frame on only if its CRC checks and never while a
 # tick runs (hdl/link/formal.py: SymbiYosys with z3, k-induction); files in build/formal/
