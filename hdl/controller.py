@@ -1149,20 +1149,21 @@ class Controller(wiring.Component):
         q_chg = Signal(name="td_changed")
         q_end = Signal(name="td_epoch_end")
         q_r = Signal(r_bits, name="td_r")
-        # C.forward_stop: a learning forward whose dfront falls to the stop ends this tick
-        q_stop = Signal(name="td_forward_stop")
-        stop = Const(0)
+        end = ep_t + 1 == fx.epoch_ticks
         if fx.forward_stop_mm:
+            # C.forward_stop: a learning forward whose dfront falls to the stop ends this tick
+            q_stop = Signal(name="td_forward_stop")
             stop = ep_run & (ep_m == LP.FORWARD) & (d_front <= fx.forward_stop_mm)
+            end = end | stop
+            with m.If(ctrl[0]):
+                m.d.sync += q_stop.eq(stop)
         changed = Cat(*[l1_now[i] != ep_l1[i] for i in range(N_L1_CLUSTERS)]).any()
         chg = ep_chg | changed
         if fx.winner_interrupt:          # the layer-4 winner of the episode's cluster changed
             chg = chg | (Mux(ep_j >= T.N_L3, winner[1], winner[0]) != T.L4_BASE[0] + ep_j)
         with m.If(ctrl[0]):
             m.d.sync += [q_t.eq(epoch_at[ep_j][ep_m] + 1), q_tick.eq(ep_t + 1),
-                         q_chg.eq(chg), q_stop.eq(stop),
-                         q_end.eq(ep_run & ((ep_t + 1 == fx.epoch_ticks) | stop)),
-                         q_r.eq(reward(ep_m))]
+                         q_chg.eq(chg), q_end.eq(ep_run & end), q_r.eq(reward(ep_m))]
 
         # -- CTRL1: V(St) (14) ------------------------------------------------------------------
         rp_w, vp_w = rd["r_prev"].data, rd["v_prev"].data
@@ -1229,12 +1230,14 @@ class Controller(wiring.Component):
                         m.d.comb += [wr[f"ase_{b}"].addr.eq(item_m >> lg),
                                      wr[f"ase_{b}"].data.eq(q_a), wr[f"ase_{b}"].en.eq(1)]
                 # epoch[j, m] = t (epochs at a forward stop) and the finish of a movement
-                q_e = Mux(q_stop, fx.epochs, q_t)
+                q_e = q_t
+                if fx.forward_stop_mm:
+                    q_e = Mux(q_stop, fx.epochs, q_t)
+                    with m.If(q_stop):
+                        m.d.sync += motor_latch.eq(0)   # the latched forward does not go on
                 e_new = [Mux(ep_m == k, q_e, epoch_at[ep_j][k]) for k in range(N_MOVES)]
                 a_new = [Mux(ep_m == k, q_a, q_ase[k]) for k in range(N_MOVES)]
                 m.d.sync += epoch_at[ep_j][ep_m].eq(q_e)
-                with m.If(q_stop):
-                    m.d.sync += motor_latch.eq(0)       # the latched forward does not go on
                 with m.If(q_e == fx.epochs):
                     m.d.sync += ep_run.eq(0)
                     done_all = Cat(*[e >= fx.epochs for e in e_new]).all()
