@@ -101,11 +101,13 @@ def test_search_space_and_objective():
     _check_defaults()                                   # each value list starts at the default
     sets, front = assignments({k: v[0] for k, v in SPACE.items()})
     assert "learning.turn_near_m=0.95" in sets and "learning.turn_far_m=1.15" in sets
-    assert front == 0.4
+    assert "learning.forward_stop_m=0.4" in sets
+    assert front == pytest.approx(0.192)                # dfront from the front of the body
     choice = {k: v[-1] for k, v in SPACE.items()}      # ISI 160: the paper's class bounds
     sets, front = assignments(choice)
     assert "receptors.isi_at_zero_ms=160.0" in sets and "learning.turn_near_m=0.9" in sets
-    assert "learning.turn_from_start=false" in sets and front == 0.5
+    assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.5" in sets
+    assert "activity.decay_shift=10" in sets and front == 0.4
     runs = [{"in_band_last_500s": 0.97, "collisions": 0},
             {"in_band_last_500s": 0.91, "collisions": 2},
             {"in_band_last_500s": 0.99, "collisions": 1}]
