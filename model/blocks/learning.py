@@ -22,7 +22,9 @@ episode starts (C.regime_from_start); the turn reward regime is read from the ac
 neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the
 target distance for C.relearn_ticks with no episode running, the completed follow-side winner
 is learned again; a turn epoch is scored on the change of (13)'s value since its movement
-started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start).
+started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start); a
+learning forward whose frame's dfront is at or below C.forward_stop ends on that tick, its epoch
+scored, the movement finished and the latched forward cleared (0: off).
 """
 
 from numba import njit
