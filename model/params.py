@@ -212,8 +212,9 @@ class LearningParams:
             raise ValueError("LearningParams.ase_init_na must be below ase_max_na")
         if self.turn_small_difference_na < 0:
             raise ValueError("LearningParams.turn_small_difference_na must not be negative")
-        if isinstance(self.forward_stop_m, bool) or not isinstance(self.forward_stop_m, (int, float)) \
-                or not 0.0 <= self.forward_stop_m <= self.front_far_m:
+        stop = self.forward_stop_m
+        if isinstance(stop, bool) or not isinstance(stop, (int, float)) \
+                or not 0.0 <= stop <= self.front_far_m:
             raise ValueError(f"LearningParams.forward_stop_m must be 0 (off) to front_far_m "
                              f"({self.front_far_m} m), not {self.forward_stop_m!r}")
         for name in ("start_hold_ms", "turn_epoch_ms", "relearn_after_ms"):

@@ -2,10 +2,11 @@
 
 A row names the departure, gives the paper's value and where it is stated, ours, and the
 overrides that restore the paper's value: ``section.field=value`` assignments of
-`model.params.ControllerParams` (as ``--set`` takes them) or the safety limiter. The paper's version (``PROTOCOL=paper``) is the defaults with every row
-restored; an ablation restores one row at a time. What the paper leaves open (the speeds, the
-laser regions, the ideal sonar off the target distance, the "small difference", the activity
-measure's time constant...) is not a row: it stays at our choice in both.
+`model.params.ControllerParams` (as ``--set`` takes them) or the safety limiter. The paper's
+version (``PROTOCOL=paper``) is the defaults with every row restored; an ablation restores one
+row at a time. What the paper leaves open (the speeds, the laser regions, the ideal sonar off
+the target distance, the "small difference", the activity measure's time constant...) is not a
+row: it stays at our choice in both.
 
 A `Setting` is what one evaluation runs: the controller's parameters, the simulator's front
 region offset and limiter, and the sensor-noise scale.

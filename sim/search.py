@@ -2,13 +2,13 @@
 
 Each trial picks a setting from `SPACE` (booleans for the protocol variants of
 `model.params.LearningParams`, a few values for the numeric CHOICE fields, the front laser
-region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety
-limiter at each tuning seed (0-4; a validation seed is refused), and scores it by the worst
-time in band over the last 500 s of those runs less ``--collision-penalty`` per collision. The
-study lives in ``out/search/study.db`` (SQLite) under a name that holds the duration, the
-seeds and a digest of `SPACE`, so a later call with the same space continues it; the first trial of a new study is the defaults. At the end
-the best trial is printed as ``--set`` arguments for `make evaluate`, where it is then judged
-on the validation seeds.
+region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety limiter
+at each tuning seed (0-4; a validation seed is refused), and scores it by the worst time in band
+over the last 500 s of those runs less ``--collision-penalty`` per collision. The study lives in
+``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds and a digest of
+`SPACE`, so a later call with the same space continues it; the first trial of a new study is the
+defaults. At the end the best trial is printed as ``--set`` arguments for `make evaluate`, where
+it is then judged on the validation seeds.
 
     python -m sim.search --trials 20 --jobs 2
 """

@@ -1,10 +1,10 @@
-"""LearningParams.forward_stop_m (off by default): a learning forward whose dfront falls to the
+"""LearningParams.forward_stop_m (0.4 m by default): a learning forward whose dfront falls to the
 stop distance ends on that tick. Checked on both models' state after every tick of an open-loop
 stream in which the front distance is sometimes below the stop: no learning forward runs with
-the front at or below it (one
-that starts there ends on the next tick), each stop scores the epoch (one TD log entry on that tick), leaves the
-movement finished (its epoch count at `epochs`) and the command not forward; without the stop the
-same stream has learning forwards there (the check can fail)."""
+the front at or below it (one that starts there ends on the next tick), each stop scores the
+epoch (one TD log entry on that tick), leaves the movement finished (its epoch count at
+`epochs`) and the command not forward; without the stop the same stream has learning forwards
+there (the check can fail)."""
 
 import random
 from dataclasses import replace
