@@ -35,10 +35,8 @@ checkpoints the whole state and the static tables (t_src, t_cls, n_cls, order) a
 through the readback port ``rb_addr`` / ``rb_data``.
 
 The golden model runs in a worker process (`golden_worker`, ``GoldenController.run(frame, 1)``
-per tick), one tick ahead of the simulator on the second core (inside the cocotb-embedded
-interpreter numba's dispatch was measured at about 0.6 ms per call, against 26 us in a plain
-interpreter, while each controller's constants had a class of their own; not measured since
-they have one class, `model.controller.GoldenConstants`).
+per tick), one tick ahead of the simulator on the second core, so that its ticks overlap the
+simulator's.
 
 Environment: SNN_CTRL_LOOP_TICKS (default 40000: the first completed neuron and cut rules come
 after 20.8 s and 36.7 s of exp1), SNN_CTRL_RANDOM_TICKS (default 20000), SNN_CTRL_FULL_TICKS /

@@ -161,8 +161,8 @@ class LearningParams:
     v_coef: tuple = ((5.0, -3.0), (2.0, -1.0), (0.0, 0.0))  # (14): V(St) = a r(St) + b r(St-1)
     ase_init_na: float = 100.0      # Sec. V: all ASE values initialised to 100
     ase_max_na: float = 255.0       # saturation of the stored efficacy
-    epoch_ms: int = 2000            # CHOICE: r(S) every epoch; Sec. III-F's 1 s, doubled with the
-                                    # robot's speed halved (sim.robot; docs/learning.md)
+    epoch_ms: int = 2000            # CHOICE: r(S) every epoch; Sec. III-F's 1 s, doubled to match
+                                    # the robot's slow speed (sim.robot; docs/learning.md)
     epochs: int = 3                 # a movement lasts 3 epochs (Sec. III-F: 3 s)
     front_far_m: float = 0.9        # (12): full reward when dfront >= 0.9 m
     forward_offset: float = 0.1     # (12): r = 0.1 + dfront
@@ -172,10 +172,9 @@ class LearningParams:
     turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
     # CHOICE (docs/learning.md): protocol variants that start each movement from its own
-    # neuron's situation and relearn a situation that keeps the robot out of the band; the
-    # defaults are the combination measured best (at 0.2 m/s and 1-s epochs, exp1 in band 55-68 %
-    # of the last 500 s at three seeds, against 2-30 % with all of them off, `paper_protocol`:
-    # Sec. III-F as written).
+    # neuron's situation and relearn a situation that keeps the robot out of the band;
+    # `paper_protocol` turns them all off (Sec. III-F as written). Each one's effect on the
+    # defaults: docs/model.md, "Departures from the paper".
     interrupt_on_winner_change: bool = True  # an epoch in which the layer-4 winner of the
                                              # episode's cluster changed interrupts it
     start_hold_ms: int = 300        # an episode starts/resumes only once the layer-4 winner has

@@ -1,5 +1,5 @@
 """The golden model tracks the float reference: over 200 s of varied sensor input the active
-neuron of every cluster and the motor command agree on at least 99% of ticks (issue item 7)."""
+neuron of every cluster and the motor command agree on at least 99% of ticks."""
 
 import pytest
 
