@@ -9,12 +9,12 @@ ARENA ?= exp1
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
-# metres subtracted from the front laser region (unset: sim.laser.FRONT_OFFSET_M, 0.192, from
+# metres subtracted from the front laser region (unset: sim.world.laser.FRONT_OFFSET_M, 0.192, from
 # the front of the body; 0: from the laser)
 FRONT_OFFSET ?=
-# LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/limiter.py)
+# LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/world/limiter.py)
 LIMITER ?=
-# PROTOCOL=paper: every departure from a value the paper states restored (sim/departures.py)
+# PROTOCOL=paper: every departure from a value the paper states restored (sim/research/departures.py)
 PROTOCOL ?=
 # NOISE=3: three times the simulator's sensor noise (0: none)
 NOISE ?=
@@ -40,7 +40,7 @@ cocotb: $(STAMP)
 
 # cycles/tick, ceil(updates / P), efficiency and Verilator ticks/s at P = 1, 2, 4, 8 (fully grown)
 bench-hdl: $(STAMP)
-	$(PY) -m hdl.bench
+	$(PY) -m hdl.lane_efficiency
 
 # Yosys fit checks: iCE40UP5K the sequencer, ECP5-85F at P=8 (FIT="ecp5:4 ice40:2" for others)
 fit: $(STAMP)
@@ -50,7 +50,7 @@ curves: $(STAMP)
 	$(PY) -m model.curves --out out/curves
 
 bench-model: $(STAMP)
-	$(PY) -m model.bench
+	$(PY) -m model.tick_rate
 
 sim: $(STAMP)
 	$(PY) -m sim --arena $(ARENA) --backend $(or $(BACKEND),rtl) --duration $(DURATION) --seed $(SEED) \
@@ -60,43 +60,43 @@ sim: $(STAMP)
 # the animation of a run (and its page) remade from the run's files: make animate RUN=out/sim/exp1-golden
 RUN ?= out/sim/$(ARENA)-$(or $(BACKEND),rtl)
 animate: $(STAMP)
-	$(PY) -m sim.animate $(RUN)
+	$(PY) -m sim.output.animate $(RUN)
 
 experiments: $(STAMP)
-	$(PY) -m sim.experiments --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.research.experiments --duration $(DURATION) --seed $(SEED)
 
 # a parameter change judged on make experiments' sequence at several seeds, golden backend
-# (sim/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
+# (sim/research/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
 SET ?=
 # seeds 0-4 tune, 5-9 validate; JOBS processes (default one per core); RESTORE="isi epoch":
-# those departures restored (sim/departures.py); out/evaluate/<label>/report.json and in_band.png
+# those departures restored (sim/research/departures.py); out/evaluate/<label>/report.json and in_band.png
 SEEDS ?= 0,1,2,3,4,5,6,7,8,9
 JOBS ?=
 RESTORE ?=
 evaluate: $(STAMP)
-	$(PY) -m sim.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
+	$(PY) -m sim.research.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
 		$(if $(PROTOCOL),--protocol $(PROTOCOL)) $(foreach r,$(RESTORE),--restore $(r)) \
 		$(if $(NOISE),--noise $(NOISE)) $(if $(JOBS),--jobs $(JOBS))
 
-# each departure from the paper restored alone (sim/ablate.py): the validation seeds, no limiter;
+# each departure from the paper restored alone (sim/research/ablate.py): the validation seeds, no limiter;
 # out/ablate/departures.md, the table of docs/model.md (finished seeds are reused)
 ablate: $(STAMP)
-	$(PY) -m sim.ablate --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m sim.research.ablate --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
-# the defaults at 0x, 1x, 3x and 10x the sensor noise (sim/noise.py): the validation seeds, no
+# the defaults at 0x, 1x, 3x and 10x the sensor noise (sim/research/noise_sweep.py): the validation seeds, no
 # limiter; out/noise/noise.md and noise.png
 noise: $(STAMP)
-	$(PY) -m sim.noise --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m sim.research.noise_sweep --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
-# Optuna over the CHOICE values and protocol variants (sim/search.py), the tuning seeds only;
+# Optuna over the CHOICE values and protocol variants (sim/research/search.py), the tuning seeds only;
 # the study in out/search/ resumes; TRIALS more trials
 TRIALS ?= 10
 search: $(STAMP)
-	$(PY) -m sim.search --trials $(TRIALS) --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
+	$(PY) -m sim.research.search --trials $(TRIALS) --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
 bench-sim: $(STAMP)
-	$(PY) -m sim.bench --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.benchmarks.wall_time --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)
 
 # The Verilated RTL in the loop against the golden model, tick by tick (zero mismatches, exit 1
 # otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between
@@ -105,15 +105,15 @@ STATE_EVERY ?= 100
 # lanes of the RTL in the lock-step comparison (1, 2, 4, 8)
 LANES ?= 1
 cosim: $(STAMP)
-	$(PY) -m sim.cosim --arena $(ARENA) --duration $(DURATION) --seed $(SEED) \
+	$(PY) -m sim.verification.cosim --arena $(ARENA) --duration $(DURATION) --seed $(SEED) \
 		--state-every $(STATE_EVERY) --lanes $(LANES) --no-progress
 
 bench-rtl: $(STAMP)
-	$(PY) -m sim.bench_rtl --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.benchmarks.rtl_wall_time --arena $(ARENA) --duration $(DURATION) --seed $(SEED)
 
 # out/compare/: golden vs RTL traces, golden vs float error, paper figures, index.html
 compare: $(STAMP)
-	$(PY) -m sim.compare --out out/compare --seed $(SEED)
+	$(PY) -m sim.verification.comparison_page --out out/compare --seed $(SEED)
 
 clean:
 	rm -rf build out fpga/build sim_build
@@ -128,13 +128,13 @@ export SNN_BOARD_PORT = $(PORT)
 bitstream: $(STAMP)
 	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))
 
-# The link under corruption (sim/fuzz_link.py): 100 000 corrupted requests through the reference
+# The link under corruption (sim/verification/fuzz_link.py): 100 000 corrupted requests through the reference
 # parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000 corrupted
 # responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
 FUZZ_SEED ?= 0
 .PHONY: fuzz-link
 fuzz-link: $(STAMP)
-	$(PY) -m sim.fuzz_link --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
+	$(PY) -m sim.verification.fuzz_link --requests 100000 --responses 100000 --seed $(FUZZ_SEED)
 
 # The proof that the request parser passes a frame on only if its CRC checks and never while a
 # tick runs (hdl/link/formal.py: SymbiYosys with z3, k-induction); files in build/formal/

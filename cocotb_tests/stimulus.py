@@ -68,8 +68,8 @@ def make_controller(name: str = "default", lanes: int = 1) -> Controller:
     return Controller(fixed=derive(CONFIGS[name]), seed=SEED, clock_bits=CLOCK_BITS, lanes=lanes)
 
 
-# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, twice sim.robot's
-# defaults, without the safety limiter (sim.limiter): more changes of situation per tick to
+# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, twice sim.world.robot's
+# defaults, without the safety limiter (sim.world.limiter): more changes of situation per tick to
 # compare
 STIMULUS_SPEEDS = {"forward_speed": 0.2, "turn_rate": 0.3}
 

@@ -1,6 +1,6 @@
 # amaranth: UnusedElaboratable=no
 """The Verilated `FrameParser` against the reference parser (`hdl.link.reference`) on seeded
-corrupted requests (`sim.fuzz_link`): identical verdicts case by case, none accepted. Here
+corrupted requests (`sim.verification.fuzz_link`): identical verdicts case by case, none accepted. Here
 FUZZ_REQUESTS cases (a few seconds); `make fuzz-link` runs 100 000.
 
 The simulation side feeds the receiver's events straight into the parser (a byte every
@@ -73,7 +73,7 @@ async def parser_fuzz(dut):
 
 
 def test_parser_fuzz_against_the_reference():
-    from sim import fuzz_link
+    from sim.verification import fuzz_link
     result = fuzz_link.fuzz_requests(FUZZ_REQUESTS, seed=1)
     assert result["rtl_cases"] == FUZZ_REQUESTS
     assert result["differ"] == 0, result["first_differ"]

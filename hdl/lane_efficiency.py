@@ -1,6 +1,6 @@
 """`make bench-hdl`: pipeline efficiency and Verilator speed of the controller at P = 1, 2, 4, 8.
 
-    python -m hdl.bench [P ...]     # default 1 2 4 8; SNN_BENCH_TICKS ticks each (2000),
+    python -m hdl.lane_efficiency [P ...]     # default 1 2 4 8; SNN_BENCH_TICKS ticks each (2000),
                                     # OPT_FAST the C++ flags of the model (-O2)
 
 For each P the controller (`hdl.controller.Controller(lanes=P)`, default parameters, seed 0) is
@@ -214,7 +214,7 @@ def measure(lanes: int, ticks: int = TICKS) -> dict:
     out = BUILD_ROOT / name / "bench.json"
     with patched_environ(OPT_FAST=f"{os.environ.get('OPT_FAST', '-O2')} {PCH_FIX}"):
         run_cocotb(Controller(fixed=derive(DEFAULT), seed=SEED, lanes=lanes),
-                   name=name, test_module="hdl.bench", public=public(lanes),
+                   name=name, test_module="hdl.lane_efficiency", public=public(lanes),
                    extra_env={"SNN_BENCH_LANES": str(lanes), "SNN_BENCH_TICKS": str(ticks),
                               "SNN_BENCH_OUT": str(out)})
     return json.loads(out.read_text())

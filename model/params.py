@@ -162,7 +162,7 @@ class LearningParams:
     ase_init_na: float = 100.0      # Sec. V: all ASE values initialised to 100
     ase_max_na: float = 255.0       # saturation of the stored efficacy
     epoch_ms: int = 2000            # CHOICE: r(S) every epoch; Sec. III-F's 1 s, doubled with the
-                                    # robot's speed halved (sim.robot; docs/learning.md)
+                                    # robot's speed halved (sim.world.robot; docs/learning.md)
     epochs: int = 3                 # a movement lasts 3 epochs (Sec. III-F: 3 s)
     front_far_m: float = 0.9        # (12): full reward when dfront >= 0.9 m
     forward_offset: float = 0.1     # (12): r = 0.1 + dfront

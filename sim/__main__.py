@@ -1,7 +1,7 @@
 """Run one experiment and write its files: ``python -m sim --arena exp1 --backend golden
---duration 1500 --seed 0 --out out/sim`` writes ``out/sim/exp1-golden/`` (see ``sim.output``).
+--duration 1500 --seed 0 --out out/sim`` writes ``out/sim/exp1-golden/`` (see ``sim.output.files``).
 
-``--protocol paper`` runs the paper's version (`sim.departures`: every departure from a value
+``--protocol paper`` runs the paper's version (`sim.research.departures`: every departure from a value
 the paper states restored, the limiter off); the controller's parameters then reach the
 golden, float and RTL backends (a board or an oracle keeps its own)."""
 
@@ -14,13 +14,13 @@ from dataclasses import replace
 from pathlib import Path
 
 from sim import cli
-from sim.arena import known_arenas
+from sim.world.arena import known_arenas
 from model.params import DEFAULT
-from sim.departures import PROTOCOLS, protocol
-from sim.laser import FRONT_OFFSET_M
+from sim.research.departures import PROTOCOLS, protocol
+from sim.world.laser import FRONT_OFFSET_M
 from sim.loop import BACKENDS, run_experiment
-from sim.output import write_run
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.output.files import write_run
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 PARAMETRISED = ("float", "golden", "rtl")   # the backends that take ControllerParams
 
@@ -53,11 +53,11 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"m subtracted from the front laser region (default "
                         f"{FRONT_OFFSET_M:.3f}: from the front of the body; 0: from the laser)")
     p.add_argument("--protocol", default="defaults",
-                   help=f"{' or '.join(PROTOCOLS)} (sim.departures; default: defaults)")
+                   help=f"{' or '.join(PROTOCOLS)} (sim.research.departures; default: defaults)")
     p.add_argument("--noise", type=cli.non_negative, default=1.0,
                    help="scale of the simulator's sensor noise (default 1; 0: none)")
     p.add_argument("--no-limiter", action="store_true",
-                   help="drive the controller's command as it is (no sim.limiter)")
+                   help="drive the controller's command as it is (no sim.world.limiter)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     try:
@@ -75,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     if setting.params != DEFAULT and args.backend not in PARAMETRISED:
         p.error(f"--protocol {args.protocol} needs a backend that takes the controller's "
                 f"parameters ({', '.join(PARAMETRISED)}), not {args.backend!r}")
-    # the run's own folder (sim.output.write_run), checked before the run
+    # the run's own folder (sim.output.files.write_run), checked before the run
     try:
         cli.writable_dir(str(args.out / f"{Path(args.arena).stem}-{args.backend}"))
     except argparse.ArgumentTypeError as err:

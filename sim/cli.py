@@ -1,4 +1,4 @@
-"""Command-line validation shared by the entry points (``python -m sim``, ``sim.evaluate``,
+"""Command-line validation shared by the entry points (``python -m sim``, ``sim.research.evaluate``,
 ``fpga.build``): a user error is one line on stderr naming the bad value, exit status 2, no
 traceback, and it is found before any run starts."""
 
@@ -84,10 +84,10 @@ def duration(text: str) -> float:
 def arena(text: str) -> str:
     """A shipped arena's name or a readable, valid arena file (argparse type); the name or path
     is kept, as the runs load it themselves."""
-    from sim.arena import load_arena
+    from sim.world.arena import load_arena
     try:
         load_arena(text)
-    except ValueError as err:          # sim.arena.ArenaError: the message names the file
+    except ValueError as err:          # sim.world.arena.ArenaError: the message names the file
         raise argparse.ArgumentTypeError(str(err)) from None
     return text
 

@@ -23,18 +23,18 @@ from tqdm import tqdm
 
 from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
-from sim.arena import Arena, load_arena
-from sim.clearance import MinClearance
-from sim.limiter import Limiter
+from sim.world.arena import Arena, load_arena
+from sim.world.clearance import MinClearance
+from sim.world.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
 from sim.probe import learning_probe
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.scan import Scanner
-from sim.sensors import Sensors
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.world.scan import Scanner
+from sim.world.sensors import Sensors
 from sim.step import CompiledStep
 from sim.wanted import learned_as_wanted
-from sim.world import World
+from sim.world.physics import World
 
 __all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng", "BACKENDS"]
 
@@ -54,8 +54,8 @@ class Controller(Protocol):
 def controller_for(backend: str, *, seed: int) -> Controller:
     """The project's controller for ``backend`` (one of ``BACKENDS``): "float" or "golden" from
     ``model.controller``, "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into
-    build/rtl/ on first use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.board_backend``),
-    "oracle", "oracle-snn" and "oracle-l4" the rule-based references of ``sim.oracle``."""
+    build/rtl/ on first use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.backends.board``),
+    "oracle", "oracle-snn" and "oracle-l4" the rule-based references of ``sim.backends.oracle``."""
     if backend in ("float", "golden"):
         from model.controller import make_controller
         return make_controller(backend, seed=seed)
@@ -63,10 +63,10 @@ def controller_for(backend: str, *, seed: int) -> Controller:
         from hdl.verilated.rtl import RtlController
         return RtlController(seed=seed)
     if backend == "board":
-        from sim.board_backend import BoardController
+        from sim.backends.board import BoardController
         return BoardController.from_env()
     if backend in ("oracle", "oracle-snn", "oracle-l4"):
-        from sim.oracle import make_oracle
+        from sim.backends.oracle import make_oracle
         return make_oracle(backend, seed=seed)
     raise ValueError(f"unknown controller backend {backend!r}; known: {', '.join(BACKENDS)}")
 
@@ -82,7 +82,7 @@ class RunResult:
 
     Arrays have one entry per physics step; ``heading_rad`` is unwrapped, ``move`` holds the
     controller's ``Move`` codes, ``driven`` what the wheels drove (``move`` less what the safety
-    limiter, ``sim.limiter``, vetoed). ``timing_s`` splits ``wall_seconds`` into sensing (ray
+    limiter, ``sim.world.limiter``, vetoed). ``timing_s`` splits ``wall_seconds`` into sensing (ray
     casts and noise), controller, limiter, physics (pymunk) and the rest (clearance,
     bookkeeping); for a model controller run through `sim.step` the first three are one
     compiled call, "step"."""
@@ -181,7 +181,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
     stats must hold "layer_counts" and "learned"; its ``ticks``, if it has them, when the run
     starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the
-    sensor noise. ``limiter``: True, a ``sim.limiter.Limiter`` at the robot's speeds between the
+    sensor noise. ``limiter``: True, a ``sim.world.limiter.Limiter`` at the robot's speeds between the
     command and the wheels; a ``Limiter`` of the caller's; False, none (the command drives the
     wheels). ``compiled_step``: a float or golden controller runs through `sim.step` (one
     compiled call a step; the same trajectory as without, faster)."""
@@ -204,7 +204,7 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     if limiter is True:
         limiter = Limiter(forward_speed=forward_speed, turn_rate=turn_rate)
     elif limiter is not False and not isinstance(limiter, Limiter):
-        raise TypeError(f"limiter must be True, False or a sim.limiter.Limiter, not {limiter!r}")
+        raise TypeError(f"limiter must be True, False or a sim.world.limiter.Limiter, not {limiter!r}")
     scanner = Scanner(sensors, arena.walls, sensor_rng(seed))
     start_tick = int(getattr(controller, "ticks", 0))
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0

@@ -1,6 +1,6 @@
 """What a golden model's active neurons stand for, in the paper's letters (`PerceivedSituations`):
-read by the perceiving references (`sim.oracle`) and by the perception measurements
-(`sim.perception`, `sim.step_response`)."""
+read by the perceiving references (`sim.backends.oracle`) and by the perception measurements
+(`sim.research.perception`, `sim.research.step_response`)."""
 
 from __future__ import annotations
 

@@ -2,8 +2,8 @@
 backends (float and golden).
 
 The loop (`sim.loop`) does the same three things one call each for every backend: the scanner's
-readings (`sim.scan`), ``controller.run(frame, period_ms)``, the limiter's decision
-(`sim.limiter`). For a `model.controller.Controller` those are compiled code already, and what
+readings (`sim.world.scan`), ``controller.run(frame, period_ms)``, the limiter's decision
+(`sim.world.limiter`). For a `model.controller.Controller` those are compiled code already, and what
 remains between them is Python: building the frame, encoding it, checking arguments, converting
 movements. `CompiledStep` runs the same compiled functions from one compiled function, `_step`,
 and writes the step's row of the run's logs there, so a step costs the loop one call besides the
@@ -21,8 +21,8 @@ import numpy as np
 from model.controller import Controller as ModelController
 from model.controller import encode_into
 from model.jit import cached_njit
-from sim.limiter import Limiter, _decide
-from sim.scan import Scanner, _scan
+from sim.world.limiter import Limiter, _decide
+from sim.world.scan import Scanner, _scan
 
 __all__ = ["CompiledStep"]
 

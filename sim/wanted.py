@@ -6,7 +6,7 @@ left, F-H on the right (near / target / far; Sec. III-A). The wanted movement of
 the reward rules (12), (13) keep when it is learned from that situation: with the front near,
 the turn away from the follow side alone; otherwise forward, with the turn away when too close
 or facing the wall at the target distance, and the turn toward the wall when too far or facing
-away from it. The rule-based references (`sim.oracle`) drive with it; `learned_as_wanted`
+away from it. The rule-based references (`sim.backends.oracle`) drive with it; `learned_as_wanted`
 compares a run's learned movements with it.
 """
 

@@ -1,4 +1,4 @@
-"""`sim.board_backend` against boards on a pseudo-terminal, through a real ``serial.Serial``
+"""`sim.backends.board` against boards on a pseudo-terminal, through a real ``serial.Serial``
 opened with pyserial's default ``timeout=None`` (a read that would block forever if the backend
 did not bound it): a silent board, one that only sends garbage, one that answers late, and one
 that puts garbage before its answers. The board here is written from docs/protocol.md: requests
@@ -17,7 +17,7 @@ import serial
 
 from hdl.link import protocol as P
 from model.frame import SensorFrame
-from sim.board_backend import BoardController, BoardTimeout
+from sim.backends.board import BoardController, BoardTimeout
 
 FRAME = SensorFrame(0.5, 1.0, 1.5, 4, "left")
 TIMEOUT_S = 0.05

@@ -1,4 +1,4 @@
-"""The host side of the board link (`hdl.link.protocol`, `sim.board_backend`): byte layouts
+"""The host side of the board link (`hdl.link.protocol`, `sim.backends.board`): byte layouts
 written out by hand from docs/protocol.md, CRC check values, errors that name the bad value."""
 
 import zlib
@@ -7,7 +7,7 @@ import pytest
 
 from hdl.link import protocol as P
 from model.frame import Move, SensorFrame, Side
-from sim.board_backend import BoardController
+from sim.backends.board import BoardController
 
 D_MAX = 2000
 

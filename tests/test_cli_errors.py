@@ -1,4 +1,4 @@
-"""User errors of the entry points (``python -m sim``, ``sim.evaluate``, ``fpga.build``, and the
+"""User errors of the entry points (``python -m sim``, ``sim.research.evaluate``, ``fpga.build``, and the
 make targets that call them): one line on stderr naming the bad value, exit status 2, no
 traceback, before any run starts (`sim.cli`)."""
 
@@ -56,7 +56,7 @@ def _sim(argv, capsys):
 
 
 def _evaluate(argv, capsys):
-    from sim.evaluate import main
+    from sim.research.evaluate import main
     return _main(main, argv, capsys)
 
 
@@ -75,7 +75,7 @@ def test_sim_arenas(bad_arenas, capsys):
 
 
 def test_arena_loader_names_a_non_utf8_file(bad_arenas):
-    from sim.arena import load_arena
+    from sim.world.arena import load_arena
     path = bad_arenas / "latin1.json"
     with pytest.raises(ValueError, match=f"{path}.*not UTF-8"):
         load_arena(path)

@@ -3,7 +3,7 @@ neuron of every cluster and the motor command agree on at least 99% of ticks (is
 
 import pytest
 
-from model.compare import compare
+from model.golden_vs_float import compare
 
 # the module fixture is built once: every test of this module in one xdist process
 pytestmark = pytest.mark.xdist_group("test_golden_vs_float")

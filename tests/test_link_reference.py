@@ -1,12 +1,12 @@
 """The reference of the board's parser and responder (`hdl.link.reference`) against frames
 written out by hand from docs/protocol.md, and the host's reader against corrupted responses
-(`sim.fuzz_link`; the full 100 000 of each in make fuzz-link)."""
+(`sim.verification.fuzz_link`; the full 100 000 of each in make fuzz-link)."""
 
 import zlib
 
 from hdl.link import protocol as P
 from hdl.link.reference import ERROR, GAP, Frame, ReferenceBoard, ReferenceParser, response_bytes
-from sim import fuzz_link as fuzz
+from sim.verification import fuzz_link as fuzz
 
 # docs/protocol.md, "Request": seq 5, 10 ticks, flags 0x13, 500 / 1200 / 450 mm
 DOC_REQUEST = bytes.fromhex("a5 05 0a 13 f4 01 b0 04 c2 01 d9 da bb 4c")

@@ -1,7 +1,7 @@
 """The Verilated controller in the closed loop (backend "rtl") against the golden model.
 
 The library is built into build/rtl/ on first use (about 35 s) and reused while the Verilog is
-unchanged. The main test runs 60 model seconds of exp1 with `sim.cosim.Lockstep` (per-tick motor
+unchanged. The main test runs 60 model seconds of exp1 with `sim.verification.cosim.Lockstep` (per-tick motor
 and cycle count, the full state through the readback port every 100 ticks), then the plain
 "rtl" and "golden" backends, and compares their run files."""
 
@@ -41,9 +41,9 @@ def test_verilog_is_the_regressions(rtl_library):
 
 
 def test_closed_loop_equals_golden(rtl_library, tmp_path):
-    from sim.cosim import Lockstep, compare_runs
+    from sim.verification.cosim import Lockstep, compare_runs
     from sim.loop import run_experiment
-    from sim.output import write_run
+    from sim.output.files import write_run
     lock = Lockstep(seed=0, state_every=100)
     r = run_experiment("exp1", lock, duration_s=DURATION_S, seed=0)
     t = lock.tally
@@ -65,7 +65,7 @@ def test_closed_loop_equals_golden(rtl_library, tmp_path):
 
 
 def test_compare_runs_sees_differences(tmp_path):
-    from sim.cosim import compare_runs
+    from sim.verification.cosim import compare_runs
     a, b = tmp_path / "a", tmp_path / "b"
     for d in (a, b):
         d.mkdir()
@@ -97,7 +97,7 @@ def test_readback_and_reset(rtl_library):
 
 def test_bad_arguments():
     from hdl.verilated.rtl import RtlController
-    from sim.cosim import Lockstep
+    from sim.verification.cosim import Lockstep
     with pytest.raises(ValueError, match="-1"):
         RtlController(seed=-1)
     with pytest.raises(TypeError, match="params"):
@@ -119,7 +119,7 @@ def test_bad_run_arguments(rtl_library):
 
 def test_lockstep_compares_the_variants_state(rtl_library):
     """A divergence in the protocol variants' state H alone is a state mismatch."""
-    from sim.cosim import Lockstep
+    from sim.verification.cosim import Lockstep
     lock = Lockstep(seed=0, state_every=1000)
     frame = SensorFrame(2.0, 2.0, 1.0, 7, 1)
     lock.run(frame, 50)

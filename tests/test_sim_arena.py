@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from model.frame import Side
-from sim.arena import ArenaError, known_arenas, load_arena, parse_arena
+from sim.world.arena import ArenaError, known_arenas, load_arena, parse_arena
 
 ROOM = {"walls": [[0, 0, 6, 0], [6, 0, 6, 4], [6, 4, 0, 4], [0, 4, 0, 0]],
         "start": {"x": 2.0, "y": 1.0, "heading_deg": 90.0}, "follow": "left"}

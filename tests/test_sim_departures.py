@@ -1,4 +1,4 @@
-"""sim.departures: the table of departures from the paper, PROTOCOL=paper, one row restored
+"""sim.research.departures: the table of departures from the paper, PROTOCOL=paper, one row restored
 alone, the sensor-noise scale reaching the compiled scanner, and the command lines' errors."""
 
 import importlib
@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from model.params import DEFAULT
-from sim.arena import load_arena
-from sim.departures import DEPARTURES, Setting, noisy_sensors, protocol, restore
+from sim.world.arena import load_arena
+from sim.research.departures import DEPARTURES, Setting, noisy_sensors, protocol, restore
 from sim.loop import sensor_rng
-from sim.scan import Scanner
+from sim.world.scan import Scanner
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -116,7 +116,7 @@ def test_make_sim_protocol_paper_reaches_the_controller_and_the_simulator(monkey
 
 
 def test_make_evaluate_protocol_paper_reaches_the_setting(monkeypatch, tmp_path):
-    import sim.evaluate as ev
+    import sim.research.evaluate as ev
     seen = {}
 
     def fake(setting, **kw):
@@ -169,15 +169,15 @@ def _one_line(proc):
     ("sim", ["--protocol", "papr"], ["unknown protocol 'papr'"]),
     ("sim", ["--noise", "-1"], ["--noise", "'-1'"]),
     ("sim", ["--protocol", "paper", "--backend", "oracle"], ["'oracle'"]),
-    ("sim.evaluate", ["--protocol", "x"], ["unknown protocol 'x'"]),
-    ("sim.evaluate", ["--restore", "nope"], ["unknown departure 'nope'"]),
-    ("sim.evaluate", ["--restore", "motor_persistence"], ["cannot be restored"]),
-    ("sim.evaluate", ["--noise", "inf"], ["'inf'"]),
-    ("sim.ablate", ["--only", "nope"], ["unknown departure 'nope'"]),
-    ("sim.ablate", ["--only", "limiter"], ["without the limiter"]),
-    ("sim.noise", ["--scales", "1,-3"], ["'1,-3'"]),
-    ("sim.search", ["--trials", "1", "--seeds", "4,5"], ["tuning seeds", "'4,5'"]),
-    ("sim.search", ["--trials", "0"], ["'0'"]),
+    ("sim.research.evaluate", ["--protocol", "x"], ["unknown protocol 'x'"]),
+    ("sim.research.evaluate", ["--restore", "nope"], ["unknown departure 'nope'"]),
+    ("sim.research.evaluate", ["--restore", "motor_persistence"], ["cannot be restored"]),
+    ("sim.research.evaluate", ["--noise", "inf"], ["'inf'"]),
+    ("sim.research.ablate", ["--only", "nope"], ["unknown departure 'nope'"]),
+    ("sim.research.ablate", ["--only", "limiter"], ["without the limiter"]),
+    ("sim.research.noise_sweep", ["--scales", "1,-3"], ["'1,-3'"]),
+    ("sim.research.search", ["--trials", "1", "--seeds", "4,5"], ["tuning seeds", "'4,5'"]),
+    ("sim.research.search", ["--trials", "0"], ["'0'"]),
 ])
 def test_bad_inputs_are_one_line_and_exit_2(module, args, words, capsys):
     main = importlib.import_module("sim.__main__" if module == "sim" else module).main

@@ -1,4 +1,4 @@
-"""sim.evaluate: parameter overrides, and the experiment sequence at several seeds."""
+"""sim.research.evaluate: parameter overrides, and the experiment sequence at several seeds."""
 
 import json
 
@@ -6,7 +6,7 @@ import pytest
 
 from model.controller import make_controller
 from model.params import DEFAULT, paper_protocol
-from sim.evaluate import evaluate, main, override
+from sim.research.evaluate import evaluate, main, override
 from sim.loop import run_experiment
 
 

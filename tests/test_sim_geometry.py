@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from sim import pioneer
-from sim.clearance import MinClearance, box_clearance
-from sim.geometry import Walls, cast_rays
+from sim.world import pioneer
+from sim.world.clearance import MinClearance, box_clearance
+from sim.world.geometry import Walls, cast_rays
 
 BOX = Walls([[0, 0, 4, 0], [4, 0, 4, 3], [4, 3, 0, 3], [0, 3, 0, 0]])
 

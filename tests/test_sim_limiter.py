@@ -1,5 +1,5 @@
-"""The safety limiter (sim/limiter.py): which part of a movement it lets through, at poses whose
-geometry is worked out by hand from the body's outline (sim/pioneer.py)."""
+"""The safety limiter (sim/world/limiter.py): which part of a movement it lets through, at poses whose
+geometry is worked out by hand from the body's outline (sim/world/pioneer.py)."""
 
 import math
 
@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from model.frame import Move
-from sim import pioneer
-from sim.geometry import Walls
-from sim.limiter import Limiter
-from sim.sensors import Sensors
+from sim.world import pioneer
+from sim.world.geometry import Walls
+from sim.world.limiter import Limiter
+from sim.world.sensors import Sensors
 
 F, L, R = Move.FORWARD, Move.LEFT, Move.RIGHT
 MOVES = (F, L, R, F | L, F | R)
@@ -92,6 +92,6 @@ def test_parameters_are_checked(kwargs, message):
 
 def test_run_experiment_refuses_a_limiter_of_another_kind():
     from sim.loop import run_experiment
-    with pytest.raises(TypeError, match="limiter must be True, False or a sim.limiter.Limiter, "
+    with pytest.raises(TypeError, match="limiter must be True, False or a sim.world.limiter.Limiter, "
                                         "not 'yes'"):
         run_experiment("exp1", None, duration_s=1.0, seed=0, limiter="yes")

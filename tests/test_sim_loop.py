@@ -11,11 +11,11 @@ import sim.__main__
 import sim.loop
 from model.frame import Move, Side
 from sim.__main__ import main
-from sim.limiter import CLEARANCE_M, HORIZON_S
+from sim.world.limiter import CLEARANCE_M, HORIZON_S
 from sim.loop import run_experiment
-from sim.sonar import SONAR_NOISE_M
-from sim.output import write_run
-from sim.robot import FORWARD_SPEED_M_S
+from sim.world.sonar import SONAR_NOISE_M
+from sim.output.files import write_run
+from sim.world.robot import FORWARD_SPEED_M_S
 
 STATS = {"layer_counts": {"l2_left": 0}, "learned": []}
 

@@ -1,4 +1,4 @@
-"""A run's page and animation (sim.page, sim.animate), on a short golden run of exp1."""
+"""A run's page and animation (sim.output.page, sim.output.animate), on a short golden run of exp1."""
 
 from __future__ import annotations
 
@@ -11,10 +11,10 @@ from PIL import Image
 
 from html_links import check_page
 from model.frame import Move
-from sim import animate
-from sim.arena import load_arena
+from sim.output import animate
+from sim.world.arena import load_arena
 from sim.loop import run_experiment
-from sim.output import write_run
+from sim.output.files import write_run
 
 # the module fixture is made once: every test of this module in one xdist process
 pytestmark = pytest.mark.xdist_group("test_sim_page")
@@ -108,7 +108,7 @@ def test_make_animate_remakes_the_gif_and_the_page(run_dir, capsys):
 
 
 def test_the_experiments_index_links_each_run_page(run_dir):
-    from sim.experiments import write_index
+    from sim.research.experiments import write_index
     s = json.loads((run_dir / "summary.json").read_text())
     index = write_index(run_dir.parent, {"golden": {"exp1": s}})
     local, problems = check_page(index)

@@ -1,9 +1,9 @@
-"""sim.perception: the layers' active neurons against the layer-1 situation, on a short run."""
+"""sim.research.perception: the layers' active neurons against the layer-1 situation, on a short run."""
 
 import pytest
 
 from sim.loop import run_experiment
-from sim.perception import FrameRecorder, PerceptionProbe, replay
+from sim.research.perception import FrameRecorder, PerceptionProbe, replay
 
 
 def test_layers_mostly_name_the_layer1_situation():
@@ -33,7 +33,7 @@ def test_warmup_is_validated():
 
 
 def test_cli_replays_another_backend_s_frames(capsys):
-    from sim.perception import main
+    from sim.research.perception import main
     assert main(["--frames-of", "oracle", "--duration", "20", "--warmup", "5"]) == 0
     out = capsys.readouterr().out
     assert "oracle's (replayed) trajectory" in out and "l4_vs_l3" in out

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from model.frame import Side
-from sim import plots
-from sim.arena import load_arena
+from sim.output import plots
+from sim.world.arena import load_arena
 
 STATS = {
     "layer_counts": {"l2_left": 1, "l2_right": 2, "l3_left": 1, "l3_right": 3,

@@ -1,15 +1,15 @@
-"""sim.report and the files of make evaluate, ablate, noise and search, from hand-made run
+"""sim.research.report and the files of make evaluate, ablate, noise and search, from hand-made run
 results (every expected figure below is worked out by hand from the inputs)."""
 
 import json
 
 import pytest
 
-import sim.evaluate as ev
-from sim.ablate import markdown as ablate_markdown
-from sim.noise import markdown as noise_markdown
-from sim.report import report, run_rows, split_of, table
-from sim.search import SPACE, _check_defaults, assignments, objective_value
+import sim.research.evaluate as ev
+from sim.research.ablate import markdown as ablate_markdown
+from sim.research.noise_sweep import markdown as noise_markdown
+from sim.research.report import report, run_rows, split_of, table
+from sim.research.search import SPACE, _check_defaults, assignments, objective_value
 
 
 def _summary(band, collisions=0, vetoed=0, regions=None):
@@ -116,7 +116,7 @@ def test_search_space_and_objective():
 
 
 def test_make_experiments_keeps_the_figures_across_seeds():
-    from sim.experiments import keep_across_seeds
+    from sim.research.experiments import keep_across_seeds
     old = "# Results\n\nold table\n\n## Across seeds\n\n| measured |\n"
     assert keep_across_seeds("# Results\n\nnew table\n", old) == \
         "# Results\n\nnew table\n\n## Across seeds\n\n| measured |\n"
@@ -125,8 +125,8 @@ def test_make_experiments_keeps_the_figures_across_seeds():
 
 
 def test_ablate_runs_each_row_alone_and_writes_partial_rows(monkeypatch, tmp_path, capsys):
-    import sim.ablate as ab
-    from sim.departures import Setting, restore
+    import sim.research.ablate as ab
+    from sim.research.departures import Setting, restore
     ran = []
     band = {"nolimiter": 0.90, "restore=isi_nolimiter": 0.80, "restore=epoch_nolimiter": 0.97}
 

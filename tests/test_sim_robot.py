@@ -5,9 +5,9 @@ import math
 import pytest
 
 from model.frame import Move
-from sim import pioneer
-from sim.arena import parse_arena
-from sim.world import World
+from sim.world import pioneer
+from sim.world.arena import parse_arena
+from sim.world.physics import World
 
 ROOM = {"walls": [[0, 0, 10, 0], [10, 0, 10, 10], [10, 10, 0, 10], [0, 10, 0, 0]],
         "start": {"x": 5.0, "y": 5.0, "heading_deg": 0.0}, "follow": "right"}

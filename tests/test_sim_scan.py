@@ -1,5 +1,5 @@
-"""The compiled sensing step (`sim.scan.Scanner`) against the numpy reference
-(`sim.sensors.Sensors.read`): the same readings, to 1e-9 m, on 10 000 random poses in every
+"""The compiled sensing step (`sim.world.scan.Scanner`) against the numpy reference
+(`sim.world.sensors.Sensors.read`): the same readings, to 1e-9 m, on 10 000 random poses in every
 arena, with the noise drawn from two generators of the same seed, and with the noise off."""
 
 import math
@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from sim.arena import known_arenas, load_arena
-from sim.laser import Laser
+from sim.world.arena import known_arenas, load_arena
+from sim.world.laser import Laser
 from sim.loop import sensor_rng
-from sim.scan import NOISE_BLOCK_STEPS, Scanner
-from sim.sensors import Sensors
-from sim.sonar import SonarRing
+from sim.world.scan import NOISE_BLOCK_STEPS, Scanner
+from sim.world.sensors import Sensors
+from sim.world.sonar import SonarRing
 
 POSES = 10_000
 
@@ -65,7 +65,7 @@ def test_a_pose_that_is_not_finite_raises(bad):
 def _on_the_walls(arena, off_m):
     """Poses with the scanner on each wall's line (its ends, beyond them) or ``off_m`` beside
     it, at 13 headings, and with a wall's end straight ahead or behind (bearing +-pi)."""
-    from sim.pioneer import LASER_X_M
+    from sim.world.pioneer import LASER_X_M
     poses = []
     for (ax, ay), (ex, ey) in zip(arena.walls.a, arena.walls.e):
         nx, ny = -ey / math.hypot(ex, ey), ex / math.hypot(ex, ey)
@@ -79,11 +79,11 @@ def _on_the_walls(arena, off_m):
 
 
 def test_each_wall_is_cast_against_every_beam_that_could_hit_it():
-    """The scanner tests each wall against only the beams that face it (`sim.scan._bearing_interval`,
+    """The scanner tests each wall against only the beams that face it (`sim.world.scan._bearing_interval`,
     widened by the bearing noise). Where that is decided at its limits - the scanner on a wall's
     line or at its end, an end at bearing +-pi - the readings are bit for bit those of casting
     every beam against every wall (a margin wider than a turn)."""
-    from sim.scan import _scan
+    from sim.world.scan import _scan
     arena = load_arena("exp3")
     poses = _on_the_walls(arena, 0.0)
     culled = Scanner(Sensors(), arena.walls, sensor_rng(3))

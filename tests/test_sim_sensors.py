@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from sim import pioneer
-from sim.geometry import Walls
-from sim.laser import Laser
-from sim.sensors import Sensors
-from sim.sonar import SonarRing
+from sim.world import pioneer
+from sim.world.geometry import Walls
+from sim.world.laser import Laser
+from sim.world.sensors import Sensors
+from sim.world.sonar import SonarRing
 
 # 4 m x 2.5 m box: at (2, 1) heading east the right wall is 1 m away, the left 1.5 m, the front
 # (x = 4) 4 - 2 - 0.018 m from the laser.
@@ -90,7 +90,7 @@ def test_region_boundaries_are_configurable():
 
 
 def test_front_offset_measures_the_front_from_the_body():
-    from sim.laser import FRONT_OF_BODY_M
+    from sim.world.laser import FRONT_OF_BODY_M
     assert FRONT_OF_BODY_M == pytest.approx(pioneer.BODY_FRONT_M - pioneer.LASER_X_M)
     body = Laser(range_noise_m=0, angle_noise_rad=0, front_offset_m=FRONT_OF_BODY_M)
     r = Sensors(laser=body, sonar=SonarRing(noise_m=0)).read(BOX, (2.0, 1.0, 0.0),

@@ -7,9 +7,9 @@ import pytest
 
 from model.controller import GoldenController, FloatController, encode_into
 from model.frame import SensorFrame, Side
-from sim.limiter import Limiter
+from sim.world.limiter import Limiter
 from sim.loop import run_experiment
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 LOGGED = ("x", "y", "heading_rad", "move", "driven", "d_left", "d_front", "d_right",
           "closest_sonar", "l4_learning")
@@ -55,10 +55,10 @@ def test_compiled_encoding_is_the_controllers():
 
 
 def test_a_pose_that_is_not_finite_is_refused():
-    from sim.arena import load_arena
+    from sim.world.arena import load_arena
     from sim.loop import sensor_rng
-    from sim.scan import Scanner
-    from sim.sensors import Sensors
+    from sim.world.scan import Scanner
+    from sim.world.sensors import Sensors
     from sim.step import CompiledStep
     arena = load_arena("exp1")
     step = CompiledStep(GoldenController(seed=0), Scanner(Sensors(), arena.walls, sensor_rng(0)),

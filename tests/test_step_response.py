@@ -1,4 +1,4 @@
-"""sim.step_response: how long each layer takes to name a new side class, on a short schedule."""
+"""sim.research.step_response: how long each layer takes to name a new side class, on a short schedule."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,7 @@ from model import topology as T
 from model.controller import make_controller
 from model.frame import Side
 from model.params import DEFAULT
-from sim.step_response import (GROW, SIDE_M, STEPS, _frame, _settled, main, steady_spikes,
+from sim.research.step_response import (GROW, SIDE_M, STEPS, _frame, _settled, main, steady_spikes,
                                step_responses)
 
 

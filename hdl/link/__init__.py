@@ -2,7 +2,7 @@
 telemetry responder, and `BoardLink`, the controller behind them (docs/protocol.md).
 `protocol` is the pure-Python layout and host-side codec the RTL is generated from;
 `reference` a Python reference of the board's side, `formal` the proof of its parser (the
-differential fuzz, which also runs the host's reader, is `sim.fuzz_link`)."""
+differential fuzz, which also runs the host's reader, is `sim.verification.fuzz_link`)."""
 
 from .board import BoardLink
 from .parser import FrameParser

@@ -1,6 +1,6 @@
 """The board's UART protocol, byte by byte (docs/protocol.md), and its host-side codec.
 
-Pure Python: the host (`sim.board_backend`) and the tests encode requests and decode responses
+Pure Python: the host (`sim.backends.board`) and the tests encode requests and decode responses
 with it, and the RTL (`hdl.link`) is generated from the same tables (``REQUEST_LENGTH``,
 ``RESPONSE_FIELDS``), so the layout has one source of truth.
 

@@ -5,7 +5,7 @@ protocol's description and `protocol`'s layout, not from the RTL: the request pa
 
 The parser sees the line as events, as the receiver delivers them: a byte, a framing error
 (`ERROR`), or a gap longer than the inter-byte timeout (`GAP`). Used by the differential fuzz
-test (`sim.fuzz_link`) against the Verilated `FrameParser`.
+test (`sim.verification.fuzz_link`) against the Verilated `FrameParser`.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Wall time of an RTL-in-the-loop run and where it goes: ``python -m sim.bench_rtl``.
+"""Wall time of an RTL-in-the-loop run and where it goes: ``python -m sim.benchmarks.rtl_wall_time``.
 
 Builds (or reuses; ``--rebuild`` forces it) the Verilated controller library, runs the experiment
 with backend "rtl" and splits the wall time into the Verilated model (time inside the C harness:
@@ -23,7 +23,7 @@ TARGET_S = 150.0   # wall seconds for a 1500 s exp1 run (10x real time) on a qui
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.bench_rtl",
+    p = argparse.ArgumentParser(prog="python -m sim.benchmarks.rtl_wall_time",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
     p.add_argument("--duration", type=float, default=1500.0, help="model seconds")

@@ -1,10 +1,10 @@
-"""Where a run's wall time goes: ``python -m sim.bench [--arena exp1] [--backend golden]``.
+"""Where a run's wall time goes: ``python -m sim.benchmarks.wall_time [--arena exp1] [--backend golden]``.
 
 Part 1 times the simulator's own per-step work on poses along a circle in the arena: the
-compiled sensing (`sim.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
-minima, closest sonar) and the limiter's compiled decision (`sim.limiter._decide`) as the
+compiled sensing (`sim.world.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
+minima, closest sonar) and the limiter's compiled decision (`sim.world.limiter._decide`) as the
 compiled step (`sim.step`) calls them, the same through their Python interfaces
-(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.sensors.Sensors.read`), the exact
+(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.world.sensors.Sensors.read`), the exact
 body clearance and one pymunk step, and projects them to a run of ``--duration`` model seconds.
 Part 2 runs that experiment with each controller backend asked for (by default golden, then
 float) and splits its wall time into the compiled step (sensing, controller and limiter in one
@@ -21,15 +21,15 @@ import time
 import numpy as np
 
 from model.frame import Move
-from sim import pioneer
-from sim.arena import load_arena
-from sim.clearance import box_clearance
-from sim.limiter import Limiter, _decide
+from sim.world import pioneer
+from sim.world.arena import load_arena
+from sim.world.clearance import box_clearance
+from sim.world.limiter import Limiter, _decide
 from sim.loop import controller_for, run_experiment, sensor_rng
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.scan import Scanner, _scan
-from sim.sensors import Sensors
-from sim.world import World
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.world.scan import Scanner, _scan
+from sim.world.sensors import Sensors
+from sim.world.physics import World
 
 TARGET_S = 10.0        # wall seconds for a 1500 s golden run (150x real time)
 SENSING_TARGET_US = 15.0   # sensing and limiter together, per 10-ms step
@@ -80,7 +80,7 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.bench", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m sim.benchmarks.wall_time", description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
     p.add_argument("--backend", action="append",
                    help="controller backend of the full run (repeatable; default golden, float)")

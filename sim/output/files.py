@@ -2,7 +2,7 @@
 
 ``trajectory.csv`` has one row per physics step: ``time_s, x_m, y_m, heading_deg`` (wrapped to
 [-180, 180)), ``move`` (the controller's command, ``Move.label``), ``driven`` (what the wheels
-drove: ``move`` less what the safety limiter vetoed, ``sim.limiter``), the three laser region
+drove: ``move`` less what the safety limiter vetoed, ``sim.world.limiter``), the three laser region
 minima ``d_left_m, d_front_m, d_right_m``, ``closest_sonar``, and after the controller's ticks of
 the step ``l4_active`` (the follow side's active layer-4 neuron, its index in the cluster; -1:
 none) and ``learning`` (1 while a learning movement drives the motor), both empty for a backend
@@ -14,9 +14,9 @@ stands for (orientation I/J/K, front D/E, side A-C or F-H), the movement, the ep
 the reward r and the ASE after the update, and what the robot sensed then (closest sonar, the
 distance to the wall, the front distance, heading). The controller plots are drawn when the
 controller's stats hold what they need ("learned", "ase_log", "network"). ``arena.json`` is the
-room in the arena file format (``sim.arena``), so that the run's files alone redraw it.
-Then the animation (``sim.animate``, unless ``animate=False``) and the run's page
-``index.html`` (``sim.page``).
+room in the arena file format (``sim.world.arena``), so that the run's files alone redraw it.
+Then the animation (``sim.output.animate``, unless ``animate=False``) and the run's page
+``index.html`` (``sim.output.page``).
 """
 
 from __future__ import annotations
@@ -27,9 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from model.frame import Move
-from sim import animate as animation
-from sim import page, plots
-from sim.arena import Arena
+from sim.output import animate as animation
+from sim.output import page, plots
+from sim.world.arena import Arena
 from sim.loop import RunResult
 
 __all__ = ["write_run"]

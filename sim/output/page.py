@@ -5,7 +5,7 @@ remade after any of them changes.
 
 Sections: the measures (time in the 0.8-1.2 m band over the whole run and its last 500 s,
 collisions, safety-limiter vetoes); the layers grown against the paper's counts (Sec. V,
-``sim.paper``); the learned movements of the follow side's layer-4 neurons, each against the
+``sim.output.paper``); the learned movements of the follow side's layer-4 neurons, each against the
 movement the reward rules want in its situation (``sim.wanted``) and counted against the
 paper's; the animation; every plot; the files.
 """
@@ -17,13 +17,13 @@ import json
 from pathlib import Path
 
 from model.frame import Side
-from sim.paper import PAPER, PAPER_LEARNED
+from sim.output.paper import PAPER, PAPER_LEARNED
 from sim.wanted import wanted_for
 
 __all__ = ["write_page", "PLOT_CAPTIONS"]
 
 ANIMATION = "animation.gif"
-# what each plot of sim.output shows, and the paper's figure it reproduces
+# what each plot of sim.output.files shows, and the paper's figure it reproduces
 PLOT_CAPTIONS = {
     "proximity.png": "Distance to the wall on the follow side, with the 0.8-1.2 m band "
                      "(Figs. 22, 25).",

@@ -30,7 +30,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from model.frame import Side
-from sim.arena import Arena
+from sim.world.arena import Arena
 from sim.metrics import BAND_M
 
 __all__ = ["plot_proximity", "plot_path", "plot_learned_ase", "plot_ase_epochs", "plot_network"]

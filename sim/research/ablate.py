@@ -1,7 +1,7 @@
 """`make ablate`: each departure from the paper removed alone from the defaults, measured.
 
 The base is the defaults without the safety limiter (no headline figure may depend on it); each
-restorable row of `sim.departures.DEPARTURES` but the limiter's (which the base already
+restorable row of `sim.research.departures.DEPARTURES` but the limiter's (which the base already
 removes) is restored alone, and every setting runs `make experiments`' sequence (exp1, exp2
 continuing exp1's network, exp3) at the validation seeds 5-9, golden backend. Each setting's
 runs go to ``<out>/<label>/`` as `make evaluate` writes them (a seed already finished there at
@@ -12,8 +12,8 @@ and worst in band per experiment, collisions) and its figures (``ablate.json``, 
 go to ``--table-dir``, rewritten after each run, so a partial ablation has the rows it measured
 (a row of fewer seeds says which, and its change is from the base on the same seeds).
 
-    python -m sim.ablate                        # every row, seeds 5-9, 1500 s
-    python -m sim.ablate --only isi --only epoch --jobs 2
+    python -m sim.research.ablate                        # every row, seeds 5-9, 1500 s
+    python -m sim.research.ablate --only isi --only epoch --jobs 2
 """
 
 from __future__ import annotations
@@ -27,10 +27,10 @@ from multiprocessing import get_context
 from tqdm import tqdm
 
 from sim import cli
-from sim.departures import DEPARTURES, Setting, departure, restore
-from sim.evaluate import _run_seed, _stored, label, sweep_options
-from sim.report import report, run_rows, strip_plot
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.research.departures import DEPARTURES, Setting, departure, restore
+from sim.research.evaluate import _run_seed, _stored, label, sweep_options
+from sim.research.report import report, run_rows, strip_plot
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["settings", "markdown", "main"]
 
@@ -122,7 +122,7 @@ def _write(results: dict[str, dict[int, dict]], seeds: list[int], args) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = cli.Parser(prog="python -m sim.ablate", description=__doc__.splitlines()[0])
+    p = cli.Parser(prog="python -m sim.research.ablate", description=__doc__.splitlines()[0])
     p.add_argument("--only", action="append", default=[], metavar="DEPARTURE",
                    help="ablate only this departure (repeatable; the base always runs)")
     sweep_options(p, table_dir="out/ablate",

@@ -1,17 +1,17 @@
 """Where a run's collisions come from: the controller's state at each contact, from the run's files.
 
-A run directory (``sim.output``) has the trajectory (pose, command, laser minima, closest sonar,
+A run directory (``sim.output.files``) has the trajectory (pose, command, laser minima, closest sonar,
 the follow side's layer-4 winner and whether a learning movement drives the motor, per physics
 step), the TD log (``episodes.csv``, which names the situation of every layer-4 neuron that
 learned) and the learned table (``summary.json``). This finds each contact onset again from the
-poses (`sim.clearance.box_clearance` below ``CONTACT_M``; the world counts a collision when the
+poses (`sim.world.clearance.box_clearance` below ``CONTACT_M``; the world counts a collision when the
 robot starts touching a wall while touching none) and reports, per onset: the layer-4 winner
 and the situation it stands for, the command and how long it had been held, whether it was a
 learning movement, what that neuron had learned, and the frame's own situation at the paper's
 letters (front D/E at ``turn_near``, the follow side near/target/far at ``turn_near`` /
 ``turn_far``, the orientation I/J/K from the closest sonar).
 
-    python -m sim.collisions out/evaluate/nolimiter/seed0/exp1-golden [...]
+    python -m sim.research.collisions out/evaluate/nolimiter/seed0/exp1-golden [...]
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ import numpy as np
 
 from model.blocks.receptors import orientation
 from model.params import DEFAULT
-from sim.arena import load_arena
-from sim import pioneer
-from sim.clearance import box_clearance
+from sim.world.arena import load_arena
+from sim.world import pioneer
+from sim.world.clearance import box_clearance
 
 __all__ = ["contacts", "main"]
 
@@ -97,8 +97,8 @@ def contacts(run_dir: str | Path) -> list[dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.collisions", description=__doc__.splitlines()[0])
-    p.add_argument("runs", nargs="+", type=Path, help="run directories (sim.output)")
+    p = argparse.ArgumentParser(prog="python -m sim.research.collisions", description=__doc__.splitlines()[0])
+    p.add_argument("runs", nargs="+", type=Path, help="run directories (sim.output.files)")
     p.add_argument("--json", action="store_true", help="one JSON line per contact")
     args = p.parse_args(argv)
     for run in args.runs:

@@ -19,10 +19,10 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from model.params import DEFAULT, ControllerParams
-from sim import pioneer
-from sim.laser import FRONT_OFFSET_M, Laser
-from sim.sensors import Sensors
-from sim.sonar import SONAR_NOISE_M, SonarRing
+from sim.world import pioneer
+from sim.world.laser import FRONT_OFFSET_M, Laser
+from sim.world.sensors import Sensors
+from sim.world.sonar import SONAR_NOISE_M, SonarRing
 
 __all__ = ["Departure", "DEPARTURES", "Setting", "PROTOCOLS", "override", "departure",
            "restore", "protocol", "noisy_sensors"]
@@ -153,7 +153,7 @@ def _check_field(obj, name: str, key: str) -> None:
 def noisy_sensors(*, front_offset_m: float = FRONT_OFFSET_M, noise_scale: float = 1.0) -> Sensors:
     """The default laser and sonar ring with ``noise_scale`` times their noise (laser range and
     bearing, sonar range; 0: none) and the front region at ``front_offset_m``. The compiled
-    scanner (`sim.scan.Scanner`) reads the noise half-widths from these objects."""
+    scanner (`sim.world.scan.Scanner`) reads the noise half-widths from these objects."""
     if isinstance(noise_scale, bool) or not isinstance(noise_scale, (int, float)) \
             or not math.isfinite(noise_scale) or noise_scale < 0:
         raise ValueError(f"noise_scale must be a non-negative finite number, not {noise_scale!r}")

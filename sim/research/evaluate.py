@@ -6,18 +6,18 @@ exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per r
 band over the last 500 s, the collisions and how many completed layer-4 neurons learned the
 wanted movement (`sim.wanted`); then the means over all runs, and per experiment the median,
 the worst and the runs at or above 95 %, over all seeds and split into the tuning seeds 0-4 and
-the validation seeds 5-9 (`sim.report`). Each run's files go to
+the validation seeds 5-9 (`sim.research.report`). Each run's files go to
 ``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json`` and
 ``report.json``, a strip plot of in band per experiment to ``in_band.png``.
 
-    python -m sim.evaluate                                   # the defaults
-    python -m sim.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
-    python -m sim.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
-    python -m sim.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
-    python -m sim.evaluate --protocol paper                  # the paper's version
-    python -m sim.evaluate --restore isi --no-limiter --noise 3
+    python -m sim.research.evaluate                                   # the defaults
+    python -m sim.research.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
+    python -m sim.research.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
+    python -m sim.research.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
+    python -m sim.research.evaluate --protocol paper                  # the paper's version
+    python -m sim.research.evaluate --restore isi --no-limiter --noise 3
 
-``--protocol paper`` restores every departure of `sim.departures` from a value the paper states,
+``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper states,
 ``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
 
 ``--set section.field=value`` changes one field of `model.params.ControllerParams` (``activity``,
@@ -42,12 +42,12 @@ from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
-from sim.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override, protocol,
+from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override, protocol,
                             restore)
-from sim.experiments import run_all
-from sim.laser import FRONT_OFFSET_M
-from sim.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.research.experiments import run_all
+from sim.world.laser import FRONT_OFFSET_M
+from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
 
@@ -86,7 +86,7 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
              turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
              out: Path, noise_scale: float = 1.0, reuse: bool = False,
              progress: bool = True) -> dict[int, dict[str, dict]]:
-    """Each seed's summaries by experiment (`sim.experiments.run_all`, golden backend, the robot
+    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, golden backend, the robot
     at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
     is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
     each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
@@ -152,7 +152,7 @@ def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 
                      forward_speed: float = FORWARD_SPEED_M_S,
                      turn_rate: float = TURN_RATE_RAD_S, jobs: int | None = None, out: Path,
                      reuse: bool = False, progress: bool = True) -> dict[int, dict[str, dict]]:
-    """`evaluate` of a `sim.departures.Setting` (its parameters, front offset, limiter, noise)."""
+    """`evaluate` of a `sim.research.departures.Setting` (its parameters, front offset, limiter, noise)."""
     return evaluate(setting.params, seeds=seeds, duration_s=duration_s,
                     front_offset_m=setting.front_offset_m, forward_speed=forward_speed,
                     turn_rate=turn_rate, limiter=setting.limiter, jobs=jobs, out=out,
@@ -179,7 +179,7 @@ def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = 
 
 
 def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) -> dict:
-    """``out/report.json`` and ``out/in_band.png`` (`sim.report`) of ``results``; the report."""
+    """``out/report.json`` and ``out/in_band.png`` (`sim.research.report`) of ``results``; the report."""
     rep = report(run_rows(results))
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps({"title": title, **rep}, indent=2) + "\n")
@@ -189,7 +189,7 @@ def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) 
 
 
 def sweep_options(p, *, table_dir: str, out_help: str | None = None) -> None:
-    """The options `sim.ablate` and `sim.noise` share: validation seeds, duration, jobs, where
+    """The options `sim.research.ablate` and `sim.research.noise_sweep` share: validation seeds, duration, jobs, where
     the runs and the table go, progress."""
     p.add_argument("--seeds", type=cli.seed_list, default=",".join(map(str, VALIDATION_SEEDS)),
                    help="comma-separated (default the validation seeds 5-9)")
@@ -201,13 +201,13 @@ def sweep_options(p, *, table_dir: str, out_help: str | None = None) -> None:
     p.add_argument("--no-progress", action="store_true")
 
 def main(argv: list[str] | None = None) -> int:
-    p = cli.Parser(prog="python -m sim.evaluate",
+    p = cli.Parser(prog="python -m sim.research.evaluate",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
                    help="change one parameter (repeatable; applied after --protocol/--restore)")
     p.add_argument("--protocol", default="defaults",
                    help=f"{' or '.join(PROTOCOLS)}: paper restores every departure of "
-                        "sim.departures (default: defaults)")
+                        "sim.research.departures (default: defaults)")
     p.add_argument("--restore", action="append", default=[], metavar="DEPARTURE",
                    help="restore the paper's value of one departure (repeatable): "
                         + ", ".join(d.name for d in DEPARTURES if d.restorable))
@@ -217,13 +217,13 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
-                   help=f"m (sim.laser; default {FRONT_OFFSET_M:.3f}: from the front of the body)")
+                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the body)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
                    help=f"rad/s (default {TURN_RATE_RAD_S})")
     p.add_argument("--no-limiter", action="store_true",
-                   help="drive the controller's command as it is (no sim.limiter)")
+                   help="drive the controller's command as it is (no sim.world.limiter)")
     p.add_argument("--noise", type=cli.non_negative, default=1.0,
                    help="scale of the simulator's sensor noise (default 1; 0: none)")
     p.add_argument("--jobs", type=cli.positive_int, default=None,

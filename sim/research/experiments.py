@@ -3,7 +3,7 @@
 exp1 follows the wall on the right with a new network; exp2 follows on the left with the
 network exp1 grew and learned (the paper keeps the connectivity); exp3, the room with two
 cul-de-sacs, starts a new network. Each run writes its files and its page under
-out/experiments/<name>-<backend>/ (``sim.output``, ``sim.page``), and out/experiments/index.html
+out/experiments/<name>-<backend>/ (``sim.output.files``, ``sim.output.page``), and out/experiments/index.html
 links the pages; the table of our figures beside the paper's goes to docs/results.md."""
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from pathlib import Path
 from model.controller import make_controller
 from model.params import DEFAULT, ControllerParams
 from sim.loop import run_experiment
-from sim.output import write_run
-from sim.paper import PAPER
-from sim.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.sensors import Sensors
+from sim.output.files import write_run
+from sim.output.paper import PAPER
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+from sim.world.sensors import Sensors
 
 
 def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: bool = True, *,
@@ -27,7 +27,7 @@ def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: boo
             limiter: bool = True, animate: bool = True) -> dict:
     """The sequence's summaries by experiment name; each run's files under ``out``; ``limiter``
     as ``sim.loop.run_experiment`` takes it; ``animate``: each run's animation made
-    (`sim.output.write_run`)."""
+    (`sim.output.files.write_run`)."""
     results = {}
     shared = make_controller(backend, seed=seed, params=params)
     for name, ctrl in (("exp1", shared), ("exp2", shared),

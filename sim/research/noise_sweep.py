@@ -2,13 +2,13 @@
 
 The paper (Sec. V) says the controller copes with noisy sensors. This runs `make experiments`'
 sequence with the defaults, without the safety limiter, at the validation seeds 5-9 and at 0x,
-1x, 3x and 10x the noise of `sim.laser` (range +-5 mm, bearing +-0.7 mrad, uniform) and
-`sim.sonar` (+-1 cm), and plots in band over the last 500 s against the scale. Each level's
+1x, 3x and 10x the noise of `sim.world.laser` (range +-5 mm, bearing +-0.7 mrad, uniform) and
+`sim.world.sonar` (+-1 cm), and plots in band over the last 500 s against the scale. Each level's
 runs go to ``<out>/<label>/`` as `make evaluate` writes them (finished seeds are read again, so
 1x shares ``make evaluate LIMITER=0``'s runs); the table, figures and plot to ``--table-dir``.
 
-    python -m sim.noise                         # 0, 1, 3, 10; seeds 5-9; 1500 s
-    python -m sim.noise --scales 0,1 --seeds 5 --duration 100
+    python -m sim.research.noise_sweep                         # 0, 1, 3, 10; seeds 5-9; 1500 s
+    python -m sim.research.noise_sweep --scales 0,1 --seeds 5 --duration 100
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sim import cli
-from sim.departures import Setting
-from sim.evaluate import evaluate_setting, label, sweep_options
-from sim.report import TARGET, report, run_rows, save_figure
+from sim.research.departures import Setting
+from sim.research.evaluate import evaluate_setting, label, sweep_options
+from sim.research.report import TARGET, report, run_rows, save_figure
 
 __all__ = ["SCALES", "markdown", "plot", "main"]
 
@@ -90,7 +90,7 @@ def _scales(text: str) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = cli.Parser(prog="python -m sim.noise", description=__doc__.splitlines()[0])
+    p = cli.Parser(prog="python -m sim.research.noise_sweep", description=__doc__.splitlines()[0])
     p.add_argument("--scales", default=",".join(f"{s:g}" for s in SCALES),
                    help="comma-separated multiples of the sensor noise (default 0,1,3,10)")
     sweep_options(p, table_dir="out/noise")

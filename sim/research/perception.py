@@ -1,4 +1,4 @@
-"""How faithfully each layer's active neuron reports the situation: ``python -m sim.perception``.
+"""How faithfully each layer's active neuron reports the situation: ``python -m sim.research.perception``.
 
 The golden model drives the robot in the loop; every physics step after a warm-up, the
 situation named by the follow side's active layer-2, -3 and -4 neurons is compared with the one
@@ -23,10 +23,10 @@ from collections import Counter
 from model.controller import make_controller
 from model.frame import Move, SensorFrame
 from model.params import DEFAULT, ControllerParams
-from sim.laser import FRONT_OFFSET_M, Laser
+from sim.world.laser import FRONT_OFFSET_M, Laser
 from sim.loop import controller_for, run_experiment
 from sim.perceived import PerceivedSituations
-from sim.sensors import Sensors
+from sim.world.sensors import Sensors
 
 __all__ = ["PerceptionProbe", "FrameRecorder", "replay", "main"]
 
@@ -105,7 +105,7 @@ def replay(frames: list[SensorFrame], probe: PerceptionProbe, *, period_ms: int)
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.perception",
+    p = argparse.ArgumentParser(prog="python -m sim.research.perception",
                                 description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
     p.add_argument("--duration", type=float, default=900.0, help="model seconds (default 900)")
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--frames-of", metavar="BACKEND",
                    help="drive with this backend and replay its frames into the golden model")
     p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
-                   help=f"metres off the front laser region (sim.laser; default "
+                   help=f"metres off the front laser region (sim.world.laser; default "
                         f"{FRONT_OFFSET_M:.3f}: from the front of the body)")
     args = p.parse_args(argv)
     probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)

@@ -10,7 +10,7 @@ over the last 500 s of those runs less ``--collision-penalty`` per collision. Th
 defaults. At the end the best trial is printed as ``--set`` arguments for `make evaluate`, where
 it is then judged on the validation seeds.
 
-    python -m sim.search --trials 20 --jobs 2
+    python -m sim.research.search --trials 20 --jobs 2
 """
 
 from __future__ import annotations
@@ -23,9 +23,9 @@ from pathlib import Path
 
 from model.params import DEFAULT, ControllerParams
 from sim import cli
-from sim.departures import Setting, override
-from sim.laser import FRONT_OFFSET_M
-from sim.report import TUNING_SEEDS
+from sim.research.departures import Setting, override
+from sim.world.laser import FRONT_OFFSET_M
+from sim.research.report import TUNING_SEEDS
 
 __all__ = ["SPACE", "assignments", "objective_value", "main"]
 
@@ -103,7 +103,7 @@ def objective_value(runs: list[dict], *, collision_penalty: float) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = cli.Parser(prog="python -m sim.search", description=__doc__.splitlines()[0])
+    p = cli.Parser(prog="python -m sim.research.search", description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=cli.positive_int, required=True, help="trials to add")
     p.add_argument("--seeds", default=",".join(map(str, TUNING_SEEDS)),
                    help="comma-separated tuning seeds (default 0-4; 5 and above are refused)")

@@ -1,4 +1,4 @@
-"""How long each layer takes to name a new situation: ``python -m sim.step_response``.
+"""How long each layer takes to name a new situation: ``python -m sim.research.step_response``.
 
 A fresh golden model gets constant sensor frames, open loop: the front clear, the closest sonar
 on the follow side, the follow-side distance held at one value after another. The first holds
@@ -120,7 +120,7 @@ def steady_spikes(distances_m=(0.6, 1.0, 1.4), *, follow: Side = Side.RIGHT, set
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.step_response",
+    p = argparse.ArgumentParser(prog="python -m sim.research.step_response",
                                 description=__doc__.split("\n\n")[0])
     p.add_argument("--follow", default="right", help="left or right (default right)")
     p.add_argument("--hold", type=float, default=8.0, help="model s per class (default 8)")

@@ -5,12 +5,12 @@ out/compare/ with an index.html.
    side, one tick at a time, and the float reference fed the same frames; after every tick the
    gated spikes of all neurons, the membranes of selected neurons, y of selected synapse
    terminals and every ASE are read from the golden and float states and through the RTL's
-   readback port. Membranes and terminals are plotted by `sim.trace_plots` (the whole run beside
+   readback port. Membranes and terminals are plotted by `sim.verification.trace_plots` (the whole run beside
    2 s and 50 ms around a spike, golden line, RTL or float markers, the difference in a panel of
    its own); the ASE on shared axes with the largest difference printed in each panel.
-2. ``float_error``: golden (fixed point) against the float reference on `model.compare`'s varied
+2. ``float_error``: golden (fixed point) against the float reference on `model.golden_vs_float`'s varied
    frames: the largest |golden - float| of each state variable every 100 ticks, while both
-   networks have grown the same neurons (the measure of `model.compare`).
+   networks have grown the same neurons (the measure of `model.golden_vs_float`).
 3. the paper's figures as reproduced: the ISI curves and selectivity of `make curves` (computed
    here if out/curves/ is missing) and the plots of a 1500 s RTL run of exp1 (``make cosim``'s,
    else a run made here), beside the values the paper reports.
@@ -28,13 +28,13 @@ from pathlib import Path
 import numpy as np
 
 from model import topology as T
-from model.compare import varied_frames
+from model.golden_vs_float import varied_frames
 from model.controller import FloatController, GoldenController
 from model.fixed import F_ASE, F_MEM, ONE
 from model.frame import Move
 from model.params import SYNAPSE_CLASS_NAMES
-from sim.paper import PAPER, PAPER_LEARNED
-from sim.trace_plots import plot_trace_pairs
+from sim.output.paper import PAPER, PAPER_LEARNED
+from sim.verification.trace_plots import plot_trace_pairs
 
 __all__ = ["Traces", "traces", "float_error", "main"]
 
@@ -188,7 +188,7 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
 
 def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str, str]:
     """Membranes and terminal y of golden against ``other`` ("rtl" or "float"), by
-    `sim.trace_plots`: the whole run beside 2 s and 50 ms around a spike (the neuron's own, or
+    `sim.verification.trace_plots`: the whole run beside 2 s and 50 ms around a spike (the neuron's own, or
     for a terminal a step of y: a presynaptic spike arriving), the difference below each.
     Against the float reference the membranes are in mV (the golden's normalised membrane times
     its class's R x ASE), against the RTL in the fixed-point format's normalised units."""
@@ -232,7 +232,7 @@ def _unit_mv(fl: FloatController) -> np.ndarray:
 
 def float_error(seconds: float, seed: int, every: int = 100) -> dict[str, np.ndarray]:
     """Largest |golden - float| of each state variable every `every` ticks (NaN while the two
-    networks differ in shape), on `model.compare.varied_frames`."""
+    networks differ in shape), on `model.golden_vs_float.varied_frames`."""
     fl, go = FloatController(seed=seed), GoldenController(seed=seed)
     unit_mv = _unit_mv(fl)
     keys = ("synapse x", "synapse y", "synapse U1", "membrane (mV)", "ASE (nA)", "r(S) prev",
@@ -283,7 +283,7 @@ def plot_float_error(err: dict[str, np.ndarray], out: Path) -> dict[str, str]:
                      f" ({ok.sum()} of {v.size} samples comparable)", fontsize=8)
         ax.tick_params(labelsize=7)
     axes[-1].set_xlabel("model time (s)")
-    fig.suptitle("golden (fixed point) vs float reference, varied frames (model.compare)")
+    fig.suptitle("golden (fixed point) vs float reference, varied frames (model.golden_vs_float)")
     fig.tight_layout()
     fig.savefig(out / "float_error.png", dpi=110)
     plt.close(fig)
@@ -322,7 +322,7 @@ def paper_figures(out: Path, run_dir: Path | None, curves_dir: Path, duration: f
 
     if run_dir is None:
         from sim.loop import run_experiment
-        from sim.output import write_run
+        from sim.output.files import write_run
         r = run_experiment("exp1", "rtl", duration_s=duration, seed=seed)
         run_dir = write_run(r, out / "runs")
     s = json.loads((run_dir / "summary.json").read_text())
@@ -334,7 +334,7 @@ def paper_figures(out: Path, run_dir: Path | None, curves_dir: Path, duration: f
         if (run_dir / fname).exists():
             shutil.copy(run_dir / fname, paper / f"exp1_{fname}")
             made[f"paper/exp1_{fname}"] = f"{s['backend']} run of exp1: {line}"
-    from sim.experiments import _l4
+    from sim.research.experiments import _l4
     c = s["layer_counts"]
     moves: dict[str, int] = {}
     for e in s["learned"]:
@@ -375,7 +375,7 @@ def write_index(out: Path, sections: list[tuple[str, dict[str, str], str]]) -> P
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.compare", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m sim.verification.comparison_page", description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("out/compare"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trace-seconds", type=float, default=40.0,

@@ -36,7 +36,7 @@ from hdl.verilated.build import LANES
 from model.controller import GoldenController
 from model.frame import Move, SensorFrame
 from sim.loop import run_experiment
-from sim.output import write_run
+from sim.output.files import write_run
 
 __all__ = ["Lockstep", "compare_runs", "RUN_ONLY_KEYS", "main"]
 

@@ -1,6 +1,6 @@
 """Differential fuzzing of the link (docs/protocol.md, "Where it is tested").
 
-    python -m sim.fuzz_link [--requests 100000] [--responses 100000] [--seed 0]
+    python -m sim.verification.fuzz_link [--requests 100000] [--responses 100000] [--seed 0]
                                                                     (make fuzz-link)
 
 Requests: seeded corrupted requests, each derived from good ones (`corrupt_request`: random
@@ -12,7 +12,7 @@ CRC), each followed by an idle gap past the timeout. They go through the referen
 the verdicts (frames accepted with their fields, rejected and dropped counts) must be
 identical case by case, and no case may be accepted. Responses: corrupted the same ways (and a
 good CRC on a wrong seq or a reserved status bit) through the host's reader
-(`sim.board_backend.ResponseScanner`, which hunts for the sync byte and decodes): none may be
+(`sim.backends.board.ResponseScanner`, which hunts for the sync byte and decodes): none may be
 taken for the response that was asked for.
 """
 
@@ -261,7 +261,7 @@ def _corrupt_response(kind: str, good: bytes, rng: random.Random, seq: int) -> b
 
 def fuzz_responses(n: int, seed: int) -> dict:
     """``n`` corrupted responses through the host's reader: how many it takes as the answer."""
-    from sim.board_backend import ResponseScanner
+    from sim.backends.board import ResponseScanner
     rng = random.Random(seed)
     accepted = {k: 0 for k in RESPONSE_KINDS}
     good = 0
@@ -277,7 +277,7 @@ def fuzz_responses(n: int, seed: int) -> dict:
 
 def main(argv=None) -> int:
     from sim.cli import Parser, positive_int
-    ap = Parser(prog="python -m sim.fuzz_link", description=__doc__.splitlines()[0])
+    ap = Parser(prog="python -m sim.verification.fuzz_link", description=__doc__.splitlines()[0])
     ap.add_argument("--requests", type=positive_int, default=100_000)
     ap.add_argument("--responses", type=positive_int, default=100_000)
     ap.add_argument("--seed", type=int, default=0)

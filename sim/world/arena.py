@@ -13,7 +13,7 @@ A file looks like this (lengths in metres, the heading in degrees counter-clockw
 ``regions`` (optional) are named boxes the measures report on, e.g. the cul-de-sacs of exp3:
 whether the robot entered each and left it again.
 
-``load_arena`` takes the name of a shipped arena (a file in ``sim/arenas/``) or the path of a
+``load_arena`` takes the name of a shipped arena (a file in ``sim/world/arenas/``) or the path of a
 file of one's own, and refuses, with a message naming the problem, a file that is not of this
 form, an unknown name, a start pose whose body is within ``MIN_START_CLEARANCE_M`` of a wall (or
 inside one), and a start that is not enclosed (a ray from it that meets no wall).
@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from model.frame import Side
-from sim.clearance import box_clearance
-from sim.geometry import Walls, cast_rays
+from sim.world.clearance import box_clearance
+from sim.world.geometry import Walls, cast_rays
 
 __all__ = ["Arena", "ArenaError", "load_arena", "parse_arena", "known_arenas", "ARENA_DIR",
            "MIN_START_CLEARANCE_M"]
@@ -64,7 +64,7 @@ class Arena:
 
 
 def known_arenas() -> list[str]:
-    """Names of the arenas shipped in ``sim/arenas/``."""
+    """Names of the arenas shipped in ``sim/world/arenas/``."""
     return sorted(p.stem for p in ARENA_DIR.glob("*.json"))
 
 

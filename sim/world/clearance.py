@@ -1,6 +1,6 @@
 """How close the robot's body comes to the walls: the exact distance, and its minimum over a run.
 
-The body is the rectangle of ``sim.pioneer`` (x in [-rear, front], y in [-half_width, half_width]
+The body is the rectangle of ``sim.world.pioneer`` (x in [-rear, front], y in [-half_width, half_width]
 in the robot frame). ``box_clearance`` is the exact distance from it to the nearest wall;
 ``MinClearance`` keeps the smallest value over a run, measuring only when the robot may have come
 closer than ever before.
@@ -13,8 +13,8 @@ import math
 import numpy as np
 
 from model.jit import cached_njit
-from sim import pioneer
-from sim.geometry import Walls
+from sim.world import pioneer
+from sim.world.geometry import Walls
 
 __all__ = ["box_clearance", "MinClearance"]
 

@@ -26,8 +26,8 @@ import numpy as np
 
 from model.frame import Move
 from model.jit import cached_njit
-from sim import pioneer
-from sim.robot import positive_finite
+from sim.world import pioneer
+from sim.world.robot import positive_finite
 
 __all__ = ["Limiter", "CLEARANCE_M", "HORIZON_S"]
 
@@ -123,7 +123,7 @@ class Limiter:
 
     Parameters (keyword-only)
     -------------------------
-    forward_speed, turn_rate : the robot's, m/s and rad/s (``sim.robot.Robot``).
+    forward_speed, turn_rate : the robot's, m/s and rad/s (``sim.world.robot.Robot``).
     clearance_m : margin around the body, default ``CLEARANCE_M``.
     horizon_s : how far ahead the motion is predicted, default ``HORIZON_S``."""
 

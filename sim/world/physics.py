@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import pymunk
 
-from sim.arena import Arena
-from sim.robot import FORWARD_SPEED_M_S, ROBOT_COLLISION_TYPE, TURN_RATE_RAD_S, Robot
+from sim.world.arena import Arena
+from sim.world.robot import FORWARD_SPEED_M_S, ROBOT_COLLISION_TYPE, TURN_RATE_RAD_S, Robot
 
 __all__ = ["World", "WALL_COLLISION_TYPE"]
 

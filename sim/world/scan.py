@@ -2,7 +2,7 @@
 against the arena's static walls, noise added, reduced to the region minima and the closest
 sonar, in one call.
 
-It computes what `sim.sensors.Sensors.read` computes with numpy (`sim.geometry.cast_rays`: the
+It computes what `sim.world.sensors.Sensors.read` computes with numpy (`sim.world.geometry.cast_rays`: the
 same ray-segment solution, ``t = cross(a - o, e) / cross(d, e)``, hit when ``t >= 0`` and
 ``0 <= u <= 1``) and draws the same noise from the same generator in the same order, so the
 readings agree to rounding (a test holds them equal to 1e-9 m). Two things make it fast:
@@ -23,9 +23,9 @@ import numpy as np
 
 from model.frame import D_MAX_M
 from model.jit import cached_njit
-from sim import pioneer
-from sim.geometry import Walls
-from sim.sensors import Reading
+from sim.world import pioneer
+from sim.world.geometry import Walls
+from sim.world.sensors import Reading
 
 __all__ = ["Scanner"]
 
@@ -84,9 +84,9 @@ def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_no
           sonar_min, sonar_max, regions, front_offset, d_max, laser_out, sonar_out):
     """Laser ranges (noise added, kept in [0, laser_max]) into laser_out, sonar readings (cone
     minimum, noise, kept in [sonar_min, sonar_max]) into sonar_out, the noise from row ``row``
-    of each noise block; returns d_left, d_front, d_right (`sim.laser.Laser.regions`: beams
+    of each noise block; returns d_left, d_front, d_right (`sim.world.laser.Laser.regions`: beams
     [0, i) right, [i, j) front, [j, 361) left) and the closest sonar
-    (`sim.sonar.SonarRing.closest`). Each wall is cast against only the beams that face it
+    (`sim.world.sonar.SonarRing.closest`). Each wall is cast against only the beams that face it
     (`_bearing_interval`; ``margin`` covers the bearing noise)."""
     bearing_noise, range_noise, sonar_noise = bearing_noise[row], range_noise[row], sonar_noise[row]
     c, s = math.cos(th), math.sin(th)
@@ -134,7 +134,7 @@ class Scanner:
     rng).read(pose)`` gives, step after step, the readings ``sensors.read(walls, pose, rng)``
     would, to rounding.
 
-    ``read(pose)`` returns the same `sim.sensors.Reading`; the generator must not be drawn from
+    ``read(pose)`` returns the same `sim.world.sensors.Reading`; the generator must not be drawn from
     by anything else while the scanner is in use (it holds a block of drawn noise). The compiled
     closed-loop step (`sim.step`) calls `_scan` itself with ``next_row()`` and ``arguments``."""
 

@@ -3,7 +3,7 @@ what the controller's ``SensorFrame`` carries (Fig. 16).
 
 The laser's 361 beams and the sonars' cone rays go to ``cast_rays`` as one bundle: one array
 operation per step instead of two. Laser beams that miss read 9 m, sonar rays 5 m. ``read`` is
-the reference; the closed loop reads through `sim.scan.Scanner`, the same readings compiled.
+the reference; the closed loop reads through `sim.world.scan.Scanner`, the same readings compiled.
 """
 
 from __future__ import annotations
@@ -14,10 +14,10 @@ import math
 
 import numpy as np
 
-from sim import pioneer
-from sim.geometry import Walls, cast_rays
-from sim.laser import Laser
-from sim.sonar import SonarRing
+from sim.world import pioneer
+from sim.world.geometry import Walls, cast_rays
+from sim.world.laser import Laser
+from sim.world.sonar import SonarRing
 
 __all__ = ["Sensors", "Reading"]
 
@@ -41,9 +41,9 @@ class Sensors:
 
     def __init__(self, *, laser: Laser | None = None, sonar: SonarRing | None = None):
         if laser is not None and not isinstance(laser, Laser):
-            raise TypeError(f"laser must be a sim.laser.Laser, not {laser!r}")
+            raise TypeError(f"laser must be a sim.world.laser.Laser, not {laser!r}")
         if sonar is not None and not isinstance(sonar, SonarRing):
-            raise TypeError(f"sonar must be a sim.sonar.SonarRing, not {sonar!r}")
+            raise TypeError(f"sonar must be a sim.world.sonar.SonarRing, not {sonar!r}")
         self.laser = laser if laser is not None else Laser()
         self.sonar = sonar if sonar is not None else SonarRing()
         self._n_laser = pioneer.LASER_BEAMS

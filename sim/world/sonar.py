@@ -1,6 +1,6 @@
 """The ring of 16 sonars (Fig. 17) and the index of the one closest to a wall.
 
-Transducers sit at the ARIA poses (``sim.pioneer.SONAR_POSES``). A real sonar hears the nearest
+Transducers sit at the ARIA poses (``sim.world.pioneer.SONAR_POSES``). A real sonar hears the nearest
 echo inside its beam, so each reading is the minimum over ``rays_per_cone`` rays spread evenly
 across the 30 degree cone (edges included), then noise, then clipped to the 0.1-5 m range
 (MobileSim/Stage): an echo-less transducer reads 5 m. The noise is uniform +-``noise_m``;
@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from sim import pioneer
+from sim.world import pioneer
 
 __all__ = ["SonarRing", "SONAR_NOISE_M", "SONAR_RAYS_PER_CONE"]
 
