@@ -2,7 +2,11 @@
 <- tools and tests. Every import of every module is read with `ast`, those inside functions too,
 and held to three rules: no module of model/, hdl/, sim/ or fpga/ imports against that order or
 imports a test module; no import cycle among all the project's modules, tests included; no
-module of the four takes a private name (leading underscore) from another top-level package."""
+module of the four takes a private name (leading underscore) from another top-level package.
+Inside sim/ the same holds by role: sim.world (the robot in its arena) imports nothing of sim/
+outside it, and the simulator (sim.world, the loop's modules at the top of sim/, sim.output) and
+the backends (sim.backends) import none of the tools (sim.research, sim.verification,
+sim.benchmarks); the research tools import neither of the other two."""
 
 import ast
 from pathlib import Path
@@ -16,6 +20,17 @@ FORBIDDEN = {
     "hdl": {"sim", "fpga", *TEST_PACKAGES},
     "sim": set(TEST_PACKAGES),
     "fpga": set(TEST_PACKAGES),
+}
+# inside sim/: a module's role is its subpackage ("sim" for the loop's modules at the top of
+# sim/, which make the simulator with sim.world and sim.output); python -m sim (sim.__main__) is
+# the command line over all of it
+SIM_TOOLS = {"sim.research", "sim.verification", "sim.benchmarks"}
+SIM_FORBIDDEN = {
+    "sim.world": {"sim", "sim.output", "sim.backends", "sim.__main__", *SIM_TOOLS},
+    "sim": SIM_TOOLS,
+    "sim.output": SIM_TOOLS,
+    "sim.backends": SIM_TOOLS,
+    "sim.research": {"sim.verification", "sim.benchmarks"},
 }
 
 
@@ -67,6 +82,17 @@ ALL_IMPORTS = {m: _imports(m, p.read_text(), package=p.name == "__init__.py")
 IMPORTS = {m: found for m, found in ALL_IMPORTS.items() if m.split(".")[0] in LAYERED}
 
 
+def _sim_role(module):
+    """The subpackage of a module of sim/, "sim" for the package and its top-level modules but
+    sim.__main__, or None outside sim/."""
+    parts = module.split(".")
+    if parts[0] != "sim":
+        return None
+    if len(parts) > 1 and ((REPO / "sim" / parts[1]).is_dir() or parts[1] == "__main__"):
+        return f"sim.{parts[1]}"
+    return "sim"
+
+
 def _where(module, line):
     return f"{SOURCES[module].relative_to(REPO)}:{line}"
 
@@ -77,6 +103,13 @@ def test_imports_run_one_way():
                     if target.split(".")[0] in FORBIDDEN[m.split(".")[0]]
                     or _is_test_module(target)})
     assert not wrong, "imports against model <- hdl <- (sim, fpga) <- tools:\n" + "\n".join(wrong)
+
+
+def test_sim_imports_by_role():
+    wrong = sorted({f"{_where(m, line)} {m} ({_sim_role(m)}) imports {target}"
+                    for m, found in IMPORTS.items() for line, target, _ in found
+                    if _sim_role(target) in SIM_FORBIDDEN.get(_sim_role(m), ())})
+    assert not wrong, "imports against sim's roles:\n" + "\n".join(wrong)
 
 
 def _cycles(edges):
@@ -139,3 +172,8 @@ def test_the_rules_see_what_they_must():
         (1, "hdl.link.crc", "crc32")]
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
     assert _cycles({"a": {"b"}, "b": set(), "c": {"c"}}) == [["c"]]
+    assert [_sim_role(m) for m in ("sim", "sim.loop", "sim.__main__", "sim.world.laser",
+                                   "sim.research", "model.frame")] == [
+        "sim", "sim", "sim.__main__", "sim.world", "sim.research", None]
+    roles = {_sim_role(m) for m in SOURCES}
+    assert set(SIM_FORBIDDEN) | {r for f in SIM_FORBIDDEN.values() for r in f} <= roles
