@@ -12,9 +12,11 @@ SEED ?= 0
 # metres subtracted from the front laser region (unset: sim.world.laser.FRONT_OFFSET_M, 0.192, from
 # the front of the body; 0: from the laser)
 FRONT_OFFSET ?=
-# LIMITER=0: the controller's command drives the wheels as it is (no safety limiter, sim/world/limiter.py)
+# LIMITER=0: the controller's command drives the wheels as it is (no safety limiter,
+# sim/world/limiter.py)
 LIMITER ?=
-# PROTOCOL=paper: every departure from a value the paper states restored (sim/research/departures.py)
+# PROTOCOL=paper: every departure from a value the paper states restored
+# (sim/research/departures.py)
 PROTOCOL ?=
 # NOISE=3: three times the simulator's sensor noise (0: none)
 NOISE ?=
@@ -69,28 +71,30 @@ experiments: $(STAMP)
 # (sim/research/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
 SET ?=
 # seeds 0-4 tune, 5-9 validate; JOBS processes (default one per core); RESTORE="isi epoch":
-# those departures restored (sim/research/departures.py); out/evaluate/<label>/report.json and in_band.png
+# those departures restored (sim/research/departures.py); out/evaluate/<label>/report.json and
+# in_band.png
 SEEDS ?= 0,1,2,3,4,5,6,7,8,9
 JOBS ?=
 RESTORE ?=
 evaluate: $(STAMP)
-	$(PY) -m sim.research.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) --duration $(DURATION) \
+	$(PY) -m sim.research.evaluate $(foreach s,$(SET),--set $(s)) --seeds $(SEEDS) \
+		--duration $(DURATION) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
 		$(if $(PROTOCOL),--protocol $(PROTOCOL)) $(foreach r,$(RESTORE),--restore $(r)) \
 		$(if $(NOISE),--noise $(NOISE)) $(if $(JOBS),--jobs $(JOBS))
 
-# each departure from the paper restored alone (sim/research/ablate.py): the validation seeds, no limiter;
-# out/ablate/departures.md, the table of docs/model.md (finished seeds are reused)
+# each departure from the paper restored alone (sim/research/ablate.py): the validation seeds, no
+# limiter; out/ablate/departures.md, the table of docs/model.md (finished seeds are reused)
 ablate: $(STAMP)
 	$(PY) -m sim.research.ablate --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
-# the defaults at 0x, 1x, 3x and 10x the sensor noise (sim/research/noise_sweep.py): the validation seeds, no
-# limiter; out/noise/noise.md and noise.png
+# the defaults at 0x, 1x, 3x and 10x the sensor noise (sim/research/noise_sweep.py): the validation
+# seeds, no limiter; out/noise/noise.md and noise.png
 noise: $(STAMP)
 	$(PY) -m sim.research.noise_sweep --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
-# Optuna over the CHOICE values and protocol variants (sim/research/search.py), the tuning seeds only;
-# the study in out/search/ resumes; TRIALS more trials
+# Optuna over the CHOICE values and protocol variants (sim/research/search.py), the tuning seeds
+# only; the study in out/search/ resumes; TRIALS more trials
 TRIALS ?= 10
 search: $(STAMP)
 	$(PY) -m sim.research.search --trials $(TRIALS) --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
@@ -128,9 +132,9 @@ export SNN_BOARD_PORT = $(PORT)
 bitstream: $(STAMP)
 	$(PY) -m fpga.build --board $(BOARD) $(if $(filter command line,$(origin LANES)),--lanes $(LANES))
 
-# The link under corruption (sim/verification/fuzz_link.py): 100 000 corrupted requests through the reference
-# parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000 corrupted
-# responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
+# The link under corruption (sim/verification/fuzz_link.py): 100 000 corrupted requests through the
+# reference parser and the Verilated FrameParser (identical verdicts, none accepted), 100 000
+# corrupted responses through the host's reader (none accepted). FUZZ_SEED=n for other cases.
 FUZZ_SEED ?= 0
 .PHONY: fuzz-link
 fuzz-link: $(STAMP)

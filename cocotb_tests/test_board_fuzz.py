@@ -1,7 +1,7 @@
 # amaranth: UnusedElaboratable=no
 """The Verilated `FrameParser` against the reference parser (`hdl.link.reference`) on seeded
-corrupted requests (`sim.verification.fuzz_link`): identical verdicts case by case, none accepted. Here
-FUZZ_REQUESTS cases (a few seconds); `make fuzz-link` runs 100 000.
+corrupted requests (`sim.verification.fuzz_link`): identical verdicts case by case, none accepted.
+Here FUZZ_REQUESTS cases (a few seconds); `make fuzz-link` runs 100 000.
 
 The simulation side feeds the receiver's events straight into the parser (a byte every
 BYTE_CYCLES cycles, a framing-error strobe, or an idle gap past the timeout), records every

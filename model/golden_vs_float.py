@@ -1,4 +1,4 @@
-"""Golden model against float reference over varied sensor input (`python -m model.golden_vs_float`).
+"""Golden model against float reference on varied sensor input (`python -m model.golden_vs_float`).
 
 Both controllers see the same frames (distances on whole millimetres, so both receptors have
 identical ISIs); per tick we compare every cluster's active neuron (by what it stands for:

@@ -1,8 +1,8 @@
 """Run one experiment and write its files: ``python -m sim --arena exp1 --backend golden
 --duration 1500 --seed 0 --out out/sim`` writes ``out/sim/exp1-golden/`` (see ``sim.output.files``).
 
-``--protocol paper`` runs the paper's version (`sim.research.departures`: every departure from a value
-the paper states restored, the limiter off); the controller's parameters then reach the
+``--protocol paper`` runs the paper's version (`sim.research.departures`: every departure from a
+value the paper states restored, the limiter off); the controller's parameters then reach the
 golden, float and RTL backends (a board or an oracle keeps its own)."""
 
 from __future__ import annotations

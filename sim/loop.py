@@ -23,18 +23,18 @@ from tqdm import tqdm
 
 from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
-from sim.world.arena import Arena, load_arena
-from sim.world.clearance import MinClearance
-from sim.world.limiter import Limiter
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
                          region_visit)
 from sim.probe import learning_probe
+from sim.step import CompiledStep
+from sim.wanted import learned_as_wanted
+from sim.world.arena import Arena, load_arena
+from sim.world.clearance import MinClearance
+from sim.world.limiter import Limiter
+from sim.world.physics import World
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 from sim.world.scan import Scanner
 from sim.world.sensors import Sensors
-from sim.step import CompiledStep
-from sim.wanted import learned_as_wanted
-from sim.world.physics import World
 
 __all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "sensor_rng", "BACKENDS"]
 
@@ -181,8 +181,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     ``seed``) or an object with ``run(frame, n_ticks) -> Move`` and ``stats() -> dict``, whose
     stats must hold "layer_counts" and "learned"; its ``ticks``, if it has them, when the run
     starts are ``start_tick`` (the first tick of this run's ``ase_log``). ``seed`` also seeds the
-    sensor noise. ``limiter``: True, a ``sim.world.limiter.Limiter`` at the robot's speeds between the
-    command and the wheels; a ``Limiter`` of the caller's; False, none (the command drives the
+    sensor noise. ``limiter``: True, a ``sim.world.limiter.Limiter`` at the robot's speeds between
+    the command and the wheels; a ``Limiter`` of the caller's; False, none (the command drives the
     wheels). ``compiled_step``: a float or golden controller runs through `sim.step` (one
     compiled call a step; the same trajectory as without, faster)."""
     arena = arena if isinstance(arena, Arena) else load_arena(arena)
@@ -204,7 +204,8 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
     if limiter is True:
         limiter = Limiter(forward_speed=forward_speed, turn_rate=turn_rate)
     elif limiter is not False and not isinstance(limiter, Limiter):
-        raise TypeError(f"limiter must be True, False or a sim.world.limiter.Limiter, not {limiter!r}")
+        raise TypeError("limiter must be True, False or a sim.world.limiter.Limiter, "
+                        f"not {limiter!r}")
     scanner = Scanner(sensors, arena.walls, sensor_rng(seed))
     start_tick = int(getattr(controller, "ticks", 0))
     walls, robot, follow, dt = arena.walls, world.robot, arena.follow, period_ms / 1000.0

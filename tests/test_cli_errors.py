@@ -1,5 +1,5 @@
-"""User errors of the entry points (``python -m sim``, ``sim.research.evaluate``, ``fpga.build``, and the
-make targets that call them): one line on stderr naming the bad value, exit status 2, no
+"""User errors of the entry points (``python -m sim``, ``sim.research.evaluate``, ``fpga.build``,
+and the make targets that call them): one line on stderr naming the bad value, exit status 2, no
 traceback, before any run starts (`sim.cli`)."""
 
 import os

@@ -1,9 +1,9 @@
 """The Verilated controller in the closed loop (backend "rtl") against the golden model.
 
 The library is built into build/rtl/ on first use (about 35 s) and reused while the Verilog is
-unchanged. The main test runs 60 model seconds of exp1 with `sim.verification.cosim.Lockstep` (per-tick motor
-and cycle count, the full state through the readback port every 100 ticks), then the plain
-"rtl" and "golden" backends, and compares their run files."""
+unchanged. The main test runs 60 model seconds of exp1 with `sim.verification.cosim.Lockstep`
+(per-tick motor and cycle count, the full state through the readback port every 100 ticks), then the
+plain "rtl" and "golden" backends, and compares their run files."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""`make compare`'s page (sim.verification.comparison_page) on short runs, and the trace plots' choice of spike."""
+"""`make compare`'s page (sim.verification.comparison_page) on short runs, and the trace plots'
+choice of spike."""
 
 from __future__ import annotations
 

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from model.params import DEFAULT
-from sim.world.arena import load_arena
-from sim.research.departures import DEPARTURES, Setting, noisy_sensors, protocol, restore
 from sim.loop import sensor_rng
+from sim.research.departures import DEPARTURES, Setting, noisy_sensors, protocol, restore
+from sim.world.arena import load_arena
 from sim.world.scan import Scanner
 
 REPO = Path(__file__).resolve().parent.parent

@@ -6,8 +6,8 @@ import pytest
 
 from model.controller import make_controller
 from model.params import DEFAULT, paper_protocol
-from sim.research.evaluate import evaluate, main, override
 from sim.loop import run_experiment
+from sim.research.evaluate import evaluate, main, override
 
 
 def test_override_changes_one_field():

@@ -1,5 +1,5 @@
-"""The safety limiter (sim/world/limiter.py): which part of a movement it lets through, at poses whose
-geometry is worked out by hand from the body's outline (sim/world/pioneer.py)."""
+"""The safety limiter (sim/world/limiter.py): which part of a movement it lets through, at poses
+whose geometry is worked out by hand from the body's outline (sim/world/pioneer.py)."""
 
 import math
 
@@ -92,6 +92,6 @@ def test_parameters_are_checked(kwargs, message):
 
 def test_run_experiment_refuses_a_limiter_of_another_kind():
     from sim.loop import run_experiment
-    with pytest.raises(TypeError, match="limiter must be True, False or a sim.world.limiter.Limiter, "
-                                        "not 'yes'"):
+    with pytest.raises(TypeError, match="limiter must be True, False or a "
+                                        "sim.world.limiter.Limiter, not 'yes'"):
         run_experiment("exp1", None, duration_s=1.0, seed=0, limiter="yes")

@@ -1,4 +1,5 @@
-"""The rule-based references (sim.backends.oracle): the wanted movement of every situation, and a run."""
+"""The rule-based references (sim.backends.oracle): the wanted movement of every situation, and a
+run."""
 
 from dataclasses import replace
 
@@ -6,8 +7,8 @@ import pytest
 
 from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT
-from sim.loop import controller_for, run_experiment
 from sim.backends.oracle import PerceivedOracle, SituationOracle
+from sim.loop import controller_for, run_experiment
 
 F, L, R = Move.FORWARD, Move.LEFT, Move.RIGHT
 # docs/learning.md, right-wall following: (closest sonar, d_front, d_right) -> wanted movement.

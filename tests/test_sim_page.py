@@ -1,4 +1,5 @@
-"""A run's page and animation (sim.output.page, sim.output.animate), on a short golden run of exp1."""
+"""A run's page and animation (sim.output.page, sim.output.animate), on a short golden run of
+exp1."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""sim.research.perception: the layers' active neurons against the layer-1 situation, on a short run."""
+"""sim.research.perception: the layers' active neurons against the layer-1 situation, on a short
+run."""
 
 import pytest
 

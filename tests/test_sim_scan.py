@@ -7,9 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from sim.loop import sensor_rng
 from sim.world.arena import known_arenas, load_arena
 from sim.world.laser import Laser
-from sim.loop import sensor_rng
 from sim.world.scan import NOISE_BLOCK_STEPS, Scanner
 from sim.world.sensors import Sensors
 from sim.world.sonar import SonarRing

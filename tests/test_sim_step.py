@@ -7,8 +7,8 @@ import pytest
 
 from model.controller import GoldenController, FloatController, encode_into
 from model.frame import SensorFrame, Side
-from sim.world.limiter import Limiter
 from sim.loop import run_experiment
+from sim.world.limiter import Limiter
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 LOGGED = ("x", "y", "heading_rad", "move", "driven", "d_left", "d_front", "d_right",

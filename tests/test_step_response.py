@@ -1,4 +1,5 @@
-"""sim.research.step_response: how long each layer takes to name a new side class, on a short schedule."""
+"""sim.research.step_response: how long each layer takes to name a new side class, on a short
+schedule."""
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ from model.controller import make_controller
 from model.frame import Side
 from model.params import DEFAULT
 from sim.research.step_response import (GROW, SIDE_M, STEPS, _frame, _settled, main, steady_spikes,
-                               step_responses)
+                                        step_responses)
 
 
 def test_settled_is_the_first_tick_of_the_final_agreeing_run():

@@ -1,4 +1,4 @@
-"""Wall time of an RTL-in-the-loop run and where it goes: ``python -m sim.benchmarks.rtl_wall_time``.
+"""Where an RTL-in-the-loop run's wall time goes: ``python -m sim.benchmarks.rtl_wall_time``.
 
 Builds (or reuses; ``--rebuild`` forces it) the Verilated controller library, runs the experiment
 with backend "rtl" and splits the wall time into the Verilated model (time inside the C harness:

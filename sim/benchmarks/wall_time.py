@@ -1,12 +1,12 @@
-"""Where a run's wall time goes: ``python -m sim.benchmarks.wall_time [--arena exp1] [--backend golden]``.
+"""Where a run's wall time goes: ``python -m sim.benchmarks.wall_time`` (``make bench-sim``).
 
 Part 1 times the simulator's own per-step work on poses along a circle in the arena: the
 compiled sensing (`sim.world.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
 minima, closest sonar) and the limiter's compiled decision (`sim.world.limiter._decide`) as the
 compiled step (`sim.step`) calls them, the same through their Python interfaces
-(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.world.sensors.Sensors.read`), the exact
-body clearance and one pymunk step, and projects them to a run of ``--duration`` model seconds.
-Part 2 runs that experiment with each controller backend asked for (by default golden, then
+(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.world.sensors.Sensors.read`), the
+exact body clearance and one pymunk step, and projects them to a run of ``--duration`` model
+seconds. Part 2 runs that experiment with each controller backend asked for (by default golden, then
 float) and splits its wall time into the compiled step (sensing, controller and limiter in one
 call; for a backend outside `sim.step` the three apart), physics and the rest (clearance, the
 probe, bookkeeping).
@@ -80,7 +80,8 @@ def sim_steps(arena_name: str, n: int) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.benchmarks.wall_time", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m sim.benchmarks.wall_time",
+                                description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
     p.add_argument("--backend", action="append",
                    help="controller backend of the full run (repeatable; default golden, float)")

@@ -1,12 +1,13 @@
 """The animation of a run, ``<run>/animation.gif``, made from the run's files after the run:
-``python -m sim.output.animate out/sim/exp1-golden`` (``make animate RUN=...``) remakes it and the page.
+``python -m sim.output.animate out/sim/exp1-golden`` (``make animate RUN=...``) remakes it and the
+page.
 
 Two parts at ``SPEED`` times model time: the first ``WINDOW_S`` seconds (the network grows and
 learns) and the last ``WINDOW_S`` seconds (what it learned). Each frame draws the arena's walls,
-the path so far in the part, the body (``sim.world.pioneer``) and its heading, the three laser regions
-of Fig. 18 as wedges to each region's minimum (the front one to where the laser saw the wall:
-the minimum plus ``front_offset_m``), the closest sonar's cone, the 0.8-1.2 m band on the follow
-side, and as text the movement commanded (and what the wheels drove if the safety limiter
+the path so far in the part, the body (``sim.world.pioneer``) and its heading, the three laser
+regions of Fig. 18 as wedges to each region's minimum (the front one to where the laser saw the
+wall: the minimum plus ``front_offset_m``), the closest sonar's cone, the 0.8-1.2 m band on the
+follow side, and as text the movement commanded (and what the wheels drove if the safety limiter
 vetoed part of it), whether it is a learning movement, and the follow side's active layer-4
 neuron with its situation (``trajectory.csv``'s ``l4_active`` and ``learning``).
 """
@@ -31,7 +32,7 @@ from sim.world.arena import Arena, load_arena
 from sim.world.laser import REGION_BOUNDARIES_DEG
 from sim.metrics import BAND_M
 from sim.world.pioneer import (BODY_FRONT_M, BODY_REAR_M, BODY_WIDTH_M, LASER_FIRST_DEG,
-                         LASER_LAST_DEG, LASER_X_M, SONAR_CONE_DEG, SONAR_POSES)
+                               LASER_LAST_DEG, LASER_X_M, SONAR_CONE_DEG, SONAR_POSES)
 
 __all__ = ["animate_run", "frame_steps", "read_trajectory", "BODY_COLOR", "WALL_COLOR",
            "SPEED", "WINDOW_S", "FPS"]
@@ -175,7 +176,8 @@ def animate_run(run_dir: str | Path, *, progress: bool = False) -> Path:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.output.animate", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m sim.output.animate",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("run", type=Path, help="a run's folder, e.g. out/sim/exp1-golden")
     run = ap.parse_args(argv).run
     gif = animate_run(run, progress=True)

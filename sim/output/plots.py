@@ -30,8 +30,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from model.frame import Side
-from sim.world.arena import Arena
 from sim.metrics import BAND_M
+from sim.world.arena import Arena
 
 __all__ = ["plot_proximity", "plot_path", "plot_learned_ase", "plot_ase_epochs", "plot_network"]
 

@@ -1,11 +1,11 @@
 """Where a run's collisions come from: the controller's state at each contact, from the run's files.
 
-A run directory (``sim.output.files``) has the trajectory (pose, command, laser minima, closest sonar,
-the follow side's layer-4 winner and whether a learning movement drives the motor, per physics
-step), the TD log (``episodes.csv``, which names the situation of every layer-4 neuron that
+A run directory (``sim.output.files``) has the trajectory (pose, command, laser minima, closest
+sonar, the follow side's layer-4 winner and whether a learning movement drives the motor, per
+physics step), the TD log (``episodes.csv``, which names the situation of every layer-4 neuron that
 learned) and the learned table (``summary.json``). This finds each contact onset again from the
-poses (`sim.world.clearance.box_clearance` below ``CONTACT_M``; the world counts a collision when the
-robot starts touching a wall while touching none) and reports, per onset: the layer-4 winner
+poses (`sim.world.clearance.box_clearance` below ``CONTACT_M``; the world counts a collision when
+the robot starts touching a wall while touching none) and reports, per onset: the layer-4 winner
 and the situation it stands for, the command and how long it had been held, whether it was a
 learning movement, what that neuron had learned, and the frame's own situation at the paper's
 letters (front D/E at ``turn_near``, the follow side near/target/far at ``turn_near`` /

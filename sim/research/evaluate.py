@@ -17,8 +17,8 @@ the validation seeds 5-9 (`sim.research.report`). Each run's files go to
     python -m sim.research.evaluate --protocol paper                  # the paper's version
     python -m sim.research.evaluate --restore isi --no-limiter --noise 3
 
-``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper states,
-``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
+``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper
+states, ``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
 
 ``--set section.field=value`` changes one field of `model.params.ControllerParams` (``activity``,
 ``learning``, ``neuron``, ``receptors``, ``motor``; ``synapse.<class>.<field>`` for a synapse
@@ -42,11 +42,11 @@ from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
-from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override, protocol,
-                            restore)
+from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override,
+                                     protocol, restore)
 from sim.research.experiments import run_all
-from sim.world.laser import FRONT_OFFSET_M
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
+from sim.world.laser import FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
@@ -86,8 +86,8 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
              turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
              out: Path, noise_scale: float = 1.0, reuse: bool = False,
              progress: bool = True) -> dict[int, dict[str, dict]]:
-    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, golden backend, the robot
-    at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
+    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, golden backend, the
+    robot at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
     is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
     each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
     three runs of this duration are already under ``out`` is read, not run again."""
@@ -152,7 +152,8 @@ def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 
                      forward_speed: float = FORWARD_SPEED_M_S,
                      turn_rate: float = TURN_RATE_RAD_S, jobs: int | None = None, out: Path,
                      reuse: bool = False, progress: bool = True) -> dict[int, dict[str, dict]]:
-    """`evaluate` of a `sim.research.departures.Setting` (its parameters, front offset, limiter, noise)."""
+    """`evaluate` of a `sim.research.departures.Setting` (its parameters, front offset, limiter,
+    noise)."""
     return evaluate(setting.params, seeds=seeds, duration_s=duration_s,
                     front_offset_m=setting.front_offset_m, forward_speed=forward_speed,
                     turn_rate=turn_rate, limiter=setting.limiter, jobs=jobs, out=out,
@@ -179,7 +180,8 @@ def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = 
 
 
 def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) -> dict:
-    """``out/report.json`` and ``out/in_band.png`` (`sim.research.report`) of ``results``; the report."""
+    """``out/report.json`` and ``out/in_band.png`` (`sim.research.report`) of ``results``; the
+    report."""
     rep = report(run_rows(results))
     out.mkdir(parents=True, exist_ok=True)
     (out / "report.json").write_text(json.dumps({"title": title, **rep}, indent=2) + "\n")
@@ -189,8 +191,8 @@ def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) 
 
 
 def sweep_options(p, *, table_dir: str, out_help: str | None = None) -> None:
-    """The options `sim.research.ablate` and `sim.research.noise_sweep` share: validation seeds, duration, jobs, where
-    the runs and the table go, progress."""
+    """The options `sim.research.ablate` and `sim.research.noise_sweep` share: validation seeds,
+    duration, jobs, where the runs and the table go, progress."""
     p.add_argument("--seeds", type=cli.seed_list, default=",".join(map(str, VALIDATION_SEEDS)),
                    help="comma-separated (default the validation seeds 5-9)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
@@ -217,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
-                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the body)")
+                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the "
+                        "body)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,

@@ -3,8 +3,9 @@
 exp1 follows the wall on the right with a new network; exp2 follows on the left with the
 network exp1 grew and learned (the paper keeps the connectivity); exp3, the room with two
 cul-de-sacs, starts a new network. Each run writes its files and its page under
-out/experiments/<name>-<backend>/ (``sim.output.files``, ``sim.output.page``), and out/experiments/index.html
-links the pages; the table of our figures beside the paper's goes to docs/results.md."""
+out/experiments/<name>-<backend>/ (``sim.output.files``, ``sim.output.page``), and
+out/experiments/index.html links the pages; the table of our figures beside the paper's goes to
+docs/results.md."""
 
 from __future__ import annotations
 

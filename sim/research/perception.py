@@ -1,4 +1,4 @@
-"""How faithfully each layer's active neuron reports the situation: ``python -m sim.research.perception``.
+"""How faithfully each layer reports the situation: ``python -m sim.research.perception``.
 
 The golden model drives the robot in the loop; every physics step after a warm-up, the
 situation named by the follow side's active layer-2, -3 and -4 neurons is compared with the one
@@ -23,9 +23,9 @@ from collections import Counter
 from model.controller import make_controller
 from model.frame import Move, SensorFrame
 from model.params import DEFAULT, ControllerParams
-from sim.world.laser import FRONT_OFFSET_M, Laser
 from sim.loop import controller_for, run_experiment
 from sim.perceived import PerceivedSituations
+from sim.world.laser import FRONT_OFFSET_M, Laser
 from sim.world.sensors import Sensors
 
 __all__ = ["PerceptionProbe", "FrameRecorder", "replay", "main"]

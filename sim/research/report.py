@@ -28,7 +28,8 @@ def split_of(seed: int) -> str:
 
 
 def run_rows(results: dict[int, dict[str, dict]]) -> list[dict]:
-    """One row per run from each seed's summaries by experiment (`sim.research.evaluate.evaluate`)."""
+    """One row per run from each seed's summaries by experiment
+    (`sim.research.evaluate.evaluate`)."""
     return [{"seed": seed, "arena": name, "split": split_of(seed),
              "in_band_last_500s": s["in_band_fraction_last_500s"],
              "collisions": s["collisions"],

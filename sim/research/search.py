@@ -24,8 +24,8 @@ from pathlib import Path
 from model.params import DEFAULT, ControllerParams
 from sim import cli
 from sim.research.departures import Setting, override
-from sim.world.laser import FRONT_OFFSET_M
 from sim.research.report import TUNING_SEEDS
+from sim.world.laser import FRONT_OFFSET_M
 
 __all__ = ["SPACE", "assignments", "objective_value", "main"]
 

@@ -5,11 +5,11 @@ out/compare/ with an index.html.
    side, one tick at a time, and the float reference fed the same frames; after every tick the
    gated spikes of all neurons, the membranes of selected neurons, y of selected synapse
    terminals and every ASE are read from the golden and float states and through the RTL's
-   readback port. Membranes and terminals are plotted by `sim.verification.trace_plots` (the whole run beside
-   2 s and 50 ms around a spike, golden line, RTL or float markers, the difference in a panel of
-   its own); the ASE on shared axes with the largest difference printed in each panel.
-2. ``float_error``: golden (fixed point) against the float reference on `model.golden_vs_float`'s varied
-   frames: the largest |golden - float| of each state variable every 100 ticks, while both
+   readback port. Membranes and terminals are plotted by `sim.verification.trace_plots` (the whole
+   run beside 2 s and 50 ms around a spike, golden line, RTL or float markers, the difference in a
+   panel of its own); the ASE on shared axes with the largest difference printed in each panel.
+2. ``float_error``: golden (fixed point) against the float reference on `model.golden_vs_float`'s
+   varied frames: the largest |golden - float| of each state variable every 100 ticks, while both
    networks have grown the same neurons (the measure of `model.golden_vs_float`).
 3. the paper's figures as reproduced: the ISI curves and selectivity of `make curves` (computed
    here if out/curves/ is missing) and the plots of a 1500 s RTL run of exp1 (``make cosim``'s,
@@ -28,10 +28,10 @@ from pathlib import Path
 import numpy as np
 
 from model import topology as T
-from model.golden_vs_float import varied_frames
 from model.controller import FloatController, GoldenController
 from model.fixed import F_ASE, F_MEM, ONE
 from model.frame import Move
+from model.golden_vs_float import varied_frames
 from model.params import SYNAPSE_CLASS_NAMES
 from sim.output.paper import PAPER, PAPER_LEARNED
 from sim.verification.trace_plots import plot_trace_pairs
@@ -188,8 +188,8 @@ def plot_traces(tr: Traces, out: Path) -> dict[str, str]:
 
 def plot_membranes_and_terminals(tr: Traces, out: Path, other: str) -> dict[str, str]:
     """Membranes and terminal y of golden against ``other`` ("rtl" or "float"), by
-    `sim.verification.trace_plots`: the whole run beside 2 s and 50 ms around a spike (the neuron's own, or
-    for a terminal a step of y: a presynaptic spike arriving), the difference below each.
+    `sim.verification.trace_plots`: the whole run beside 2 s and 50 ms around a spike (the neuron's
+    own, or for a terminal a step of y: a presynaptic spike arriving), the difference below each.
     Against the float reference the membranes are in mV (the golden's normalised membrane times
     its class's R x ASE), against the RTL in the fixed-point format's normalised units."""
     t = np.arange(1, len(tr.rows["golden"]["spk"]) + 1) / 1000.0
@@ -375,7 +375,8 @@ def write_index(out: Path, sections: list[tuple[str, dict[str, str], str]]) -> P
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m sim.verification.comparison_page", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m sim.verification.comparison_page",
+                                 description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("out/compare"))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--trace-seconds", type=float, default=40.0,

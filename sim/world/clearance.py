@@ -1,9 +1,9 @@
 """How close the robot's body comes to the walls: the exact distance, and its minimum over a run.
 
-The body is the rectangle of ``sim.world.pioneer`` (x in [-rear, front], y in [-half_width, half_width]
-in the robot frame). ``box_clearance`` is the exact distance from it to the nearest wall;
-``MinClearance`` keeps the smallest value over a run, measuring only when the robot may have come
-closer than ever before.
+The body is the rectangle of ``sim.world.pioneer`` (x in [-rear, front], y in [-half_width,
+half_width] in the robot frame). ``box_clearance`` is the exact distance from it to the nearest
+wall; ``MinClearance`` keeps the smallest value over a run, measuring only when the robot may have
+come closer than ever before.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
 """The front laser (SICK LMS200) and its three region minima dright, dfront, dleft (Fig. 18).
 
 361 beams every half degree from the robot's right (-90 degrees) to its left (+90), from the
-mount 18 mm ahead of the centre of rotation, 9 m range (``sim.world.pioneer``). Each beam gets MobileSim's
-noise: a uniform bearing error of +-``angle_noise_rad`` and a uniform range error of
+mount 18 mm ahead of the centre of rotation, 9 m range (``sim.world.pioneer``). Each beam gets
+MobileSim's noise: a uniform bearing error of +-``angle_noise_rad`` and a uniform range error of
 +-``range_noise_m``, drawn from the caller's seeded generator. The paper does not give the region
 boundaries; ours are two bearings, by default -30 and +30 degrees::
 

@@ -2,10 +2,11 @@
 against the arena's static walls, noise added, reduced to the region minima and the closest
 sonar, in one call.
 
-It computes what `sim.world.sensors.Sensors.read` computes with numpy (`sim.world.geometry.cast_rays`: the
-same ray-segment solution, ``t = cross(a - o, e) / cross(d, e)``, hit when ``t >= 0`` and
-``0 <= u <= 1``) and draws the same noise from the same generator in the same order, so the
-readings agree to rounding (a test holds them equal to 1e-9 m). Two things make it fast:
+It computes what `sim.world.sensors.Sensors.read` computes with numpy
+(`sim.world.geometry.cast_rays`: the same ray-segment solution,
+``t = cross(a - o, e) / cross(d, e)``, hit when ``t >= 0`` and ``0 <= u <= 1``) and draws the same
+noise from the same generator in the same order, so the readings agree to rounding (a test holds
+them equal to 1e-9 m). Two things make it fast:
 
 * the noise of many steps is drawn at once (``Generator.random`` of a block, scaled as
   ``Generator.uniform`` scales it: ``low + (high - low) * u``), in the order ``read`` draws it
@@ -134,9 +135,10 @@ class Scanner:
     rng).read(pose)`` gives, step after step, the readings ``sensors.read(walls, pose, rng)``
     would, to rounding.
 
-    ``read(pose)`` returns the same `sim.world.sensors.Reading`; the generator must not be drawn from
-    by anything else while the scanner is in use (it holds a block of drawn noise). The compiled
-    closed-loop step (`sim.step`) calls `_scan` itself with ``next_row()`` and ``arguments``."""
+    ``read(pose)`` returns the same `sim.world.sensors.Reading`; the generator must not be drawn
+    from by anything else while the scanner is in use (it holds a block of drawn noise). The
+    compiled closed-loop step (`sim.step`) calls `_scan` itself with ``next_row()`` and
+    ``arguments``."""
 
     def __init__(self, sensors, walls: Walls, rng: np.random.Generator):
         laser, sonar = sensors.laser, sensors.sonar

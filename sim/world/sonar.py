@@ -1,8 +1,8 @@
 """The ring of 16 sonars (Fig. 17) and the index of the one closest to a wall.
 
-Transducers sit at the ARIA poses (``sim.world.pioneer.SONAR_POSES``). A real sonar hears the nearest
-echo inside its beam, so each reading is the minimum over ``rays_per_cone`` rays spread evenly
-across the 30 degree cone (edges included), then noise, then clipped to the 0.1-5 m range
+Transducers sit at the ARIA poses (``sim.world.pioneer.SONAR_POSES``). A real sonar hears the
+nearest echo inside its beam, so each reading is the minimum over ``rays_per_cone`` rays spread
+evenly across the 30 degree cone (edges included), then noise, then clipped to the 0.1-5 m range
 (MobileSim/Stage): an echo-less transducer reads 5 m. The noise is uniform +-``noise_m``;
 MobileSim's reference gives no figure for it, so the default, 1 cm, is our choice of "small".
 ``closest`` is the index of the smallest reading, the lowest index on a tie.
