@@ -1,0 +1,305 @@
+"""`make evaluate`: judge a parameter change on `make experiments`' sequence at several seeds.
+
+A learned run moves by up to 40 points between seeds at the same setting (docs/learning.md), so
+one run says little about a change. This runs the golden model through exp1, exp2 (continuing
+exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per run, the time in
+band over the last 500 s, the collisions and how many completed layer-4 neurons learned the
+wanted movement (`sim.wanted`); then the means over all runs, and per experiment the median,
+the worst and the runs at or above 95 %, over all seeds and split into the tuning seeds 0-4 and
+the validation seeds 5-9 (`sim.research.report`). Each run's files go to
+``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json`` and
+``report.json``, a strip plot of in band per experiment to ``in_band.png``.
+
+    python -m sim.research.evaluate                                   # the defaults
+    python -m sim.research.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
+    python -m sim.research.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
+    python -m sim.research.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
+    python -m sim.research.evaluate --protocol paper                  # the paper's version
+    python -m sim.research.evaluate --restore isi --no-limiter --noise 3
+
+``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper
+states, ``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
+
+``--set section.field=value`` changes one field of `model.params.ControllerParams` (``activity``,
+``learning``, ``neuron``, ``receptors``, ``motor``; ``synapse.<class>.<field>`` for a synapse
+class); the value is read as JSON (``7``, ``0.5``, ``true``, ``null``) and checked by the
+parameter classes themselves.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import replace
+from multiprocessing import get_context
+from pathlib import Path
+
+from tqdm import tqdm
+
+from model.params import DEFAULT, ControllerParams, paper_protocol
+from sim import cli
+from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override,
+                                     protocol, restore)
+from sim.research.experiments import run_all
+from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
+from sim.world.laser import FRONT_OFFSET_M
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
+
+__all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
+
+EXPERIMENTS = ("exp1", "exp2", "exp3")
+
+SEEDS = "0,1,2,3,4,5,6,7,8,9"   # 0-4: the seeds a setting is tuned on; 5-9: judged on
+
+
+def _stored(out: Path, seed: int, duration_s: float) -> dict | None:
+    """The summaries a finished run of this seed left under ``out`` (all three experiments, of
+    this seed and duration), or None."""
+    found = {}
+    for name in EXPERIMENTS:
+        path = out / f"seed{seed}" / f"{name}-golden" / "summary.json"
+        try:
+            s = json.loads(path.read_text())
+        except (OSError, ValueError):
+            return None
+        if s.get("seed") != seed or s.get("model_seconds") != duration_s:
+            return None
+        found[name] = s
+    return found
+
+
+def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
+              speeds: tuple[float, float], limiter: bool, out: Path,
+              noise_scale: float = 1.0) -> tuple[int, dict]:
+    sensors = noisy_sensors(front_offset_m=front_offset_m, noise_scale=noise_scale)
+    return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
+                         params=params, sensors=sensors, forward_speed=speeds[0],
+                         turn_rate=speeds[1], limiter=limiter, animate=False)
+
+
+def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
+             front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
+             turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
+             out: Path, noise_scale: float = 1.0, reuse: bool = False,
+             progress: bool = True) -> dict[int, dict[str, dict]]:
+    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, golden backend, the
+    robot at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
+    is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
+    each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
+    three runs of this duration are already under ``out`` is read, not run again."""
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
+    if jobs is None:
+        jobs = os.cpu_count() or 1
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs must be a positive integer, not {jobs!r}")
+    noisy_sensors(noise_scale=noise_scale)            # refuses a bad scale before any run
+    speeds = (forward_speed, turn_rate)
+    results = {}
+    if reuse:
+        for s in seeds:
+            found = _stored(out, s, float(duration_s))
+            if found is not None:
+                results[s] = found
+    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out, noise_scale)
+            for s in seeds if s not in results]
+    bar = tqdm(total=len(args), desc="seeds", unit="seed", disable=not progress or not args)
+    if jobs == 1:
+        for a in args:
+            seed, r = _run_seed(*a)
+            results[seed] = r
+            bar.update()
+    elif args:
+        with ProcessPoolExecutor(min(jobs, len(args)), mp_context=get_context("spawn")) as pool:
+            for f in as_completed([pool.submit(_run_seed, *a) for a in args]):
+                seed, r = f.result()
+                results[seed] = r
+                bar.update()
+    bar.close()
+    return {s: results[s] for s in seeds}
+
+
+def figures(results: dict[int, dict[str, dict]]) -> dict:
+    """Per run and over all runs: in band over the last 500 s, collisions, steps the limiter
+    vetoed, learned as wanted."""
+    runs = [{"seed": seed, "arena": name,
+             "in_band_last_500s": s["in_band_fraction_last_500s"],
+             "collisions": s["collisions"],
+             "vetoed_steps": s["limiter"]["vetoed_steps"],
+             "vetoed_steps_last_500s": s["limiter"]["vetoed_steps_last_500s"],
+             "as_wanted": s["learned_as_wanted"]["as_wanted"],
+             "completed": s["learned_as_wanted"]["completed"],
+             "escaped": [k for k, v in s["regions"].items() if v["escaped"]],
+             "regions": sorted(s["regions"])}
+            for seed, by_name in results.items() for name, s in by_name.items()]
+    n = len(runs)
+    return {"runs": runs,
+            "mean_in_band_last_500s": sum(r["in_band_last_500s"] for r in runs) / n,
+            "collisions": sum(r["collisions"] for r in runs),
+            "vetoed_steps": sum(r["vetoed_steps"] for r in runs),
+            "vetoed_steps_last_500s": sum(r["vetoed_steps_last_500s"] for r in runs),
+            "as_wanted": sum(r["as_wanted"] for r in runs),
+            "completed": sum(r["completed"] for r in runs),
+            "escaped": sum(len(r["escaped"]) for r in runs),
+            "regions": sum(len(r["regions"]) for r in runs)}
+
+
+def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 1500.0,
+                     forward_speed: float = FORWARD_SPEED_M_S,
+                     turn_rate: float = TURN_RATE_RAD_S, jobs: int | None = None, out: Path,
+                     reuse: bool = False, progress: bool = True) -> dict[int, dict[str, dict]]:
+    """`evaluate` of a `sim.research.departures.Setting` (its parameters, front offset, limiter,
+    noise)."""
+    return evaluate(setting.params, seeds=seeds, duration_s=duration_s,
+                    front_offset_m=setting.front_offset_m, forward_speed=forward_speed,
+                    turn_rate=turn_rate, limiter=setting.limiter, jobs=jobs, out=out,
+                    noise_scale=setting.noise_scale, reuse=reuse, progress=progress)
+
+
+def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = "defaults",
+          paper: bool = False,
+          speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
+    """The folder name of an evaluation: what differs from the defaults, in the order the
+    command line applies it."""
+    parts = (["paper"] if paper else []) + (
+        [f"protocol={protocol_name}"] if protocol_name != "defaults" else
+        [f"restore={n}" for n in setting.restored]) + list(sets)
+    if setting.front_offset_m != FRONT_OFFSET_M:
+        parts.append(f"front{setting.front_offset_m:g}")
+    if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
+        parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
+    if setting.noise_scale != 1.0:
+        parts.append(f"noise{setting.noise_scale:g}")
+    if not setting.limiter and "limiter" not in setting.restored:
+        parts.append("nolimiter")
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
+
+
+def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) -> dict:
+    """``out/report.json`` and ``out/in_band.png`` (`sim.research.report`) of ``results``; the
+    report."""
+    rep = report(run_rows(results))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "report.json").write_text(json.dumps({"title": title, **rep}, indent=2) + "\n")
+    strip_plot({title: rep}, out / "in_band.png", title=title)
+    return rep
+
+
+
+def sweep_options(p, *, table_dir: str, out_help: str | None = None) -> None:
+    """The options `sim.research.ablate` and `sim.research.noise_sweep` share: validation seeds,
+    duration, jobs, where the runs and the table go, progress."""
+    p.add_argument("--seeds", type=cli.seed_list, default=",".join(map(str, VALIDATION_SEEDS)),
+                   help="comma-separated (default the validation seeds 5-9)")
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--jobs", type=cli.positive_int, default=None,
+                   help="seeds run at once, each in its own process (default: one per core)")
+    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate", help=out_help)
+    p.add_argument("--table-dir", type=cli.writable_dir, default=table_dir)
+    p.add_argument("--no-progress", action="store_true")
+
+def main(argv: list[str] | None = None) -> int:
+    p = cli.Parser(prog="python -m sim.research.evaluate",
+                                description=__doc__.splitlines()[0])
+    p.add_argument("--set", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                   help="change one parameter (repeatable; applied after --protocol/--restore)")
+    p.add_argument("--protocol", default="defaults",
+                   help=f"{' or '.join(PROTOCOLS)}: paper restores every departure of "
+                        "sim.research.departures (default: defaults)")
+    p.add_argument("--restore", action="append", default=[], metavar="DEPARTURE",
+                   help="restore the paper's value of one departure (repeatable): "
+                        + ", ".join(d.name for d in DEPARTURES if d.restorable))
+    p.add_argument("--paper-protocol", action="store_true",
+                   help="start from model.params.paper_protocol() (every protocol variant off)")
+    p.add_argument("--seeds", type=cli.seed_list, default=SEEDS,
+                   help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
+    p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
+    p.add_argument("--front-offset", type=cli.finite, default=None,
+                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the "
+                        "body)")
+    p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
+                   help=f"m/s (default {FORWARD_SPEED_M_S})")
+    p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
+                   help=f"rad/s (default {TURN_RATE_RAD_S})")
+    p.add_argument("--no-limiter", action="store_true",
+                   help="drive the controller's command as it is (no sim.world.limiter)")
+    p.add_argument("--noise", type=cli.non_negative, default=1.0,
+                   help="scale of the simulator's sensor noise (default 1; 0: none)")
+    p.add_argument("--jobs", type=cli.positive_int, default=None,
+                   help="seeds run at once, each in its own process (default: one per core)")
+    p.add_argument("--reuse", action="store_true",
+                   help="read a seed's runs of the same duration already in the output folder")
+    p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
+    p.add_argument("--no-progress", action="store_true")
+    args = p.parse_args(argv)
+    base = Setting(params=paper_protocol() if args.paper_protocol else DEFAULT)
+    try:
+        setting = protocol(args.protocol, base)
+        for name in args.restore:
+            setting = restore(setting, name)
+    except ValueError as e:
+        p.error(f"--{'restore' if args.protocol in PROTOCOLS else 'protocol'}: {e}")
+    params = setting.params
+    try:
+        for assignment in args.set:
+            params = override(params, assignment)
+    except ValueError as e:
+        p.error(f"--set: {e}")
+    seeds = args.seeds
+    setting = replace(setting, params=params, noise_scale=args.noise,
+                      front_offset_m=(setting.front_offset_m if args.front_offset is None
+                                      else args.front_offset),
+                      limiter=setting.limiter and not args.no_limiter)
+    try:
+        setting.sensors()
+    except ValueError as e:
+        p.error(f"--front-offset: {e}")
+    speeds = (args.forward_speed, args.turn_rate)
+    name = label(setting, sets=tuple(args.set), protocol_name=args.protocol,
+                 paper=args.paper_protocol, speeds=speeds)
+    out = args.out / name
+    started = time.perf_counter()
+    results = evaluate_setting(setting, seeds=seeds, duration_s=args.duration,
+                               forward_speed=speeds[0], turn_rate=speeds[1], jobs=args.jobs,
+                               out=out, reuse=args.reuse, progress=not args.no_progress)
+    wall_s = time.perf_counter() - started
+    fig = figures(results)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "evaluate.json").write_text(json.dumps({"label": name, "sets": args.set,
+                                                   "protocol": args.protocol,
+                                                   "restored": list(setting.restored),
+                                                   "paper_protocol": args.paper_protocol,
+                                                   "duration_s": args.duration,
+                                                   "front_offset_m": setting.front_offset_m,
+                                                   "forward_speed_m_s": speeds[0],
+                                                   "turn_rate_rad_s": speeds[1],
+                                                   "limiter": setting.limiter,
+                                                   "noise_scale": setting.noise_scale,
+                                                   "wall_seconds": wall_s, **fig}, indent=2) + "\n")
+    rep = write_report(results, out, title=f"{name}: golden, {args.duration:g} s per run")
+    print(f"{name}: golden, {args.duration:g} s per run; in band over the last 500 s, "
+          "collisions, completed layer-4 neurons that learned the wanted movement")
+    print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
+    for seed in seeds:
+        cells = [r for r in fig["runs"] if r["seed"] == seed]
+        print(f"{seed:<6d}" + "".join(
+            f"{r['in_band_last_500s']:6.1%}, {r['collisions']:3d}, {r['as_wanted']:2d}/"
+            f"{r['completed']:<2d}     " for r in cells))
+    print(f"mean in band {fig['mean_in_band_last_500s']:.1%} over {len(fig['runs'])} runs; "
+          f"{fig['collisions']} collisions; {fig['vetoed_steps']} steps vetoed by the limiter "
+          f"({fig['vetoed_steps_last_500s']} in the last 500 s); "
+          f"{fig['as_wanted']} of {fig['completed']} as wanted; "
+          f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
+    print(table(rep))
+    print(f"{out / 'report.json'}, {out / 'in_band.png'}")
+    print(f"{len(fig['runs'])} runs of {args.duration:g} model s in {wall_s:.0f} s wall "
+          f"({args.jobs or os.cpu_count()} processes)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
