@@ -3,7 +3,8 @@
 `readback_all` the regions through the readback port; `golden_state` is the golden model's state
 flattened the same way, and `same` / `compare` say whether and where two such states differ.
 `encode` gives the sensor frame whose golden encoding is a hardware frame. Used by the
-controller's regression (`cocotb_tests.test_controller`) and by `make bench-hdl` (`hdl.bench`).
+controller's regression (`cocotb_tests.test_controller`) and by `make bench-hdl`
+(`hdl.lane_efficiency`).
 """
 
 from __future__ import annotations

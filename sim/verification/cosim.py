@@ -1,4 +1,5 @@
-"""The closed loop with the RTL and the golden model in lock step: ``python -m sim.cosim``.
+"""The closed loop with the RTL and the golden model in lock step:
+``python -m sim.verification.cosim``.
 
 `Lockstep` is a loop controller holding an `hdl.verilated.rtl.RtlController` and a
 `model.controller.GoldenController` with the same seed. Both see every frame; the robot drives
@@ -180,7 +181,8 @@ def compare_runs(a: Path, b: Path) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.cosim", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m sim.verification.cosim",
+                                description=__doc__.splitlines()[0])
     p.add_argument("--arena", default="exp1")
     p.add_argument("--duration", type=float, default=1500.0, help="model seconds")
     p.add_argument("--seed", type=int, default=0)
