@@ -90,9 +90,8 @@ def run_cocotb(component, *, name: str, test_module: str, seed: int | None = Non
     module's own signals (its ports, a registered reset) are always visible. Nothing else is:
     cocotb's runner makes every signal public (--public-flat-rw), which keeps Verilator from
     optimising any of them, so it is turned off again (--no-public-flat-rw) and
-    `write_public`'s control file names what is needed. The controller's idle cycle, the two
-    builds run alternately three and two times on a loaded machine: P = 1 32-43 us with every
-    signal public, 14-19 us with `Direct.signals` only; P = 4 67-118 us, 31-33 us. Raises
+    `write_public`'s control file names what is needed (a public signal cannot be optimised
+    away, and the simulated cycle costs about twice as much with every signal public). Raises
     AssertionError (with the log tail) if the build or any cocotb test fails, or fewer than
     `min_tests` ran. Returns the results XML path."""
     from cocotb_tools.runner import get_results, get_runner

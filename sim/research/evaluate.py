@@ -1,6 +1,6 @@
 """`make evaluate`: judge a parameter change on `make experiments`' sequence at several seeds.
 
-A learned run moves by up to 40 points between seeds at the same setting (docs/learning.md), so
+A learned run moves by tens of points between seeds at the same setting (docs/learning.md), so
 one run says little about a change. This runs the golden model through exp1, exp2 (continuing
 exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per run, the time in
 band over the last 500 s, the collisions and how many completed layer-4 neurons learned the

@@ -31,8 +31,8 @@ from sim.world.robot import positive_finite
 
 __all__ = ["Limiter", "CLEARANCE_M", "HORIZON_S"]
 
-# CHOICE: 2 cm, twice the sonars' noise. 5 cm trapped the robot where it could have turned
-# clear (the rear swings out 0.368 m from the axle and there is no reverse; docs/learning.md).
+# CHOICE: 2 cm, twice the sonars' noise: small, because the rear swings out 0.368 m from the axle
+# in a turn and there is no reverse, so a wider margin can leave no movement allowed.
 # 1 s of motion ahead: 0.1 m at the forward speed, 8.6 degrees at the turning rate.
 CLEARANCE_M = 0.02
 HORIZON_S = 1.0

@@ -29,9 +29,8 @@ __all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYP
 
 # The paper drives the wheels at one constant speed but does not give it; these are our choice,
 # well inside MobileSim's limits of 1.0 m/s and 1.74 rad/s. Slow, because a change of the side
-# distance takes the SNN 2-5 s to reach layer 4 (sim.research.step_response): at half of our first
-# choice (0.2 m/s, 0.3 rad/s), with the learning epoch doubled to match (LearningParams.epoch_ms),
-# the learned runs keep the band better and collide a quarter as often (docs/learning.md).
+# distance takes the SNN seconds to reach layer 4 (sim.research.step_response); the learning
+# epoch (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation).
 FORWARD_SPEED_M_S = 0.1
 TURN_RATE_RAD_S = 0.15
 ROBOT_COLLISION_TYPE = 1
