@@ -74,6 +74,7 @@ from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import derive
 from model.params import DEFAULT
+from model.state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 
 LOOP_TICKS = int(os.environ.get("SNN_CTRL_LOOP_TICKS", "40000"))
 RANDOM_TICKS = int(os.environ.get("SNN_CTRL_RANDOM_TICKS", "20000"))
@@ -151,25 +152,26 @@ class VariantEvents:
             inc = self.active[cl]
             c["hysteresis_boundary"] += int(inc >= 0 and plain != inc and S.act[inc] > 0 and
                                             a.max() - S.act[inc] == g.fixed.act_hysteresis)
-        if self.ep[0]:
-            j = int(self.ep[1])
-            l1 = any(S.active[T.L1_CLUSTERS[i]] != self.ep[5 + i] for i in range(4))
+        if self.ep[EP_RUNNING]:
+            j = int(self.ep[EP_L4])
+            l1 = any(S.active[T.L1_CLUSTERS[i]] != self.ep[EP_L1 + i] for i in range(4))
             self.l1_flag |= l1
             winner = S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j
-            c["winner_marked"] += int(winner and not l1 and not self.ep[4])
-            if not S.ep[0] and S.epoch[j, self.ep[2]] < g.fixed.epochs and not self.l1_flag:
+            c["winner_marked"] += int(winner and not l1 and not self.ep[EP_CHANGED])
+            if (not S.ep[EP_RUNNING] and S.epoch[j, self.ep[EP_MOVEMENT]] < g.fixed.epochs
+                    and not self.l1_flag):
                 c["winner_interrupted"] += 1
-            if S.log_n[0] > self.log_n and self.ep[2] != FORWARD:
+            if S.log_n[0] > self.log_n and self.ep[EP_MOVEMENT] != FORWARD:
                 c["regime_latched"] += int(self.hold[HOLD_REGIME]
                                            != turn_regime(frame, g.consts))
                 # scored on the change since a start whose value was not TURN_KEPT
                 c["value_from_start"] += int(bool(g.fixed.turn_from_start)
                                              and self.hold[HOLD_VALUE] != TURN_KEPT)
-            if not S.ep[0] or S.ep[3] == 0:
+            if not S.ep[EP_RUNNING] or S.ep[EP_TICK] == 0:
                 self.l1_flag = False
-        if not self.ep[0] and S.ep[0]:
+        if not self.ep[EP_RUNNING] and S.ep[EP_RUNNING]:
             c["regime_layer1"] += int(g.hold[HOLD_REGIME] != turn_regime(frame, g.consts))
-        if not S.ep[0]:
+        if not S.ep[EP_RUNNING]:
             for side in range(2):
                 n = S.active[T.C_L4[side]]
                 j = n - T.L4_BASE[0]

@@ -26,7 +26,6 @@ import random
 import time
 
 import cocotb
-import numpy as np
 import pytest
 from cocotb.triggers import ClockCycles, FallingEdge, Timer
 
@@ -104,12 +103,10 @@ class Run:
             if port != words:
                 self.errors.append(f"tick {self.ticks}: readback port differs from the RAM")
             self.readbacks += 1
-        state = self.layout.state(words)
-        ref = {k: np.asarray(v) for k, v in self.golden.state._asdict().items()}
-        ref["hold"] = np.asarray(self.golden.hold)
-        bad = [k for k, a in state.items() if not np.array_equal(ref[k], a)]
+        bad = self.layout.diff(words, self.golden.state, self.golden.hold)
         if bad:
-            self.errors.append(f"tick {self.ticks}: state differs in {bad}")
+            self.errors.append(f"tick {self.ticks}: state differs: "
+                               + "; ".join(str(d) for d in bad))
         self.compares += 1
 
     async def tick(self, mm, sonar: int, follow: int, want_motor: int, hold: int = 1):

@@ -15,19 +15,14 @@ from .frame import Move, SensorFrame
 from .jit import cached_njit
 from .kernel import make_kernel
 from .params import ControllerParams, DEFAULT
-from .state import LOG_CAPACITY, N_LOG_FIELDS, State, allocate, flatten_constants
+from .state import LOG_CAPACITY, N_LOG_FIELDS, State, allocate, flatten_constants, new_hold
+from .state import initial as initial_state
 
 __all__ = ["Controller", "FloatController", "GoldenController", "make_controller", "BACKENDS",
            "situations", "State", "LOG_CAPACITY", "N_LOG_FIELDS", "golden_constants",
-           "initial_state", "encode_into"]
+           "initial_state", "new_hold", "encode_into"]
 
 _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
-
-
-def initial_state(num, one, seed: int) -> State:
-    """The state after reset (`model.state.allocate`) with arrays of ``num`` (int64 for the
-    golden model, float64 for the float reference), ``one`` the value 1.0 in them."""
-    return allocate(num, one, seed)[0]
 
 
 @cached_njit("frame")
@@ -57,20 +52,6 @@ def check_run(frame: SensorFrame, n_ticks) -> int:
     if not isinstance(frame, SensorFrame):
         raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
     return n_ticks
-
-
-def new_hold(fixed=None) -> np.ndarray:
-    """State of the protocol variants of `LearningParams` (model.blocks.learning.HOLD_*),
-    kept out of `State` (the RTL has it only in a build with such a variant on: readback region
-    "hold", `hdl.controller.has_hold`): the layer-4 winner of each
-    cluster, how long it has held (saturating), the turn regime latched at the episode's start,
-    how long the follow-side winner has held out of the target distance, (13)'s value when the
-    movement started (turn_from_start); with ``fixed.persist_l1`` (`model.blocks.motor`) also
-    whether the latched movement persists and the layer-1 neurons active at its latch."""
-    hold = [-1, -1, 0, 0, 0, 0, 0]
-    if fixed is not None and fixed.persist_l1:
-        hold += [0, -1, -1, -1, -1]
-    return np.array(hold, np.int64)
 
 
 def _float_constant_values(p: ControllerParams, fx) -> dict:

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frame import D_MAX_M
 from .params import ControllerParams, DEFAULT
 from .topology import N_L4
 
@@ -91,7 +92,7 @@ class FixedParams:
     phase_step: int
     phase_at_zero: int
     phase_per_mm: int
-    d_max_mm: int
+    d_max_mm: int          # model.frame.D_MAX_M in whole mm
     orient_phase: np.ndarray
     decision_phase: np.ndarray
     # learning (SQ4.16 / UQ8.16)
@@ -195,7 +196,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         k_leak=k_leak, s_leak=s_leak, refractory=neu.refractory_ms,
         k_gate=k_gate, s_gate=s_gate,
         phase_step=units, phase_at_zero=round(at_zero), phase_per_mm=round(per_mm),
-        d_max_mm=round(r.d_max_m * 1000),
+        d_max_mm=round(D_MAX_M * 1000),
         orient_phase=np.array([phase(v) for v in r.orient_isi_ms], np.int64),
         decision_phase=np.array([phase(v) for v in r.decision_isi_ms], np.int64),
         ase_init=round(lp.ase_init_na * 2 ** F_ASE),

@@ -108,12 +108,12 @@ class NeuronParams:
 
 @dataclass(frozen=True)
 class ReceptorParams:
-    """Receptors: distance (15), orientation (8), decision (Fig. 11). ISIs in ms."""
+    """Receptors: distance (15), orientation (8), decision (Fig. 11). ISIs in ms. The distances
+    they see are clamped at `model.frame.D_MAX_M` (the frame's bound, not a parameter)."""
     isi_per_m: float = 20.0        # (15): ISI = 20 d + 160
     isi_at_zero_ms: float = 159.0  # CHOICE: (15)'s 160 less 1 ms, so that the layer-1 classes'
                                    # boundaries lie 5 cm farther out (near < 0.95 m <= target
                                    # <= 1.15 m < far) against the lag (docs/learning.md)
-    d_max_m: float = 2.0           # Sec. IV: readings above 2 m are 2 m
     orient_isi_ms: tuple = (160.0, 180.0, 200.0)  # (8): front, wall-follow side, back
     decision_isi_ms: tuple = (160.0, 200.0)       # Fig. 11: follow left, follow right
     # Fixed-point receptors count time in 1/ticks_per_ms_unit ms: the ISI of (15) is then the
@@ -123,7 +123,6 @@ class ReceptorParams:
     def __post_init__(self):
         _positive("ReceptorParams", "isi_per_m", self.isi_per_m)
         _positive("ReceptorParams", "isi_at_zero_ms", self.isi_at_zero_ms)
-        _positive("ReceptorParams", "d_max_m", self.d_max_m)
         for name in ("orient_isi_ms", "decision_isi_ms"):
             for v in getattr(self, name):
                 _positive("ReceptorParams", name, v)

@@ -35,10 +35,11 @@ from hdl.controller import has_hold
 from hdl.verilated.build import LANES
 from model.controller import GoldenController
 from model.frame import Move, SensorFrame
+from model.state import Difference, diff, filled_log
 from sim.loop import run_experiment
 from sim.output import write_run
 
-__all__ = ["Lockstep", "compare_runs", "RUN_ONLY_KEYS", "main"]
+__all__ = ["Lockstep", "compare_runs", "state_differences", "RUN_ONLY_KEYS", "main"]
 
 # summary.json entries that describe the run rather than its result
 RUN_ONLY_KEYS = ("wall_seconds", "timing_s", "backend")
@@ -65,16 +66,21 @@ class Tally:
             self.errors.append(msg)
 
 
-def state_differences(rtl: dict, gold: dict) -> list[str]:
-    """Names of the state arrays that differ (shape or any element); the log by its used
-    columns (tick, neuron, movement, epoch, ASE) over the filled rows."""
-    bad = []
-    for k, g in gold.items():
-        if k in ("log",):
-            continue
-        if k not in rtl or np.shape(rtl[k]) != np.shape(g) or not np.array_equal(rtl[k], g):
-            bad.append(k)
-    return bad
+# the TD log's columns the RTL keeps (it logs no r, no delta)
+LOG_COMPARED = ("tick", "l4", "movement", "epoch", "ase")
+
+
+def state_differences(rtl, golden, *, hold: bool) -> list[Difference]:
+    """Where the state of the controller ``rtl`` differs from ``golden``'s (`model.state.diff`):
+    every array of the golden ``State``, the log by its columns LOG_COMPARED over the filled
+    rows, and with ``hold`` the protocol variants' state H."""
+    def compared(c) -> dict:
+        out = {k: v for k, v in c.state._asdict().items() if k != "log"}
+        out["log"] = filled_log(c.state, LOG_COMPARED)
+        if hold:
+            out["hold"] = c.hold
+        return out
+    return diff(compared(rtl), compared(golden))
 
 
 class Lockstep:
@@ -144,18 +150,10 @@ class Lockstep:
     def compare_state(self) -> None:
         t = self.tally
         t.state_compares += 1
-        gold = self.golden.snapshot()
-        rtl = self.rtl.snapshot()
-        bad = state_differences(rtl, gold)
-        n = int(gold["log_n"][0])
-        used = [0, 1, 2, 3, 4]         # tick, neuron, movement, epoch, ASE
-        if not np.array_equal(self.rtl.state.log[:n, used], self.golden.state.log[:n, used]):
-            bad.append("log")
-        if has_hold(self.rtl.fixed) and not np.array_equal(self.rtl.hold, self.golden.hold):
-            bad.append("hold")
+        bad = state_differences(self.rtl, self.golden, hold=has_hold(self.rtl.fixed))
         if bad:
             t.state_mismatches += 1
-            t.note(f"tick {t.ticks}: state differs in {bad}")
+            t.note(f"tick {t.ticks}: state differs: " + "; ".join(str(d) for d in bad))
 
     def stats(self) -> dict:
         self.compare_state()

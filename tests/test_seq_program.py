@@ -12,7 +12,6 @@ from __future__ import annotations
 import random
 from dataclasses import replace
 
-import numpy as np
 import pytest
 
 from cocotb_tests.stimulus import CONFIGS, SEED, random_frames
@@ -43,11 +42,8 @@ def _golden_frame(g: GoldenController, mm, sonar, follow) -> SensorFrame:
 
 
 def _compare(layout, machine, g: GoldenController) -> list[str]:
-    """Names of the state arrays where the machine and the golden model differ."""
-    state = layout.state(machine.ram[:layout.ram_used])
-    ref = {k: np.asarray(v) for k, v in g.state._asdict().items()}
-    ref["hold"] = np.asarray(g.hold)
-    return [k for k, a in state.items() if not np.array_equal(ref[k], a)]
+    """Where the machine's state arrays and the golden model's differ (`Layout.diff`)."""
+    return [str(d) for d in layout.diff(machine.ram[:layout.ram_used], g.state, g.hold)]
 
 
 def _run(machine_cls, config: str, n_ticks: int, every: int):

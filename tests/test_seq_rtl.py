@@ -61,10 +61,8 @@ class Harness:
         return np.where(v >> 47 & 1, v - (1 << 48), v)
 
     def mismatches(self) -> list[str]:
-        state = self.layout.state(self.ram())
-        ref = {k: np.asarray(v) for k, v in self.golden.state._asdict().items()}
-        ref["hold"] = np.asarray(self.golden.hold)
-        return [k for k, a in state.items() if not np.array_equal(ref[k], a)]
+        """Where the RAM's state arrays and the golden model's differ (`Layout.diff`)."""
+        return [str(d) for d in self.layout.diff(self.ram(), self.golden.state, self.golden.hold)]
 
     def stream(self, frames, n_ticks: int) -> dict:
         ticks, last, errors = 0, 0, []

@@ -1,16 +1,19 @@
 """Where the sequencer keeps the golden model's state (RAM) and its tables (ROM).
 
-Every array of `model.controller.State` that the tick changes lives in a RAM region of its
-own, indexed as the golden array: the arrays of layer-4 neurons and of neurons by their first
-index fastest (``ase[j, m]`` at ``m * 36 + j``, ``n_in[n, i]`` at ``i * 100 + n``), so that a
-loop over j or n reads every array at one index; the growth maps row by row (``map2[side,
-pair]`` at ``side * 6 + pair``). Each region has a zero word before it: an index of -1 (no neuron, no terminal)
-reads 0 there. The tables are ROM regions built from `model.fixed`, `model.topology` and the
+Every array of `model.state.State` that the tick changes (`model.state.DYNAMIC`) and the
+variants' state H (`model.state.HOLD`) lives in a RAM region of its own, indexed as the golden
+array: the arrays of `model.state.Field.items` by their first index fastest (``ase[j, m]`` at
+``m * 36 + j``, ``n_in[n, i]`` at ``i * 100 + n``), so that a loop over j or n reads every
+array at one index; the growth maps row by row (``map2[side, pair]`` at ``side * 6 + pair``).
+The scratch arrays (`SCRATCH`: the tick's frame, receptor and neuron spikes) have regions too.
+Each region has a zero word before it: an index of -1 (no neuron, no terminal) reads 0 there.
+The tables are ROM regions built from `model.fixed`, `model.topology` and the
 golden functions themselves, and the constants too wide for an immediate are ROM words
 (`Layout.const`).
 
-`Layout.state(ram)` rebuilds the golden state arrays from the RAM's words, which is how the
-tests compare the sequencer with `model.controller.GoldenController`.
+`Layout.state(ram)` rebuilds the golden state arrays from the RAM's words, and `Layout.diff`
+says where they differ from `model.controller.GoldenController`'s, which is how the tests
+compare the sequencer with the golden model.
 """
 
 from __future__ import annotations
@@ -22,9 +25,10 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import golden_constants, new_hold
+from model.controller import golden_constants
 from model.fixed import FixedParams
 from model.frame import N_SONARS
+from model.state import DYNAMIC, FIELD, HOLD, Difference, diff
 
 from . import isa
 from .asm import Region
@@ -32,30 +36,29 @@ from .asm import Region
 __all__ = ["Layout", "RAM_ARRAYS"]
 
 N_MOVES = len(T.L5_NAMES)
-# RAM arrays: name -> golden shape (the layout's order)
-RAM_ARRAYS = {
-    "frame": (5,), "rec_phase": (5,), "rsp": (5,),
-    "tx": (T.N_TERMINALS,), "ty": (T.N_TERMINALS,), "tu": (T.N_TERMINALS,),
-    "t_live": (T.N_TERMINALS,),
-    "nv": (T.N_NEURONS,), "nref": (T.N_NEURONS,), "n_live": (T.N_NEURONS,),
-    "n_in": (T.N_NEURONS, 2), "spk_out": (T.N_NEURONS,), "act": (T.N_NEURONS,),
-    "spk": (T.N_NEURONS,),
-    "active": (T.N_CLUSTERS,), "map2": (2, T.N_L2), "cnt2": (2,), "map3": (2, T.N_L3),
-    "cnt3": (2,),
-    "l5_conn": (T.N_L4,), "complete": (T.N_L4,),
-    "ase": (T.N_L4, N_MOVES), "epoch": (T.N_L4, N_MOVES), "cut": (T.N_L4, N_MOVES),
-    "r_prev": (T.N_L4, N_MOVES), "v_prev": (T.N_L4, N_MOVES),
-    "ep": (9,), "motor": (3,), "clock": (1,), "hold": (len(new_hold()),),
-}
-SCRATCH = ("frame", "rsp", "spk")     # the tick's own values, not golden state
+# the tick's own values, not golden state: the frame, the receptor spikes, the neuron spikes
+# (each placed first, after the receptor phases, after the traces)
+SCRATCH = {"frame": (None, (5,)), "rsp": ("rec_phase", (5,)),
+           "spk": ("act", (T.N_NEURONS,))}
 
 
-ROW_MAJOR = ("map2", "map3")
+def _ram_arrays() -> dict[str, tuple]:
+    out = {k: shape for k, (after, shape) in SCRATCH.items() if after is None}
+    for f in [FIELD[k] for k in DYNAMIC] + [HOLD]:
+        out[f.name] = f.shape
+        out.update({k: shape for k, (after, shape) in SCRATCH.items() if after == f.name})
+    return out
+
+
+# RAM arrays: name -> golden shape (the layout's order): the golden state the tick changes
+# (model.state.DYNAMIC), the variants' state H and the scratch
+RAM_ARRAYS = _ram_arrays()
 
 
 def _flat(name: str, shape: tuple, index: tuple) -> int:
     """Offset of a golden index in its region (see the module docstring)."""
-    return int(np.ravel_multi_index(index, shape, order="C" if name in ROW_MAJOR else "F"))
+    items = name in FIELD and FIELD[name].items
+    return int(np.ravel_multi_index(index, shape, order="F" if items else "C"))
 
 
 class Layout:
@@ -161,6 +164,12 @@ class Layout:
             if name in SCRATCH:
                 continue
             r = self.ram[name]
-            out[name] = ram[r.base:r.base + r.depth].reshape(
-                shape, order="C" if name in ROW_MAJOR else "F")
+            items = name in FIELD and FIELD[name].items
+            out[name] = ram[r.base:r.base + r.depth].reshape(shape, order="F" if items else "C")
         return out
+
+    def diff(self, ram, state, hold) -> list[Difference]:
+        """Where the arrays held in ``ram`` (`state`) differ from the golden ``state`` and
+        variants' state ``hold`` (`model.state.diff`)."""
+        held = self.state(ram)
+        return diff(held, {**state._asdict(), "hold": hold}, tuple(held))

@@ -17,18 +17,14 @@ from model import topology as T
 from model.controller import GoldenController
 from model.fixed import ONE
 from model.frame import SensorFrame
+from model.state import DYNAMIC as FIELDS     # compared after every (full) tick
+from model.state import STATIC, diff           # compared through the readback port
 
 from .build import CLOCK_BITS
 from .cocotb_runner import Tb
 
 __all__ = ["FIELDS", "STATIC", "golden_state", "encode", "Direct", "readback_all",
            "same", "compare"]
-
-# golden State fields compared after every (full) tick; the static tables via the readback port
-FIELDS = ("rec_phase", "tx", "ty", "tu", "t_live", "nv", "nref", "n_live", "n_in", "spk_out",
-          "act", "active", "map2", "cnt2", "map3", "cnt3", "l5_conn", "complete", "ase", "epoch",
-          "cut", "r_prev", "v_prev", "ep", "motor", "clock")
-STATIC = ("t_src", "t_cls", "n_cls", "order")
 
 
 def golden_state(g: GoldenController) -> dict[str, np.ndarray]:
@@ -258,26 +254,16 @@ async def readback_all(tb: Tb, rb_width: int, names) -> dict[str, np.ndarray]:
 
 
 def same(rtl: dict, gold: dict, names) -> bool:
-    """Every field of ``names`` equal: one comparison of the concatenations (`compare` then
-    says where they differ)."""
-    if any(rtl[k].shape != gold[k].shape for k in names):
-        return False
-    return np.array_equal(np.concatenate([rtl[k] for k in names]),
-                          np.concatenate([gold[k] for k in names]))
+    """Every field of ``names`` equal (`model.state.diff` finds no difference)."""
+    return not diff(rtl, gold, names, first=0)
 
 
 def compare(rtl: dict, gold: dict, names, tick: int, log, errors: list) -> int:
-    """The fields of ``names`` that differ (counted; the first few logged and kept)."""
-    bad = 0
-    for k in names:
-        a, b = rtl[k], gold[k]
-        if a.shape != b.shape or not np.array_equal(a, b):
-            bad += 1
-            if len(errors) < 12:
-                where = np.flatnonzero(a != b)[:6] if a.shape == b.shape else None
-                errors.append(f"tick {tick}: {k} differs" + (
-                    f" at {list(where)}: rtl {list(a[where])} golden {list(b[where])}"
-                    if where is not None else f": shapes {a.shape} {b.shape}"))
-                log.error(errors[-1])
-    return bad
-
+    """The fields of ``names`` that differ (`model.state.diff`; counted, the first few logged
+    and kept)."""
+    found = diff(rtl, gold, names)
+    for d in found:
+        if len(errors) < 12:
+            errors.append(f"tick {tick}: {d} (rtl against golden)")
+            log.error(errors[-1])
+    return len(found)

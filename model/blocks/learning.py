@@ -10,11 +10,12 @@ both turns are learned the weaker one is cut, or both if they differ by less tha
 difference". Only one movement is learned at a time; while it runs, only its own connection
 transmits.
 
-Episode state S.ep: [running, l4 index, movement, tick in epoch, changed, front, left, right,
-orient] (the last four: active layer-1 neurons at the start of the epoch).
+Episode state S.ep, by the names of `model.state.EP_FIELDS` (constants EP_*): running, l4 index,
+movement, tick in epoch, changed, then the active layer-1 neurons (front, left, right, orient)
+at the start of the epoch.
 
 Variants (LearningParams; on by default except the turn epochs, all off in
-`model.params.paper_protocol`; their state H is `model.controller.new_hold`): the
+`model.params.paper_protocol`; their state H is `model.state.new_hold`): the
 turn movements' epochs last C.turn_epoch_ticks; an epoch in which the layer-4 winner of the
 episode's cluster changed interrupts the episode (C.winner_interrupt); an episode starts only
 once that winner has held for C.start_hold_ticks; the turn reward regime is latched when the
@@ -30,6 +31,7 @@ scored, the movement finished and the latched forward cleared (0: off).
 from numba import njit
 
 from .. import topology as T
+from ..state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
 
@@ -54,24 +56,24 @@ def transmit_mask(S, mask):
         for m in range(3):
             ok = l5_conn[j] != 0 and cut[j, m] == 0
             if ok and complete[j] == 0:
-                ok = ep[0] == 1 and ep[1] == j and ep[2] == m
+                ok = ep[EP_RUNNING] == 1 and ep[EP_L4] == j and ep[EP_MOVEMENT] == m
             mask[j, m] = ok
 
 
 @njit(inline="always")
 def _l1_changed(S):
     for i in range(4):
-        if S.active[T.L1_CLUSTERS[i]] != S.ep[5 + i]:
+        if S.active[T.L1_CLUSTERS[i]] != S.ep[EP_L1 + i]:
             return True
     return False
 
 
 @njit(inline="always")
 def _mark_epoch_start(S):
-    S.ep[3] = 0
-    S.ep[4] = 0
+    S.ep[EP_TICK] = 0
+    S.ep[EP_CHANGED] = 0
     for i in range(4):
-        S.ep[5 + i] = S.active[T.L1_CLUSTERS[i]]
+        S.ep[EP_L1 + i] = S.active[T.L1_CLUSTERS[i]]
 
 
 @njit(inline="always")
@@ -104,7 +106,7 @@ def _track_winners(S, H, C, follow, regime):
     # back to the initial value, cuts cleared)
     if C.relearn_ticks == 0:
         return
-    if regime == 0 or S.ep[0]:
+    if regime == 0 or S.ep[EP_RUNNING]:
         H[HOLD_OUT] = 0
         return
     if H[HOLD_OUT] < C.relearn_ticks:
@@ -148,20 +150,20 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
         regime_now = layer1_regime(S, follow, regime)
     else:
         regime_now = regime
-    reg = H[HOLD_REGIME] if S.ep[0] and C.regime_from_start else regime_now
+    reg = H[HOLD_REGIME] if S.ep[EP_RUNNING] and C.regime_from_start else regime_now
     value_abs = turn_value(sonar, follow, reg, C.turn_ideal_offset)
     value = value_abs
-    if C.turn_from_start and S.ep[0]:
+    if C.turn_from_start and S.ep[EP_RUNNING]:
         value = value_from_start(value_abs, H[HOLD_VALUE])
-    if S.ep[0]:
-        j, m = S.ep[1], S.ep[2]
-        S.ep[3] += 1
+    if S.ep[EP_RUNNING]:
+        j, m = S.ep[EP_L4], S.ep[EP_MOVEMENT]
+        S.ep[EP_TICK] += 1
         if _l1_changed(S):
-            S.ep[4] = 1
+            S.ep[EP_CHANGED] = 1
         if C.winner_interrupt and S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j:
-            S.ep[4] = 1
+            S.ep[EP_CHANGED] = 1
         stop = m == FORWARD and C.forward_stop > 0 and frame[1] <= C.forward_stop
-        if stop or S.ep[3] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
+        if stop or S.ep[EP_TICK] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
             t = S.epoch[j, m] + 1
             r, delta = td_epoch(S, j, m, t, frame, value, C)
             S.epoch[j, m] = C.epochs if stop else t
@@ -177,14 +179,14 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                 S.log_n[0] = n + 1
             if stop or t == C.epochs:
                 _finish(S, j, m, forward_cut, turn_cut, C)
-                S.ep[0] = 0
+                S.ep[EP_RUNNING] = 0
                 if stop:
                     S.motor[0] = 0    # C.forward_stop: the latched forward does not go on
-            elif S.ep[4]:
-                S.ep[0] = 0       # interrupted: resumed at this neuron's next output spike
+            elif S.ep[EP_CHANGED]:
+                S.ep[EP_RUNNING] = 0       # interrupted: resumed at this neuron's next output spike
             else:
                 _mark_epoch_start(S)
-    if S.ep[0] == 0:
+    if S.ep[EP_RUNNING] == 0:
         for side in range(2):
             n = S.active[T.C_L4[side]]
             if n < 0:
@@ -202,9 +204,9 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
                 H[HOLD_REGIME] = regime_now
                 if C.turn_from_start:
                     H[HOLD_VALUE] = value_abs
-                S.ep[0] = 1
-                S.ep[1] = j
-                S.ep[2] = m
+                S.ep[EP_RUNNING] = 1
+                S.ep[EP_L4] = j
+                S.ep[EP_MOVEMENT] = m
                 _mark_epoch_start(S)
                 S.motor[0] = 1 << m   # the movement persists after the episode (CPG)
                 S.motor[1] = 0

@@ -17,8 +17,9 @@ movement also ends there (NONE until that window), "continues until" read as "en
 from numba import njit
 
 from .. import topology as T
+from ..state import EP_MOVEMENT, EP_RUNNING
 
-PERSIST_ARMED, PERSIST_L1 = 7, 8   # H[7], H[8:12] (model.controller.new_hold, only when on)
+PERSIST_ARMED, PERSIST_L1 = 7, 8   # H[7], H[8:12] (model.state.new_hold, only when on)
 
 
 @njit(inline="always")
@@ -52,6 +53,6 @@ def step(S, H, spk, C):
             S.motor[0] = S.motor[2]
             if C.persist_l1:
                 arm(S, H)
-    if S.ep[0]:
-        return 1 << S.ep[2]
+    if S.ep[EP_RUNNING]:
+        return 1 << S.ep[EP_MOVEMENT]
     return S.motor[0]
