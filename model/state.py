@@ -33,7 +33,8 @@ from .blocks.selforg import movement_orders
 from .fixed import ASE_BITS, F_SYN, MEM_BITS, FixedParams
 
 __all__ = ["Field", "FIELDS", "FIELD", "State", "Buffers", "allocate", "initial", "LOG_CAPACITY",
-           "N_LOG_FIELDS", "LOG_COLUMNS", "filled_log", "EP_FIELDS", "HOLD", "new_hold",
+           "N_LOG_FIELDS", "LOG_COLUMNS", "filled_log", "EP_FIELDS", "EP_RUNNING", "EP_L4",
+           "EP_MOVEMENT", "EP_TICK", "EP_CHANGED", "EP_L1", "HOLD", "new_hold",
            "DYNAMIC", "STATIC", "RECORD", "ReadbackRegion", "readback_regions", "width",
            "Difference", "diff"]
 
@@ -49,10 +50,11 @@ TICK, WIRING, RECORDED = "tick", "wiring", "record"
 # The learning episode S.ep (model.blocks.learning), by name: running, layer-4 index, movement,
 # tick in the epoch, changed flag, then the active neuron of each layer-1 cluster at the start of
 # the epoch. The kernel reads them by these constants (numba takes a module's ints as constants).
-EP_RUNNING, EP_L4, EP_MOVEMENT, EP_TICK, EP_CHANGED, EP_L1 = range(6)
 EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
     f"l1_{T.CLUSTERS[c][0]}" for c in T.L1_CLUSTERS)
-assert EP_FIELDS.index("l1_" + T.CLUSTERS[T.L1_CLUSTERS[0]][0]) == EP_L1
+EP_RUNNING, EP_L4, EP_MOVEMENT, EP_TICK, EP_CHANGED = (
+    EP_FIELDS.index(k) for k in ("running", "l4", "movement", "tick", "changed"))
+EP_L1 = EP_FIELDS.index("l1_" + T.CLUSTERS[T.L1_CLUSTERS[0]][0])    # then one per cluster
 
 
 class Field(NamedTuple):
@@ -106,9 +108,9 @@ HOLD_INITIAL = (-1, -1, 0, 0, 0, 0, 0)
 HOLD_PERSIST_INITIAL = (0, -1, -1, -1, -1)      # model.blocks.motor.PERSIST_*
 HOLD = Field("hold", (len(HOLD_INITIAL),), INT, signed=True)
 FIELD = {f.name: f for f in FIELDS + (HOLD,)}
-DYNAMIC = tuple(f.name for f in FIELDS if f.role == TICK)
-STATIC = tuple(f.name for f in FIELDS if f.role == WIRING)
-RECORD = tuple(f.name for f in FIELDS if f.role == RECORDED)
+DYNAMIC = tuple(f.name for f in FIELDS if f.role == TICK)        # the arrays the tick changes
+STATIC = tuple(f.name for f in FIELDS if f.role == WIRING)       # set at reset only
+RECORD = tuple(f.name for f in FIELDS if f.role == RECORDED)     # the TD log
 
 
 def new_hold(fixed=None) -> np.ndarray:
