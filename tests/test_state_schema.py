@@ -21,7 +21,7 @@ from model.frame import D_MAX_M, SensorFrame
 from model.params import DEFAULT, ReceptorParams
 from model.state import (DYNAMIC, EP_FIELDS, FIELD, FIELDS, HOLD, LOG_COLUMNS, STATIC, diff,
                          filled_log, initial, new_hold, readback_regions, width)
-from sim.cosim import state_differences
+from sim.verification.cosim import state_differences
 
 
 def _grown(config: str = "learning_stress", ticks: int = 6000) -> GoldenController:
