@@ -62,7 +62,7 @@ from cocotb.utils import get_sim_time
 from cocotb_tests.stimulus import (CONFIGS, closed_loop_frames, golden, make_controller,
                                    random_frames)
 from hdl import schedule
-from hdl.controller import EP_FIELDS, REGION, Controller, has_hold
+from hdl.controller import REGION, Controller, has_hold
 from hdl.verilated.cocotb_runner import CLOCK_PERIOD_NS, REPO, Tb, run_cocotb, stimulus_seed
 from hdl.verilated.probe import (FIELDS, STATIC, Direct, compare, encode, golden_state,
                                  readback_all, same)
@@ -72,7 +72,7 @@ from model.blocks.receptors import turn_regime
 from model.controller import GoldenController
 from model.fixed import derive
 from model.params import DEFAULT
-from model.state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
+from model.state import EP_CHANGED, EP_FIELDS, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 
 LOOP_TICKS = int(os.environ.get("SNN_CTRL_LOOP_TICKS", "40000"))
 RANDOM_TICKS = int(os.environ.get("SNN_CTRL_RANDOM_TICKS", "20000"))

@@ -56,9 +56,10 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX, turn_value
 from model.blocks.selforg import movement_orders
-from model.controller import golden_constants, initial_state, new_hold
+from model.controller import golden_constants
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
 from model.frame import N_SONARS
+from model.state import initial, readback_regions
 
 from . import schedule
 from .consts import bits_for, check_fixed, class_column, mulc_const, rom
@@ -82,12 +83,11 @@ NO_CLUSTER = T.N_CLUSTERS                       # cluster ROM value of the layer
 CLUSTER_BITS = bits_for(NO_CLUSTER)
 N_L1_CLUSTERS = len(T.L1_CLUSTERS)
 SONAR_BITS = bits_for(N_SONARS - 1)
-EP_FIELDS = ("running", "l4", "movement", "tick", "changed") + tuple(
-    f"l1_{T.CLUSTERS[c][0]}" for c in T.L1_CLUSTERS)      # model.blocks.learning: S.ep
+
 
 
 # the golden state after reset: its live items are the always-live ones (the first slots)
-_INITIAL = initial_state(np.int64, ONE, 0)
+_INITIAL = initial(np.int64, ONE, 0)
 FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
 # the always-live neurons take the first neuron slots: the three layer-5 neurons (so that their
 # input sums, complete after the L5 pass, reach them at a fixed position), then layer 1 and L, M
@@ -221,27 +221,9 @@ class Region:
 
 
 def _regions():
-    spec = [
-        ("rec_phase", 5, False, 1, 1),
-        ("tx", T.N_TERMINALS, False, 1, 1), ("ty", T.N_TERMINALS, False, 1, 1),
-        ("tu", T.N_TERMINALS, False, 1, 1), ("t_live", T.N_TERMINALS, False, 1, 1),
-        ("t_src", T.N_TERMINALS, True, 1, 1), ("t_cls", T.N_TERMINALS, False, 1, 1),
-        ("nv", T.N_NEURONS, False, 1, 1), ("nref", T.N_NEURONS, False, 1, 1),
-        ("n_live", T.N_NEURONS, False, 1, 1), ("n_in", 2 * T.N_NEURONS, True, 2, 2),
-        ("n_cls", T.N_NEURONS, False, 1, 1), ("spk_out", T.N_NEURONS, False, 1, 1),
-        ("act", T.N_NEURONS, False, 1, 1), ("active", T.N_CLUSTERS, True, 1, 1),
-        ("map2", 2 * T.N_L2, True, 1, 1), ("cnt2", 2, False, 1, 1),
-        ("map3", 2 * T.N_L3, True, 1, 1), ("cnt3", 2, False, 1, 1),
-        ("l5_conn", T.N_L4, False, 1, 1), ("complete", T.N_L4, False, 1, 1),
-        ("order", T.N_L4, False, 1, 1),
-        ("ase", 4 * T.N_L4, False, 4, N_MOVES), ("epoch", 4 * T.N_L4, False, 4, N_MOVES),
-        ("cut", 4 * T.N_L4, False, 4, N_MOVES), ("r_prev", 4 * T.N_L4, False, 4, N_MOVES),
-        ("v_prev", 4 * T.N_L4, True, 4, N_MOVES),
-        ("ep", len(EP_FIELDS), True, 1, 1), ("motor", 3, False, 1, 1), ("clock", 1, False, 1, 1),
-        ("hold", len(new_hold()), True, 1, 1),       # decoded only when `has_hold`
-    ]
-    return tuple(Region(name, i, depth, sg, stride, cols)
-                 for i, (name, depth, sg, stride, cols) in enumerate(spec))
+    """The readback map of `model.state.readback_regions`, numbered in its order."""
+    return tuple(Region(r.name, i, r.depth, r.signed, r.stride, r.columns)
+                 for i, r in enumerate(readback_regions()))
 
 
 REGIONS = _regions()

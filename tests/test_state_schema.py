@@ -94,8 +94,6 @@ def test_episode_fields_by_name():
     assert EP_FIELDS == ("running", "l4", "movement", "tick", "changed", "l1_front", "l1_left",
                          "l1_right", "l1_orient")
     assert FIELD["ep"].shape == (len(EP_FIELDS),)
-    from hdl.controller import EP_FIELDS as LANE_EP_FIELDS
-    assert LANE_EP_FIELDS == EP_FIELDS
 
 
 # the sequencer's RAM arrays and the lane controller's readback regions as the RTLs were built

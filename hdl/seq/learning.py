@@ -11,6 +11,7 @@ from model import topology as T
 from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX
 from model.fixed import TD_ONE
+from model.state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 
 from .asm import INDEX, ZERO
 
@@ -23,11 +24,11 @@ def _mark_epoch_start(g) -> None:
     """learning._mark_epoch_start: ep[3] = ep[4] = 0, ep[5:9] = the active layer-1 neurons."""
     b, R = g.b, g.R
     a = b.reg("a")
-    b.st(R["ep"], ZERO, 3)
-    b.st(R["ep"], ZERO, 4)
+    b.st(R["ep"], ZERO, EP_TICK)
+    b.st(R["ep"], ZERO, EP_CHANGED)
     for i, c in enumerate(T.L1_CLUSTERS):
         b.ld(a, R["active"], c)
-        b.st(R["ep"], a, 5 + i)
+        b.st(R["ep"], a, EP_L1 + i)
     b.free(a)
 
 
@@ -87,7 +88,7 @@ def _track_winners(g, regime, follow) -> None:
     if C.relearn_ticks == 0:
         return
     e0, reset, out, j, t, comp = b.regs("run", "reset", "out", "j", "t", "comp")
-    b.ld(e0, R["ep"], 0)
+    b.ld(e0, R["ep"], EP_RUNNING)
     g.not_(reset, regime)
     b.or_(reset, reset, e0)
     b.ld(out, R["hold"], LP.HOLD_OUT)
@@ -172,7 +173,7 @@ def learning_step(g) -> None:
         b.free(t)
     b.mov(reg, regime)
     e0 = b.reg("run")
-    b.ld(e0, R["ep"], 0)
+    b.ld(e0, R["ep"], EP_RUNNING)
     if C.regime_from_start:
         t = b.reg("t")
         b.ld(t, R["hold"], LP.HOLD_REGIME)
@@ -193,15 +194,15 @@ def learning_step(g) -> None:
 def _episode_epoch(g, r_fwd, r_turn) -> None:
     b, R, C = g.b, g.R, g.L.C
     j, m, tk, chg, a, c, mj = b.regs("j", "m", "tick", "changed", "a", "c", "mj")
-    b.ld(j, R["ep"], 1)
-    b.ld(m, R["ep"], 2)
-    b.ld(tk, R["ep"], 3)
+    b.ld(j, R["ep"], EP_L4)
+    b.ld(m, R["ep"], EP_MOVEMENT)
+    b.ld(tk, R["ep"], EP_TICK)
     b.add(tk, tk, 1)
-    b.st(R["ep"], tk, 3)
-    b.ld(chg, R["ep"], 4)
+    b.st(R["ep"], tk, EP_TICK)
+    b.ld(chg, R["ep"], EP_CHANGED)
     for i, cl in enumerate(T.L1_CLUSTERS):                 # _l1_changed
         b.ld(a, R["active"], cl)
-        b.ld(c, R["ep"], 5 + i)
+        b.ld(c, R["ep"], EP_L1 + i)
         b.seq(a, a, c)
         g.not_(a, a)
         b.or_(chg, chg, a)
@@ -213,7 +214,7 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.seq(a, a, T.L4_BASE[0])
         g.not_(a, a)
         b.or_(chg, chg, a)
-    b.st(R["ep"], chg, 4)
+    b.st(R["ep"], chg, EP_CHANGED)
     b.seq(tk, tk, int(C.epoch_ticks))
     stop = None
     if C.forward_stop_mm:            # C.forward_stop: a forward at dfront <= the stop ends now
@@ -258,14 +259,14 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.seq(t, t, int(C.epochs))
         with b.when(t):
             _finish(g, j, m, a)
-            b.st(R["ep"], ZERO, 0)
+            b.st(R["ep"], ZERO, EP_RUNNING)
         if stop is not None:
             with b.when(stop):
                 b.st(R["motor"], ZERO, 0)                 # the latched forward does not go on
         g.not_(t, t)
         b.and_(rp, t, chg)
         with b.when(rp):
-            b.st(R["ep"], ZERO, 0)                        # interrupted
+            b.st(R["ep"], ZERO, EP_RUNNING)               # interrupted
         g.not_(chg, chg)
         b.and_(t, t, chg)
         with b.when(t):
@@ -324,7 +325,7 @@ def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
     start."""
     b, R, C = g.b, g.R, g.L.C
     idle, n, j, go, t, p, mv, e, o = b.regs("idle", "n", "j", "go", "t", "p", "m", "e", "o3")
-    b.ld(idle, R["ep"], 0)
+    b.ld(idle, R["ep"], EP_RUNNING)
     g.not_(idle, idle)
     with b.loop(2):                                       # INDEX = side
         b.ld(n, R["active"], T.C_L4[0], INDEX)
@@ -372,9 +373,9 @@ def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
             if C.turn_from_start:
                 b.st(R["hold"], v_abs, LP.HOLD_VALUE)
             b.li(t, 1)
-            b.st(R["ep"], t, 0)
-            b.st(R["ep"], j, 1)
-            b.st(R["ep"], mv, 2)
+            b.st(R["ep"], t, EP_RUNNING)
+            b.st(R["ep"], j, EP_L4)
+            b.st(R["ep"], mv, EP_MOVEMENT)
             _mark_epoch_start(g)
             b.ld(t, g.ROM["bit"], 0, mv)
             b.st(R["motor"], t, 0)
@@ -441,8 +442,8 @@ def motor_and_clock(g) -> None:
     b.st(R["motor"], m0, 0)
     b.st(R["motor"], m1, 1)
     b.st(R["motor"], m2, 2)
-    b.ld(t, R["ep"], 0)
-    b.ld(m1, R["ep"], 2)
+    b.ld(t, R["ep"], EP_RUNNING)
+    b.ld(m1, R["ep"], EP_MOVEMENT)
     b.ld(m1, g.ROM["bit"], 0, m1)
     b.cmov(m0, m1, t)
     b.out("motor", m0)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from model import topology as T
 from model.fixed import F_SYN, L5_PRODUCT_SHIFT, MEM_MAX, ONE, Y_TO_MEM, FixedParams
+from model.state import EP_L4, EP_MOVEMENT, EP_RUNNING
 
 from . import isa
 from .asm import INDEX, ZERO, Builder, Program, Reg
@@ -177,9 +178,9 @@ def layer5_inputs(g: _Gen, sums: list[Reg]) -> None:
             b.mul(a, a, c)
             b.add(sums[m], sums[m], a)
     e0, j, mj, t = b.regs("run", "ep_j", "mj", "t")
-    b.ld(e0, R["ep"], 0)
-    b.ld(j, R["ep"], 1)
-    b.ld(mj, R["ep"], 2)
+    b.ld(e0, R["ep"], EP_RUNNING)
+    b.ld(j, R["ep"], EP_L4)
+    b.ld(mj, R["ep"], EP_MOVEMENT)
     b.mul(mj, mj, T.N_L4)
     b.add(mj, mj, j)
     b.ld(y, R["ty"], T.T_L5, j)
@@ -190,7 +191,7 @@ def layer5_inputs(g: _Gen, sums: list[Reg]) -> None:
     b.or_(c, c, comp)
     b.slt(c, c, e0)                           # running, not complete, not cut
     b.mul(a, a, c)
-    b.ld(c, R["ep"], 2)
+    b.ld(c, R["ep"], EP_MOVEMENT)
     for m in range(N_MOVES):
         b.seq(t, c, m)
         b.mul(t, a, t)                        # (MUL's second operand: 32 bits)

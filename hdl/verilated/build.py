@@ -200,7 +200,8 @@ def train(path: Path) -> int:
     probe do; the frames are held for a pseudo-random number of steps, distances 0.2-2 m, any
     sonar, either side (`training_frames`). Returns the clock cycles run."""
     from hdl import schedule
-    from hdl.controller import EP_FIELDS, INDEX_BITS, REGION
+    from hdl.controller import INDEX_BITS, REGION
+    from model.state import EP_FIELDS
     lib = ctypes.CDLL(str(path))
     lib.snn_new.restype = ctypes.c_void_p
     lib.snn_reset.restype = ctypes.c_int64

@@ -25,9 +25,10 @@ import time
 import numpy as np
 
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
+from hdl.controller import INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
 from model import controller as golden_controller
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
+from model.state import EP_FIELDS
 from model.fixed import F_ASE, ONE, derive
 from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
