@@ -39,8 +39,8 @@ from cocotb.clock import Clock
 from cocotb.triggers import Event, FallingEdge, Timer, with_timeout
 from cocotb.utils import get_sim_time
 
+from hdl.designs import LaneDesign, SequencerDesign
 from hdl.link import protocol as P
-from hdl.schedule import FULL_NETWORK, cycles_per_tick
 from hdl.verilated.cocotb_runner import BUILD_ROOT, run_cocotb, stimulus_seed
 
 BAUDS = (115_200, 3_000_000)   # the FTDI parts' usual rate and their fastest (FT231X, FT2232H)
@@ -299,18 +299,12 @@ async def board_link(dut):
 def run_board(core: str, baud: int, case: dict | None = None, *, suffix: str = "",
               results: Path | None = None):
     from hdl.link import BoardLink
-    from model.fixed import derive
-    from model.params import DEFAULT
 
     case = CASES[core] if case is None else case
-    top = BoardLink(fixed=derive(DEFAULT), seed=SEED, core=core, clk_hz=case["clk_hz"],
-                    baud=baud, timeout_ms=TIMEOUT_MS)
-    # a fully grown tick's time: the lane controller's (at the controller's P = 1), the
-    # sequencer's fixed one
-    ctl = top.controller
-    cycles = ctl.cycles_per_tick if core == "sequencer" else cycles_per_tick(*FULL_NETWORK,
-                                                                            lanes=ctl.lanes)
-    tick_ms = 1e3 * cycles / case["clk_hz"]
+    design = {d.name: d for d in (LaneDesign, SequencerDesign)}[core](seed=SEED)
+    top = BoardLink(design=design, clk_hz=case["clk_hz"], baud=baud, timeout_ms=TIMEOUT_MS)
+    # a fully grown tick's time: the lane controller's (at P = 1), the sequencer's fixed one
+    tick_ms = 1e3 * design.max_cycles_per_tick / case["clk_hz"]
     name = case["name"] + ("" if baud == BAUDS[0] else f"_{baud}") + suffix
     build_dir = BUILD_ROOT / name
     build_dir.mkdir(parents=True, exist_ok=True)

@@ -2,6 +2,10 @@
 
 from dataclasses import dataclass
 
+from hdl.contract import ControllerDesign
+from hdl.designs import LaneDesign, SequencerDesign
+from model.params import DEFAULT
+
 __all__ = ["Board", "BOARDS", "board"]
 
 
@@ -13,8 +17,8 @@ class Board:
     RAM (the keys of report.json's "resources"); synth_cells: the yosys cell names of the same
     (prefixes, summed), reported with the device's totals (datasheet) when place and route
     produced no utilisation (the design did not fit); core: the controller on this board
-    (`hdl.link.CORES`: the lane controller, or the sequencer for a part too small for it, with
-    its data RAM ``ram``); lanes: the lane controller's default P on this board."""
+    (`design`: "lanes", the lane controller, or "sequencer", the sequencer for a part too small
+    for it, with its data RAM ``ram``); lanes: the lane controller's default P on this board."""
     name: str
     platform_module: str
     platform_class: str
@@ -27,6 +31,13 @@ class Board:
     lanes: int = 1
     core: str = "lanes"
     ram: str = "generic"
+
+    def design(self, *, seed: int = 0, lanes: int | None = None) -> ControllerDesign:
+        """The board's controller with the default parameters and ``seed``; a lane controller
+        on ``lanes`` lanes (default the board's)."""
+        if self.core == SequencerDesign.name:
+            return SequencerDesign(params=DEFAULT, seed=seed, ram=self.ram)
+        return LaneDesign(params=DEFAULT, seed=seed, lanes=self.lanes if lanes is None else lanes)
 
     def platform(self):
         import importlib

@@ -21,10 +21,7 @@ import sys
 import time
 from pathlib import Path
 
-from hdl.schedule import FULL_NETWORK, check_lanes, cycles_per_tick
-from hdl.seq.controller import cycles_per_tick as sequencer_cycles_per_tick
-from model.fixed import derive
-from model.params import DEFAULT
+from hdl.schedule import check_lanes
 from sim import cli
 from .boards import BOARDS, board as get_board
 from .fit import ABC9_MAX_LANES, ECP5_ABC_SYNTH
@@ -120,12 +117,11 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
     options = dict(spec.build_options) | _synth_options(spec.family, lanes)
     options["nextpnr_opts"] = f"--report {report_path.name} --timing-allow-fail"
     os.environ.update(_tool_env())
+    top = BoardTop(board=spec, design=spec.design(seed=seed, lanes=lanes))
     start = time.perf_counter()
     error = None
     try:
-        platform.build(BoardTop(board=spec, seed=seed, lanes=lanes), name=NAME,
-                       build_dir=str(out_dir),
-                       do_program=False, **options)
+        platform.build(top, name=NAME, build_dir=str(out_dir), do_program=False, **options)
     except Exception as e:          # a failed tool run: report it, do not pretend
         error = f"{type(e).__name__}: {e}"
     return write_report(spec, error=error, seconds=time.perf_counter() - start, seed=seed,
@@ -134,9 +130,7 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
 
 def _cycles_per_tick(spec, seed: int, lanes: int) -> int:
     """Cycles of a fully grown tick on the board's controller."""
-    if spec.core == "sequencer":
-        return sequencer_cycles_per_tick(fixed=derive(DEFAULT), seed=seed)
-    return cycles_per_tick(*FULL_NETWORK, lanes=lanes)
+    return spec.design(seed=seed, lanes=lanes).max_cycles_per_tick
 
 
 def write_report(spec, *, error: str | None, seconds: float, seed: int, lanes: int) -> dict:

@@ -74,15 +74,12 @@ def rtlil_of(lanes, device: Device | None = None) -> str:
     iCE40's SPRAM on that device)."""
     from amaranth.back import rtlil
 
-    from hdl.controller import Controller
-    from hdl.seq.controller import SequencerController
-    from model.fixed import derive
-    from model.params import DEFAULT
+    from hdl.designs import LaneDesign, SequencerDesign
     if lanes == SEQUENCER:
-        ram = "ice40" if device is ICE40UP5K else "generic"
-        return rtlil.convert(SequencerController(fixed=derive(DEFAULT), seed=0, ram=ram),
-                             name="top")
-    return rtlil.convert(Controller(fixed=derive(DEFAULT), seed=0, lanes=lanes), name="top")
+        design = SequencerDesign(ram="ice40" if device is ICE40UP5K else "generic")
+    else:
+        design = LaneDesign(lanes=lanes)
+    return rtlil.convert(design.build(), name="top")
 
 
 def synth_commands(device: Device, lanes) -> tuple[str, ...]:

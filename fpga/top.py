@@ -2,9 +2,8 @@
 
 from amaranth import ClockDomain, ClockSignal, DomainRenamer, Elaboratable, Module, Signal
 
+from hdl.contract import ControllerDesign
 from hdl.link import BoardLink
-from model.fixed import derive
-from model.params import DEFAULT
 
 __all__ = ["BoardTop", "POR_CYCLES"]
 
@@ -20,18 +19,16 @@ class BoardTop(Elaboratable):
     Parameters
     ----------
     board : fpga.boards.Board
-        Also names the controller (``core``, ``ram``).
-    seed : int
-        The controller's seed.
-    lanes : int
-        The lane controller's P.
+    design : hdl.contract.ControllerDesign
+        The controller (`fpga.boards.Board.design`).
     baud : int
     """
 
-    def __init__(self, *, board, seed: int = 0, lanes: int = 1, baud: int = 115200):
+    def __init__(self, *, board, design: ControllerDesign, baud: int = 115200):
+        if not isinstance(design, ControllerDesign):
+            raise TypeError(f"design must be an hdl.contract.ControllerDesign, not {design!r}")
         self.board = board
-        self.seed = seed
-        self.lanes = lanes
+        self.design = design
         self.baud = baud
 
     def elaborate(self, platform):
@@ -44,8 +41,7 @@ class BoardTop(Elaboratable):
         with m.If(por != 0):
             m.d.sync += por.eq(por - 1)
         m.d.comb += [board.clk.eq(ClockSignal("sync")), board.rst.eq(por != 0)]
-        link = BoardLink(fixed=derive(DEFAULT), seed=self.seed, core=self.board.core,
-                         lanes=self.lanes, ram=self.board.ram, clk_hz=clk_hz, baud=self.baud)
+        link = BoardLink(design=self.design, clk_hz=clk_hz, baud=self.baud)
         m.submodules.link = DomainRenamer("board")(link)
         uart = platform.request("uart", 0)
         m.d.comb += [link.rx.eq(uart.rx.i), uart.tx.o.eq(link.tx)]

@@ -49,7 +49,6 @@ from amaranth.hdl import (Array, Cat, ClockDomain, ClockSignal, Const, DomainRen
                           ResetSignal, Signal, signed)
 from amaranth.lib import data, wiring
 from amaranth.lib.memory import Memory
-from amaranth.lib.wiring import In, Out
 
 from model import golden
 from model import topology as T
@@ -60,7 +59,7 @@ from model.controller import golden_constants, initial_state, new_hold
 from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
-from . import schedule
+from . import contract, schedule
 from .consts import bits_for, check_fixed, class_column, mulc_const, rom
 from .neuron import GateInput, Layer5Input, MembraneUnit, input_bound, input_from_y
 from .receptors import ReceptorBank
@@ -248,7 +247,7 @@ REGIONS = _regions()
 REGION = {r.name: r for r in REGIONS}
 INDEX_BITS = bits_for(max(r.depth for r in REGIONS) - 1)
 REGION_BITS = bits_for(len(REGIONS) - 1)
-RB_LATENCY = 2
+RB_LATENCY = contract.RB_LATENCY
 
 
 def _pick(items, index):
@@ -349,17 +348,11 @@ class Controller(wiring.Component):
         self._td = td_ranges(fixed)
         self._orders = tuple(movement_orders(seed, T.N_L4))
         self._tables = _TABLES
-        self._rb_width = max(MEM_BITS, X_BITS, clock_bits, self._td.v_bits, ASE_BITS,
-                             bits_for(fixed.epoch_ticks) + 1, NID.width, TID.width)
+        self._rb_width = self.readback_width(fixed, clock_bits)
         self._distance_bits = bits_for(fixed.d_max_mm)          # as ReceptorBank's ports
-        super().__init__({
-            "tick": In(1),
-            "d_left": In(self._distance_bits), "d_front": In(self._distance_bits),
-            "d_right": In(self._distance_bits),
-            "closest_sonar": In(SONAR_BITS), "follow": In(1),
-            "busy": Out(1), "done": Out(1), "overrun": Out(1), "motor": Out(N_MOVES),
-            "rb_addr": In(REGION_BITS + INDEX_BITS), "rb_data": Out(self._rb_width),
-        })
+        super().__init__(contract.signature(distance_bits=self._distance_bits,
+                                            rb_addr_bits=REGION_BITS + INDEX_BITS,
+                                            rb_data_bits=self._rb_width))
 
     # -- properties ----------------------------------------------------------------------------
     @property
@@ -381,6 +374,12 @@ class Controller(wiring.Component):
     @property
     def rb_width(self) -> int:
         return self._rb_width
+
+    @staticmethod
+    def readback_width(fixed: FixedParams, clock_bits: int) -> int:
+        """``rb_width`` of a controller of these parameters: the widest readback region."""
+        return max(MEM_BITS, X_BITS, clock_bits, td_ranges(fixed).v_bits, ASE_BITS,
+                   bits_for(fixed.epoch_ticks) + 1, NID.width, TID.width)
 
     @property
     def td(self) -> TdRanges:

@@ -28,8 +28,9 @@ PARAMETRISED = ("float", "golden", "rtl")   # the backends that take ControllerP
 def controller_with(backend: str, *, seed: int, params):
     """The ``backend``'s controller built from ``params`` (a backend of `PARAMETRISED`)."""
     if backend == "rtl":
+        from hdl.verilated.build import DEFAULT_DESIGN
         from hdl.verilated.rtl import RtlController
-        return RtlController(params=params, seed=seed)
+        return RtlController(design=replace(DEFAULT_DESIGN, params=params, seed=seed))
     from model.controller import make_controller
     return make_controller(backend, seed=seed, params=params)
 

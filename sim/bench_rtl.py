@@ -14,8 +14,9 @@ import argparse
 import shutil
 import sys
 import time
+from dataclasses import replace
 
-from hdl.verilated.build import BUILD_ROOT, build_library
+from hdl.verilated.build import BUILD_ROOT, DEFAULT_DESIGN, build_library
 from hdl.verilated.rtl import RtlController
 from sim.loop import run_experiment
 
@@ -31,13 +32,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rebuild", action="store_true", help="rebuild the library (time the build)")
     p.add_argument("--progress", action="store_true")
     args = p.parse_args(argv)
+    design = replace(DEFAULT_DESIGN, seed=args.seed)
     if args.rebuild:
-        lib = build_library(seed=args.seed)
+        lib = build_library(design=design)
         shutil.rmtree(BUILD_ROOT / lib.digest)
-    lib = build_library(seed=args.seed)
+    lib = build_library(design=design)
     print(f"library {lib.path}: {'built' if lib.built else 'cached'} in {lib.build_seconds:.1f} s "
           f"(Verilog generation {'+ verilate, compile, link' if lib.built else 'and hash only'})")
-    ctl = RtlController(seed=args.seed)
+    ctl = RtlController(design=design)
     cpu0 = time.process_time()
     r = run_experiment(args.arena, ctl, duration_s=args.duration, seed=args.seed,
                        progress=args.progress)

@@ -16,13 +16,17 @@ with its stored response and runs no tick. Each response's clock must have advan
 the ticks asked for since the last one: otherwise the board and the simulation are out of step
 and the run stops (`BoardDesync`). After ``retries`` failed attempts the run stops with an
 error. The board's controller starts from reset when it is configured: the simulator's seed must
-be the one the bitstream was built with (``fpga.build --seed``, default 0).
+be the one the bitstream was built with (``fpga.build --seed``, default 0), and ``design`` its
+controller (`fpga.boards.Board.design`: the default parameters), whose parameters set the
+frames' distance clamp.
 """
 
 from __future__ import annotations
 
 import time
 
+from hdl.contract import ControllerDesign
+from hdl.designs import LaneDesign
 from hdl.link import protocol as P
 from model.controller import check_run
 from model.frame import Move, SensorFrame
@@ -92,13 +96,14 @@ class BoardController:
 
     ``port`` is a device name (opened with pyserial) or an open port object with ``write``,
     ``read`` and either ``in_waiting`` (e.g. a ``serial.Serial``, whatever its timeout) or a
-    settable ``timeout`` that bounds ``read``."""
+    settable ``timeout`` that bounds ``read``; ``design`` is the board's controller."""
     backend = "board"
 
     def __init__(self, port, *, baud: int = DEFAULT_BAUD, burst: bool = False,
-                 d_max_mm: int | None = None, retries: int = 3, timeout_s: float = 0.1):
-        from model.fixed import derive
-        from model.params import DEFAULT
+                 design: ControllerDesign = LaneDesign(), retries: int = 3,
+                 timeout_s: float = 0.1):
+        if not isinstance(design, ControllerDesign):
+            raise TypeError(f"design must be an hdl.contract.ControllerDesign, not {design!r}")
         if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
             raise ValueError(f"retries must be a non-negative integer, not {retries!r}")
         if isinstance(timeout_s, bool) or not isinstance(timeout_s, (int, float)) \
@@ -108,7 +113,7 @@ class BoardController:
             raise ValueError(f"baud must be a positive integer, not {baud!r}")
         if not isinstance(burst, bool):
             raise TypeError(f"burst must be a bool, not {burst!r}")
-        self.d_max_mm = derive(DEFAULT).d_max_mm if d_max_mm is None else d_max_mm
+        self.d_max_mm = design.fixed.d_max_mm
         if isinstance(port, str):
             import serial
             self.port = serial.Serial(port, baudrate=baud, timeout=0)

@@ -23,6 +23,7 @@ import html
 import json
 import shutil
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -73,9 +74,10 @@ class _Recorder:
     backend = "rtl"
 
     def __init__(self, seed: int):
+        from hdl.verilated.build import DEFAULT_DESIGN
         from hdl.verilated.rtl import RtlController
         self.golden = GoldenController(seed=seed)
-        self.rtl = RtlController(seed=seed)
+        self.rtl = RtlController(design=replace(DEFAULT_DESIGN, seed=seed))
         self.float = FloatController(seed=seed)
         self.traces = Traces()
         n, t = list(NEURONS.values()), list(TERMINALS)

@@ -25,14 +25,14 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from hdl import schedule
 from hdl.controller import has_hold
-from hdl.verilated.build import LANES
+from hdl.verilated.build import DEFAULT_DESIGN, LANES
 from model.controller import GoldenController
 from model.frame import Move, SensorFrame
 from sim.loop import run_experiment
@@ -86,7 +86,7 @@ class Lockstep:
         from hdl.verilated.rtl import RtlController
         if isinstance(state_every, bool) or not isinstance(state_every, int) or state_every < 1:
             raise ValueError(f"state_every must be a positive integer, not {state_every!r}")
-        self.rtl = RtlController(seed=seed, lanes=lanes)
+        self.rtl = RtlController(design=replace(DEFAULT_DESIGN, seed=seed, lanes=lanes))
         self.golden = GoldenController(seed=seed)
         self.lanes = lanes
         self.state_every = state_every
@@ -129,15 +129,14 @@ class Lockstep:
         saved_hold = g.hold.copy()
         moves = [int(m) for m in g.run_trace(frame, n_ticks)]
         if schedule.live_counts(g.state) == before:
-            return moves, [schedule.cycles_per_tick(*before, lanes=self.lanes)] * n_ticks
+            return moves, [self.rtl.design.cycles_per_tick(*before)] * n_ticks
         self.tally.replayed_steps += 1
         for k, v in saved.items():        # rows past log_n are rewritten identically
             getattr(g.state, k)[...] = v
         g.hold[...] = saved_hold
         moves, cycles = [], []
         for _ in range(n_ticks):
-            cycles.append(schedule.cycles_per_tick(*schedule.live_counts(g.state),
-                                                   lanes=self.lanes))
+            cycles.append(self.rtl.design.cycles_per_tick(*schedule.live_counts(g.state)))
             moves.append(int(g.run(frame, 1)))
         return moves, cycles
 

@@ -14,7 +14,7 @@ controller's own ``seed``; pymunk is deterministic for the same inputs.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -60,8 +60,9 @@ def controller_for(backend: str, *, seed: int) -> Controller:
         from model.controller import make_controller
         return make_controller(backend, seed=seed)
     if backend == "rtl":
+        from hdl.verilated.build import DEFAULT_DESIGN
         from hdl.verilated.rtl import RtlController
-        return RtlController(seed=seed)
+        return RtlController(design=replace(DEFAULT_DESIGN, seed=seed))
     if backend == "board":
         from sim.board_backend import BoardController
         return BoardController.from_env()

@@ -8,6 +8,7 @@ and cycle count, the full state through the readback port every 100 ticks), then
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -80,9 +81,11 @@ def test_compare_runs_sees_differences(tmp_path):
 
 def test_readback_and_reset(rtl_library):
     """State after reset and after ticks equals the golden state; reset restores it."""
+    from hdl.verilated.build import DEFAULT_DESIGN
     from hdl.verilated.rtl import RtlController
     from model.controller import GoldenController
-    r, g = RtlController(seed=3, lanes=1), GoldenController(seed=3)     # also P = 1
+    r = RtlController(design=replace(DEFAULT_DESIGN, seed=3, lanes=1))     # also P = 1
+    g = GoldenController(seed=3)
     fresh = g.snapshot()
     assert all(np.array_equal(r.snapshot()[k], v) for k, v in fresh.items())
     frame = SensorFrame(0.5, 1.2, 2.4, 3, 0)
@@ -96,21 +99,24 @@ def test_readback_and_reset(rtl_library):
 
 
 def test_bad_arguments():
+    from hdl.designs import LaneDesign, SequencerDesign
     from hdl.verilated.rtl import RtlController
     from sim.cosim import Lockstep
     with pytest.raises(ValueError, match="-1"):
-        RtlController(seed=-1)
+        LaneDesign(seed=-1)
     with pytest.raises(TypeError, match="params"):
-        RtlController(params={})
+        LaneDesign(params={})
     with pytest.raises(ValueError, match="lanes"):
-        RtlController(lanes=0)
+        LaneDesign(lanes=0)
+    with pytest.raises(TypeError, match="LaneDesign"):
+        RtlController(design=SequencerDesign())
     with pytest.raises(ValueError, match="state_every"):
         Lockstep(state_every=0)
 
 
 def test_bad_run_arguments(rtl_library):
     from hdl.verilated.rtl import RtlController
-    r = RtlController(seed=0)
+    r = RtlController()
     with pytest.raises(ValueError, match="n_ticks"):
         r.run_trace(SensorFrame(1.0, 1.0, 1.0, 0, 0), 0)
     with pytest.raises(TypeError, match="frame"):

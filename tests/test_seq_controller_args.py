@@ -47,6 +47,6 @@ def test_readback_map_and_latency():
         ctl.rb_address("active", 11)
 
 
-def test_board_link_refuses_an_unknown_core():
-    with pytest.raises(ValueError, match="'pipeline'"):
-        BoardLink(fixed=derive(DEFAULT), core="pipeline", clk_hz=12_000_000)
+def test_board_link_refuses_a_name_for_a_design():
+    with pytest.raises(TypeError, match="'sequencer'"):
+        BoardLink(design="sequencer", clk_hz=12_000_000)

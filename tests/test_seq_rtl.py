@@ -38,12 +38,14 @@ class Harness:
     def __init__(self, config: str):
         from hdl.seq.controller import cycles_per_tick
         from hdl.seq.program import build
+        from hdl.designs import SequencerDesign
         from hdl.verilated.build import build_library
         from hdl.verilated.rtl import _load
         params = CONFIGS[config]
         program, self.layout = build(fixed=derive(params), seed=SEED)
         self.cycles = cycles_per_tick(fixed=derive(params), seed=SEED)
-        self.lib = _load(build_library(params=params, seed=SEED, lanes=None, quiet=True).path)
+        design = SequencerDesign(params=params, seed=SEED)
+        self.lib = _load(build_library(design=design, quiet=True).path)
         self.h = ctypes.c_void_p(self.lib.snn_new())
         self.golden = GoldenController(params=params, seed=SEED)
         self.addrs = np.arange(self.layout.ram_used, dtype=np.uint32)

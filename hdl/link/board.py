@@ -5,19 +5,15 @@ from amaranth import Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
-from model.fixed import FixedParams
-
-from ..controller import Controller
-from ..seq.controller import SequencerController
+from ..contract import ControllerDesign
 from .parser import COUNTER_BITS, FrameParser
 from .responder import Responder
 from .runner import FRAME_FIELDS, TickRunner
 from .uart import UARTRx, UARTTx, divisor_for
 
-__all__ = ["BoardLink", "TICK_HZ", "CORES"]
+__all__ = ["BoardLink", "TICK_HZ"]
 
 TICK_HZ = 1000          # one controller tick per millisecond of model time
-CORES = ("lanes", "sequencer")   # hdl.controller.Controller, hdl.seq.SequencerController
 
 
 class BoardLink(wiring.Component):
@@ -34,16 +30,9 @@ class BoardLink(wiring.Component):
 
     Parameters
     ----------
-    fixed : FixedParams
-    seed : int
-        The controller's seed (`Controller`).
-    core : "lanes" or "sequencer"
-        The lane controller (`hdl.controller.Controller`) or the sequencer
-        (`hdl.seq.SequencerController`, for small parts).
-    lanes : int
-        The lane controller's P.
-    ram : "generic" or "ice40"
-        The sequencer's data RAM (`hdl.seq.SequencerController`).
+    design : hdl.contract.ControllerDesign
+        The controller (`hdl.designs.LaneDesign`, or `hdl.designs.SequencerDesign` for small
+        parts), its parameters and seed.
     clk_hz : int
         Clock frequency; a multiple of 1000 (the millisecond timer).
     baud : int
@@ -69,24 +58,19 @@ class BoardLink(wiring.Component):
     overrun: Out(1)
     rejected: Out(COUNTER_BITS)
 
-    def __init__(self, *, fixed: FixedParams, seed: int = 0, core: str = "lanes", lanes: int = 1,
-                 ram: str = "generic", clk_hz: int, baud: int = 115200, timeout_ms: int = 2):
-        if not isinstance(fixed, FixedParams):
-            raise TypeError(f"fixed must be a FixedParams, not {fixed!r}")
+    def __init__(self, *, design: ControllerDesign, clk_hz: int, baud: int = 115200,
+                 timeout_ms: int = 2):
+        if not isinstance(design, ControllerDesign):
+            raise TypeError(f"design must be an hdl.contract.ControllerDesign, not {design!r}")
         if isinstance(clk_hz, bool) or not isinstance(clk_hz, int) or clk_hz < TICK_HZ \
                 or clk_hz % TICK_HZ:
             raise ValueError(f"clk_hz must be a positive multiple of {TICK_HZ}, not {clk_hz!r}")
         if isinstance(timeout_ms, bool) or not isinstance(timeout_ms, int) or timeout_ms < 1:
             raise ValueError(f"timeout_ms must be a positive integer, not {timeout_ms!r}")
         self._divisor = divisor_for(clk_hz, baud)
-        self._fixed, self._seed = fixed, seed
+        self._design = design
         self._clk_hz, self._baud, self._timeout_ms = clk_hz, baud, timeout_ms
-        if core not in CORES:
-            raise ValueError(f"core must be one of {CORES}, not {core!r}")
-        if core == "lanes":
-            self._controller = Controller(fixed=fixed, seed=seed, lanes=lanes)
-        else:
-            self._controller = SequencerController(fixed=fixed, seed=seed, ram=ram)
+        self._controller = design.build()
         super().__init__()
 
     @property
@@ -106,7 +90,11 @@ class BoardLink(wiring.Component):
         return self._clk_hz // TICK_HZ
 
     @property
-    def controller(self):
+    def design(self) -> ControllerDesign:
+        return self._design
+
+    @property
+    def controller(self) -> wiring.Component:
         return self._controller
 
     def elaborate(self, platform):
@@ -116,10 +104,10 @@ class BoardLink(wiring.Component):
         m.submodules.urx = urx = UARTRx(divisor=self._divisor)
         m.submodules.utx = utx = UARTTx(divisor=self._divisor)
         m.submodules.parser = parser = FrameParser(
-            d_max_mm=self._fixed.d_max_mm, timeout=self._timeout_ms * self.cycles_per_ms)
+            d_max_mm=self._design.fixed.d_max_mm, timeout=self._timeout_ms * self.cycles_per_ms)
         m.submodules.responder = resp = Responder(
-            rb_address=ctl.rb_address, rb_addr_bits=len(ctl.rb_addr),
-            rb_data_bits=len(ctl.rb_data), rb_latency=ctl.rb_latency)
+            rb_address=self._design.rb_address, rb_addr_bits=self._design.rb_addr_bits,
+            rb_data_bits=self._design.rb_data_bits, rb_latency=self._design.rb_latency)
 
         m.d.comb += [urx.rx.eq(self.rx), self.tx.eq(utx.tx),
                      parser.byte.eq(urx.data), parser.byte_valid.eq(urx.valid),

@@ -1,6 +1,6 @@
 """`SequencerController`: the whole controller as the sequencer program on the sequencer core.
 
-The same ports and tick semantics as the lane controller (`hdl.controller.Controller`), for
+The ports and tick semantics of the lane controller (`hdl.contract`), for
 parts too small for it (the iCE40UP5K): the golden kernel's tick is `hdl.seq.program`, run by
 `hdl.seq.core.SequencerCore` one instruction per cycle on one datapath. A tick takes the same
 number of cycles whatever the network has grown to: `cycles_per_tick`.
@@ -10,26 +10,54 @@ from __future__ import annotations
 
 from amaranth.hdl import Module
 from amaranth.lib import wiring
-from amaranth.lib.wiring import In, Out
 
 from model.fixed import FixedParams
 
+from .. import contract
 from . import isa
-from .core import FRAME_WIDTHS, MOTOR_BITS, RAM_KINDS, SequencerCore
+from .core import FRAME_WIDTHS, RAM_KINDS, SequencerCore
 from .layout import RAM_ARRAYS, Layout
 from .program import build
 
-__all__ = ["SequencerController", "cycles_per_tick"]
+__all__ = ["SequencerController", "cycles_per_tick", "tick_cycles", "rb_address"]
 
 # the lane controller's readback indices of the 2-D arrays (hdl.controller.Region)
 _BY_MOVEMENT = ("ase", "epoch", "cut", "r_prev", "v_prev")
+# the core's readback, then a register (`SequencerController.elaborate`)
+assert SequencerCore.RB_LATENCY + 1 == contract.RB_LATENCY
+assert tuple(FRAME_WIDTHS) == contract.FRAME_PORTS
+assert FRAME_WIDTHS["closest_sonar"] == contract.SONAR_BITS and FRAME_WIDTHS["follow"] == 1
 
 
 def cycles_per_tick(*, fixed: FixedParams, seed: int = 0) -> int:
     """Request cycle to ``done`` cycle of every tick of the sequencer controller for these
     parameters: the program's slots and the core's pipeline (`SequencerCore.DONE_DELAY`)."""
     program, _ = build(fixed=fixed, seed=seed)
+    return tick_cycles(program)
+
+
+def tick_cycles(program) -> int:
+    """`cycles_per_tick` of a built program (`hdl.seq.program.build`)."""
     return program.slots["tick"] + SequencerCore.DONE_DELAY
+
+
+def rb_address(layout: Layout, name: str, index: int) -> int:
+    """The address in ``layout`` of golden state variable ``name`` at the lane controller's
+    readback index (`hdl.controller.Region`: flat row-major, ``j << 2 | m`` for the (layer-4
+    neuron, movement) arrays, ``n << 1 | i`` for n_in), so that the link's telemetry
+    (`hdl.link.responder.script`) reads the same variables on either controller."""
+    if name not in RAM_ARRAYS:
+        raise ValueError(f"unknown state variable {name!r}")
+    shape = RAM_ARRAYS[name]
+    if name in _BY_MOVEMENT:
+        golden = (index >> 2, index & 3)
+    elif name == "n_in":
+        golden = (index >> 1, index & 1)
+    elif len(shape) == 2:
+        golden = divmod(index, shape[1])
+    else:
+        golden = (index,)
+    return layout.address(name, *golden)
 
 
 class SequencerController(wiring.Component):
@@ -67,7 +95,7 @@ class SequencerController(wiring.Component):
         Readback: a data-memory address (`rb_address`), valid while not busy.
     rb_data : Out(isa.WORD)
         The addressed word (two's complement), `rb_latency` = 2 cycles later: the core's
-        readback and a register, the lane controller's latency (`hdl.controller.RB_LATENCY`),
+        readback and a register: the contract's latency (`hdl.contract.RB_LATENCY`),
         so the link and the Verilator harness serve both.
     """
 
@@ -80,12 +108,10 @@ class SequencerController(wiring.Component):
             raise ValueError(f"ram must be one of {RAM_KINDS}, not {ram!r}")
         self._fixed, self._seed, self._ram = fixed, seed, ram
         self._program, self._layout = build(fixed=fixed, seed=seed)
-        super().__init__({
-            **{name: In(width) for name, width in FRAME_WIDTHS.items()},
-            "tick": In(1), "busy": Out(1), "done": Out(1), "overrun": Out(1),
-            "motor": Out(MOTOR_BITS),
-            "rb_addr": In(isa.ADDR_BITS), "rb_data": Out(isa.WORD),
-        })
+        ports = contract.signature(distance_bits=FRAME_WIDTHS["d_left"],
+                                   rb_addr_bits=isa.ADDR_BITS, rb_data_bits=isa.WORD).members
+        # the frame's ports first: the order of the ports in the Verilog module
+        super().__init__({name: ports[name] for name in dict.fromkeys((*FRAME_WIDTHS, *ports))})
 
     @property
     def fixed(self) -> FixedParams:
@@ -106,33 +132,19 @@ class SequencerController(wiring.Component):
     @property
     def cycles_per_tick(self) -> int:
         """Request cycle to ``done`` cycle of every tick (`cycles_per_tick`)."""
-        return self._program.slots["tick"] + SequencerCore.DONE_DELAY
+        return tick_cycles(self._program)
 
     @property
     def rb_latency(self) -> int:
-        return SequencerCore.RB_LATENCY + 1
+        return contract.RB_LATENCY
 
     @property
     def rb_width(self) -> int:
         return isa.WORD
 
     def rb_address(self, name: str, index: int) -> int:
-        """The address of golden state variable ``name`` at the lane controller's readback
-        index (`hdl.controller.Region`: flat row-major, ``j << 2 | m`` for the (layer-4 neuron,
-        movement) arrays, ``n << 1 | i`` for n_in), so that the link's telemetry
-        (`hdl.link.responder.script`) reads the same variables on either controller."""
-        if name not in RAM_ARRAYS:
-            raise ValueError(f"unknown state variable {name!r}")
-        shape = RAM_ARRAYS[name]
-        if name in _BY_MOVEMENT:
-            golden = (index >> 2, index & 3)
-        elif name == "n_in":
-            golden = (index >> 1, index & 1)
-        elif len(shape) == 2:
-            golden = divmod(index, shape[1])
-        else:
-            golden = (index,)
-        return self._layout.address(name, *golden)
+        """`rb_address` in this controller's layout."""
+        return rb_address(self._layout, name, index)
 
     def elaborate(self, platform):
         m = Module()

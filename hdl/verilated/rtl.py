@@ -1,6 +1,6 @@
 """The Verilated controller behind the simulator's controller interface (backend "rtl").
 
-`RtlController(params=, seed=)` loads the library of `hdl.verilated.build` (built or reused) and
+`RtlController(design=)` loads the library of `hdl.verilated.build` (built or reused) and
 drives the controller's ports through `harness.cpp`: one C call per ``run(frame, n_ticks)``, which
 clocks the model through all n ticks (request, clock until ``done``, motor) without waking
 Python. Everything else is read through the controller's readback port (``rb_addr`` /
@@ -14,7 +14,8 @@ Python. Everything else is read through the controller's readback port (``rb_add
   movement, epoch, ASE and r (its delta is not observable: NaN);
 * ``stats()``: `model.controller.Controller.stats` itself, on that state.
 
-The seed is the controller seed (movement orders ROM), as `GoldenController(seed=)`.
+The design is a lane controller (`hdl.designs.LaneDesign`: parameters, seed, lanes); the seed
+is the controller seed (movement orders ROM), as `GoldenController(seed=)`.
 """
 
 from __future__ import annotations
@@ -25,19 +26,18 @@ import time
 import numpy as np
 
 from hdl import schedule
-from hdl.controller import EP_FIELDS, INDEX_BITS, RB_LATENCY, REGION, REGIONS, has_hold
+from hdl.controller import EP_FIELDS, REGION, REGIONS, has_hold
+from hdl.designs import LaneDesign
 from model import controller as golden_controller
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
-from model.fixed import F_ASE, ONE, derive
+from model.fixed import F_ASE, ONE
 from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
-from model.params import ControllerParams, DEFAULT
 
-from .build import LANES, build_library
+from .build import DEFAULT_DESIGN, build_library
 
-__all__ = ["RtlController", "HARNESS_RB_LATENCY"]
+__all__ = ["RtlController"]
 
-HARNESS_RB_LATENCY = 2            # harness.cpp's RB_LATENCY
 _EP_WATCH = ("running", "l4", "movement", "tick")   # episode fields read after every tick
 _P_U8 = ctypes.POINTER(ctypes.c_uint8)
 _P_U32 = ctypes.POINTER(ctypes.c_uint32)
@@ -72,25 +72,20 @@ class RtlController:
     backend = "rtl"
     stats = golden_controller.Controller.stats          # the golden summary, on read-back state
 
-    def __init__(self, *, params: ControllerParams = DEFAULT, seed: int = 0,
-                 lanes: int = LANES):
-        if not isinstance(params, ControllerParams):
-            raise TypeError(f"params must be a ControllerParams, not {params!r}")
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-            raise ValueError(f"seed must be a non-negative integer, not {seed!r}")
-        schedule.check_lanes(lanes)
-        if RB_LATENCY != HARNESS_RB_LATENCY:
-            raise RuntimeError(f"harness.cpp assumes a readback latency of {HARNESS_RB_LATENCY}, "
-                               f"the controller has {RB_LATENCY}")
-        self.params, self.seed, self.lanes = params, seed, lanes
-        self.fixed = derive(params)
-        self.library = build_library(params=params, seed=seed, lanes=lanes)
+    def __init__(self, *, design: LaneDesign = DEFAULT_DESIGN):
+        if not isinstance(design, LaneDesign):
+            raise TypeError(f"design must be an hdl.designs.LaneDesign (the lane controller's "
+                            f"readback regions are read back), not {design!r}")
+        self.design = design
+        self.params, self.seed, self.lanes = design.params, design.seed, design.lanes
+        self.fixed = design.fixed
+        self.library = build_library(design=design)
         self._lib = _load(self.library.path)
         self._h = ctypes.c_void_p(self._lib.snn_new())
-        self._template = initial_state(np.int64, ONE, seed)    # shapes of the golden state
-        self._ep_addrs = np.array([(REGION["ep"].number << INDEX_BITS) | EP_FIELDS.index(f)
+        self._template = initial_state(np.int64, ONE, self.seed)   # shapes of the golden state
+        self._ep_addrs = np.array([design.rb_address("ep", EP_FIELDS.index(f))
                                    for f in _EP_WATCH], np.uint32)
-        self._max_cycles = 4 * schedule.cycles_per_tick(*schedule.FULL_NETWORK, lanes=lanes) + 64
+        self._max_cycles = 4 * design.max_cycles_per_tick + 64
         self._epoch_ticks = self.fixed.epoch_ticks
         self.harness_seconds = 0.0      # wall time inside the C harness (the Verilated model)
         self.reset()
@@ -207,8 +202,7 @@ class RtlController:
         """A function of no arguments that reads back ``items`` as `readback` does, its buffers
         and pointers made once (for a read repeated every step: `sim.probe`)."""
         regions = [REGION[name] for name, _ in items]
-        addrs = np.array([(r.number << INDEX_BITS) | i for r, (_, i) in zip(regions, items)],
-                         np.uint32)
+        addrs = np.array([self.design.rb_address(name, i) for name, i in items], np.uint32)
         out = np.zeros(len(addrs), np.uint64)
         w = self.library.rb_width
         signed = np.array([r.signed for r in regions], bool)
