@@ -1,6 +1,6 @@
 """`SequencerController`: the whole controller as the sequencer program on the sequencer core.
 
-The ports and tick semantics of the lane controller (`hdl.contract`), for
+The controller contract's ports and tick semantics (`hdl.contract`), the lane controller's, for
 parts too small for it (the iCE40UP5K): the golden kernel's tick is `hdl.seq.program`, run by
 `hdl.seq.core.SequencerCore` one instruction per cycle on one datapath. A tick takes the same
 number of cycles whatever the network has grown to: `cycles_per_tick`.
@@ -25,6 +25,7 @@ __all__ = ["SequencerController", "cycles_per_tick", "tick_cycles", "rb_address"
 _BY_MOVEMENT = ("ase", "epoch", "cut", "r_prev", "v_prev")
 # the core's readback, then a register (`SequencerController.elaborate`)
 assert SequencerCore.RB_LATENCY + 1 == contract.RB_LATENCY
+# the core's frame ports take the contract's
 assert tuple(FRAME_WIDTHS) == contract.FRAME_PORTS
 assert FRAME_WIDTHS["closest_sonar"] == contract.SONAR_BITS and FRAME_WIDTHS["follow"] == 1
 
