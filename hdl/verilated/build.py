@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import fcntl
 import hashlib
 import inspect
 import os
@@ -137,6 +138,22 @@ def build_library(*, design: ControllerDesign = DEFAULT_DESIGN, quiet: bool = Fa
     if lib.exists():
         return Library(lib, out / f"{TOP}.v", digest, design.rb_data_bits, False,
                        time.perf_counter() - t0)
+    BUILD_ROOT.mkdir(parents=True, exist_ok=True)
+    # one build per digest at a time (test processes and parallel runs ask for the same library):
+    # the others wait for it and then reuse it
+    with open(BUILD_ROOT / f"{digest}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if lib.exists():
+            return Library(lib, out / f"{TOP}.v", digest, design.rb_data_bits, False,
+                           time.perf_counter() - t0)
+        _build(verilog, out, opt, jobs, pgo, quiet)
+    return Library(lib, out / f"{TOP}.v", digest, design.rb_data_bits, True,
+                   time.perf_counter() - t0)
+
+
+def _build(verilog: Path, out: Path, opt: str, jobs: str, pgo: bool, quiet: bool) -> None:
+    """Verilate, compile and link ``verilog`` into out/libsnn.so (profile-guided when ``pgo``)."""
+    lib = out / "libsnn.so"
     if not quiet:
         print(f"[rtl] building the Verilated controller in {out} "
               f"({'about three minutes: built twice, profile-guided' if pgo else 'about a minute'})",
@@ -162,8 +179,6 @@ def build_library(*, design: ControllerDesign = DEFAULT_DESIGN, quiet: bool = Fa
     else:
         _compile(out, log, jobs, opt.split())
     (out / "libsnn.so.tmp").rename(lib)     # atomic: a half-written library is never picked up
-    return Library(lib, out / f"{TOP}.v", digest, design.rb_data_bits, True,
-                   time.perf_counter() - t0)
 
 
 def _compile(out: Path, log: Path, jobs: str, opt: list[str]) -> None:
