@@ -22,7 +22,7 @@ import numpy as np
 
 from model import golden
 from model import topology as T
-from model.blocks import learning as LP
+from model.blocks import learning as protocol
 from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import golden_constants
@@ -120,14 +120,14 @@ class Layout:
                   for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)]
         if C.turn_from_start:
             self._table("turn_value", values)
-            self._table("value_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
+            self._table("value_reward", [int(golden.td.reward(protocol.LEFT, frame, v, C))
                                          for v in range(TURN_VALUE_MAX + 1)])
         else:
-            self._table("turn_reward", [int(golden.td.reward(LP.LEFT, frame, v, C))
+            self._table("turn_reward", [int(golden.td.reward(protocol.LEFT, frame, v, C))
                                         for v in values])
         orders = movement_orders(self.seed, T.N_L4)
         self._table("order", orders)
-        self._table("permutations", [m for perm in LP.PERMUTATIONS for m in perm])
+        self._table("permutations", [m for perm in protocol.PERMUTATIONS for m in perm])
         self._table("bit", [1 << m for m in range(N_MOVES)])
         # the receptor-driven terminals (layer 1, decision) in one loop: their classes' (k, s)
         # at one shift per product, k << (S - s), which leaves mulc exact

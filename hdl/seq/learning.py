@@ -8,7 +8,7 @@ code reads as the golden functions do; ``g`` is the program generator (`hdl.seq.
 from __future__ import annotations
 
 from model import topology as T
-from model.blocks import learning as LP
+from model.blocks import learning as protocol
 from model.blocks.receptors import TURN_VALUE_MAX
 from model.fixed import TD_ONE
 from model.state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
@@ -17,7 +17,7 @@ from .asm import INDEX, ZERO
 
 __all__ = ["learning_step", "connect_layer5", "motor_and_clock"]
 
-J36 = T.N_L4
+N_L4 = T.N_L4                    # the (L4, movement) arrays: movement m at m * N_L4 + j
 
 
 def _mark_epoch_start(g) -> None:
@@ -75,15 +75,15 @@ def _track_winners(g, regime, follow) -> None:
     w, hw, ht, same, t = b.regs("w", "hw", "ht", "same", "t")
     with b.loop(2):                                   # INDEX = side
         b.ld(w, R["active"], T.C_L4[0], INDEX)
-        b.ld(hw, R["hold"], LP.HOLD_WINNER, INDEX)
-        b.ld(ht, R["hold"], LP.HOLD_TICKS, INDEX)
+        b.ld(hw, R["hold"], protocol.HOLD_WINNER, INDEX)
+        b.ld(ht, R["hold"], protocol.HOLD_TICKS, INDEX)
         b.seq(same, w, hw)
         b.slt(t, ht, int(C.start_hold_ticks))
         b.and_(t, t, same)
         b.add(ht, ht, t)                              # held: +1 up to start_hold
         b.mul(ht, ht, same)                           # a new winner: 0
-        b.st(R["hold"], w, LP.HOLD_WINNER, INDEX)
-        b.st(R["hold"], ht, LP.HOLD_TICKS, INDEX)
+        b.st(R["hold"], w, protocol.HOLD_WINNER, INDEX)
+        b.st(R["hold"], ht, protocol.HOLD_TICKS, INDEX)
     b.free(w, hw, ht, same, t)
     if C.relearn_ticks == 0:
         return
@@ -91,12 +91,12 @@ def _track_winners(g, regime, follow) -> None:
     b.ld(e0, R["ep"], EP_RUNNING)
     g.not_(reset, regime)
     b.or_(reset, reset, e0)
-    b.ld(out, R["hold"], LP.HOLD_OUT)
+    b.ld(out, R["hold"], protocol.HOLD_OUT)
     b.slt(t, out, int(C.relearn_ticks))
     b.add(out, out, t)
     b.mul(out, out, g.not_(t, reset))                 # regime 0 or an episode: 0
-    b.st(R["hold"], out, LP.HOLD_OUT)
-    b.ld(j, R["hold"], LP.HOLD_WINNER, follow)
+    b.st(R["hold"], out, protocol.HOLD_OUT)
+    b.ld(j, R["hold"], protocol.HOLD_WINNER, follow)
     b.ld(comp, R["complete"], -T.L4_BASE[0], j)        # j < 0: read 0 (see below)
     b.slt(t, j, 0)
     b.or_(reset, reset, t)
@@ -106,13 +106,13 @@ def _track_winners(g, regime, follow) -> None:
     g.not_(t, t)
     b.and_(reset, reset, t)
     with b.when(reset):
-        b.st(R["hold"], ZERO, LP.HOLD_OUT)
+        b.st(R["hold"], ZERO, protocol.HOLD_OUT)
         b.st(R["complete"], ZERO, -T.L4_BASE[0], j)
         g.set_k(t, int(C.ase_init))
         for m in range(3):
-            b.st(R["ase"], t, m * J36 - T.L4_BASE[0], j)
-            b.st(R["epoch"], ZERO, m * J36 - T.L4_BASE[0], j)
-            b.st(R["cut"], ZERO, m * J36 - T.L4_BASE[0], j)
+            b.st(R["ase"], t, m * N_L4 - T.L4_BASE[0], j)
+            b.st(R["epoch"], ZERO, m * N_L4 - T.L4_BASE[0], j)
+            b.st(R["cut"], ZERO, m * N_L4 - T.L4_BASE[0], j)
     b.free(e0, reset, out, j, t, comp)
 
 
@@ -141,9 +141,9 @@ def _rewards(g, r_fwd, r_turn, reg, e0, v_abs) -> None:
         g.free_k()
         return
     b.ld(v_abs, g.ROM["turn_value"], 32, idx)
-    b.ld(idx, R["hold"], LP.HOLD_VALUE)
+    b.ld(idx, R["hold"], protocol.HOLD_VALUE)
     b.sub(idx, v_abs, idx)
-    b.add(idx, idx, LP.TURN_KEPT)
+    b.add(idx, idx, protocol.TURN_KEPT)
     b.slt(t, idx, 0)
     b.li(d, 0)
     b.cmov(idx, d, t)
@@ -176,7 +176,7 @@ def learning_step(g) -> None:
     b.ld(e0, R["ep"], EP_RUNNING)
     if C.regime_from_start:
         t = b.reg("t")
-        b.ld(t, R["hold"], LP.HOLD_REGIME)
+        b.ld(t, R["hold"], protocol.HOLD_REGIME)
         b.cmov(reg, t, e0)
         b.free(t)
     v_abs = b.reg("v_abs") if C.turn_from_start else None
@@ -221,17 +221,17 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         stop = b.reg("stop")
         b.ld(stop, R["frame"], 1)
         b.slt(stop, stop, int(C.forward_stop_mm) + 1)
-        b.seq(a, m, LP.FORWARD)
+        b.seq(a, m, protocol.FORWARD)
         b.and_(stop, stop, a)
         b.or_(tk, tk, stop)
-    b.mul(mj, m, J36)
+    b.mul(mj, m, N_L4)
     b.add(mj, mj, j)
     with b.when(tk):
         t, r, rp, vp, c0, c1, v, d = b.regs("t", "r", "r_prev", "v_prev", "c0", "c1", "v", "delta")
         b.ld(t, R["epoch"], 0, mj)
         b.add(t, t, 1)
         b.mov(r, r_turn)
-        b.seq(c0, m, LP.FORWARD)
+        b.seq(c0, m, protocol.FORWARD)
         b.cmov(r, r_fwd, c0)
         b.ld(rp, R["r_prev"], 0, mj)
         b.ld(vp, R["v_prev"], 0, mj)
@@ -281,37 +281,37 @@ def _finish(g, j, m, a_new) -> None:
     """learning._finish with golden.td.forward_cut / turn_cut."""
     b, R, C = g.b, g.R, g.L.C
     fwd, t, e1, e2, al, ar = b.regs("fwd", "t", "e1", "e2", "al", "ar")
-    b.seq(fwd, m, LP.FORWARD)
+    b.seq(fwd, m, protocol.FORWARD)
     g.set_k(t, int(C.ase_init))
     b.slt(t, a_new, t)
     b.and_(t, t, fwd)
     with b.when(t):
         b.li(t, 1)
         b.st(R["cut"], t, 0, j)
-    b.ld(e1, R["epoch"], J36, j)
-    b.ld(e2, R["epoch"], 2 * J36, j)
+    b.ld(e1, R["epoch"], N_L4, j)
+    b.ld(e2, R["epoch"], 2 * N_L4, j)
     b.seq(e1, e1, int(C.epochs))
     b.seq(e2, e2, int(C.epochs))
     b.and_(e1, e1, e2)
     g.not_(fwd, fwd)
     b.and_(e1, e1, fwd)
     with b.when(e1):
-        b.ld(al, R["ase"], J36, j)
-        b.ld(ar, R["ase"], 2 * J36, j)
+        b.ld(al, R["ase"], N_L4, j)
+        b.ld(ar, R["ase"], 2 * N_L4, j)
         b.sub(t, al, ar)
         b.sub(e2, ZERO, t)
         b.max(t, t, e2)                                   # |a_left - a_right|
         b.slt(t, t, int(C.turn_small_difference))
         b.slt(e2, al, ar)
         b.or_(e2, e2, t)
-        b.st(R["cut"], e2, J36, j)                        # bit 0: left
+        b.st(R["cut"], e2, N_L4, j)                        # bit 0: left
         b.slt(e2, al, ar)
         g.not_(e2, e2)
         b.or_(e2, e2, t)
-        b.st(R["cut"], e2, 2 * J36, j)                    # bit 1: right
+        b.st(R["cut"], e2, 2 * N_L4, j)                    # bit 1: right
     b.li(fwd, 1)
     for k in range(3):
-        b.ld(t, R["epoch"], k * J36, j)
+        b.ld(t, R["epoch"], k * N_L4, j)
         b.slt(t, t, int(C.epochs))
         g.not_(t, t)
         b.and_(fwd, fwd, t)
@@ -340,7 +340,7 @@ def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
         b.ld(t, R["complete"], 0, j)
         g.not_(t, t)
         b.and_(go, go, t)
-        b.ld(t, R["hold"], LP.HOLD_TICKS, INDEX)
+        b.ld(t, R["hold"], protocol.HOLD_TICKS, INDEX)
         b.slt(t, t, int(C.start_hold_ticks))
         g.not_(t, t)
         b.and_(go, go, t)
@@ -350,28 +350,28 @@ def _episode_start(g, r_fwd, r_turn, regime, v_abs) -> None:
             b.ld(mv, g.ROM["permutations"], 2, o)
             for k in (1, 0):
                 b.ld(p, g.ROM["permutations"], k, o)
-                b.mul(e, p, J36)
+                b.mul(e, p, N_L4)
                 b.add(e, e, j)
                 b.ld(e, R["epoch"], 0, e)
                 b.slt(e, e, int(C.epochs))
                 b.cmov(mv, p, e)
-            b.mul(e, mv, J36)
+            b.mul(e, mv, N_L4)
             b.add(e, e, j)
             b.ld(t, R["epoch"], 0, e)
             g.not_(t, t)
             with b.when(t):                               # td.start: r(S0), V(S0)
                 if C.turn_from_start:
-                    b.ld(t, g.ROM["value_reward"], LP.TURN_KEPT)
+                    b.ld(t, g.ROM["value_reward"], protocol.TURN_KEPT)
                 else:
                     b.mov(t, r_turn)
-                b.seq(p, mv, LP.FORWARD)
+                b.seq(p, mv, protocol.FORWARD)
                 b.cmov(t, r_fwd, p)
                 b.st(R["r_prev"], t, 0, e)
                 g.set_k(t, int(C.v0))
                 b.st(R["v_prev"], t, 0, e)
-            b.st(R["hold"], regime, LP.HOLD_REGIME)
+            b.st(R["hold"], regime, protocol.HOLD_REGIME)
             if C.turn_from_start:
-                b.st(R["hold"], v_abs, LP.HOLD_VALUE)
+                b.st(R["hold"], v_abs, protocol.HOLD_VALUE)
             b.li(t, 1)
             b.st(R["ep"], t, EP_RUNNING)
             b.st(R["ep"], j, EP_L4)
@@ -404,9 +404,9 @@ def connect_layer5(g) -> None:
             b.st(R["l5_conn"], t, 0, j)
             b.st(R["t_live"], t, T.T_L5, j)
             for m in range(3):
-                b.st(R["ase"], a0, m * J36, j)
-                b.st(R["epoch"], ZERO, m * J36, j)
-                b.st(R["cut"], ZERO, m * J36, j)
+                b.st(R["ase"], a0, m * N_L4, j)
+                b.st(R["epoch"], ZERO, m * N_L4, j)
+                b.st(R["cut"], ZERO, m * N_L4, j)
     b.free(n, j, go, t, a0)
 
 
