@@ -23,12 +23,13 @@ from collections.abc import Sequence
 
 import numpy as np
 from amaranth.hdl import Const, Module, Mux, Signal, Value, unsigned
+from amaranth.lib.wiring import In, Out
 
 from model.fixed import FixedParams
 from model.golden import CLASS_COLUMNS
 
-__all__ = ["bits_for", "check_fixed", "class_column", "ShiftColumn", "rom", "round_shift",
-           "mulc_const", "DSP_WIDTH", "dsp_mul"]
+__all__ = ["bits_for", "check_fixed", "class_column", "ShiftColumn", "ClassedUnit", "rom",
+           "round_shift", "mulc_const", "DSP_WIDTH", "dsp_mul"]
 
 DSP_WIDTH = 18      # operand width of an ECP5 MULT18X18D (unsigned or signed)
 
@@ -53,6 +54,37 @@ def class_column(fixed: FixedParams, name: str) -> tuple[int, ...]:
     if name not in CLASS_COLUMNS:
         raise KeyError(f"unknown class column {name!r}; known: {CLASS_COLUMNS}")
     return tuple(int(v) for v in np.asarray(getattr(fixed, name)))
+
+
+class ClassedUnit:
+    """What the per-class pipeline units (`hdl.synapse.SynapseUnit`, `hdl.neuron.MembraneUnit`)
+    share: the fixed-point parameters they are built from, the width of the tag carried alongside
+    each value, and the number and id width of the classes their look-ups are indexed by.
+
+    Mixed in before `wiring.Component`; a unit sets `_fixed`, `_tag_width` and `_n_classes` before
+    it builds its signature (which uses `cls_bits` and `tag_members`)."""
+
+    @property
+    def fixed(self) -> FixedParams:
+        return self._fixed
+
+    @property
+    def tag_width(self) -> int:
+        return self._tag_width
+
+    @property
+    def n_classes(self) -> int:
+        return self._n_classes
+
+    @property
+    def cls_bits(self) -> int:
+        return bits_for(self._n_classes - 1)
+
+    def tag_members(self) -> dict:
+        """The i_tag / o_tag pass-through ports, none when the tag is 0 bits wide."""
+        if not self._tag_width:
+            return {}
+        return {"i_tag": In(self._tag_width), "o_tag": Out(self._tag_width)}
 
 
 class ShiftColumn:

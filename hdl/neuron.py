@@ -16,7 +16,8 @@ from model import topology as T
 from model.fixed import (ASE_BITS, F_SYN, L5_PRODUCT_SHIFT, MEM_BITS, MEM_MAX, ONE, Y_TO_MEM,
                          FixedParams, mulc)
 
-from .consts import DSP_WIDTH, bits_for, check_fixed, class_column, dsp_mul, mulc_const, rom
+from .consts import (DSP_WIDTH, ClassedUnit, bits_for, check_fixed, class_column, dsp_mul,
+                     mulc_const, rom)
 
 __all__ = ["MembraneUnit", "GateInput", "Layer5Input", "input_from_y", "input_bound",
            "gate_input_max", "l5_input_max"]
@@ -46,7 +47,7 @@ def input_bound(fixed: FixedParams, *, n_l5_inputs: int = T.N_L4) -> int:
     return max(2 * y_max, y_max + gate_input_max(fixed), n_l5_inputs * l5_input_max(fixed))
 
 
-class MembraneUnit(wiring.Component):
+class MembraneUnit(ClassedUnit, wiring.Component):
     """One LIF membrane Euler step per cycle, exactly `model.golden.neuron.step`.
 
     refractory (r > 0):   u' = reset[c], r' = r - 1, no spike
@@ -122,29 +123,12 @@ class MembraneUnit(wiring.Component):
             "o_valid": Out(1), "o_v": Out(MEM_BITS), "o_ref": Out(self.ref_bits),
             "o_fired": Out(1),
         }
-        if tag_width:
-            members.update(i_tag=In(tag_width), o_tag=Out(tag_width))
+        members.update(self.tag_members())
         super().__init__(members)
-
-    @property
-    def fixed(self) -> FixedParams:
-        return self._fixed
 
     @property
     def current_width(self) -> int:
         return self._current_width
-
-    @property
-    def tag_width(self) -> int:
-        return self._tag_width
-
-    @property
-    def n_classes(self) -> int:
-        return self._n_classes
-
-    @property
-    def cls_bits(self) -> int:
-        return bits_for(self._n_classes - 1)
 
     @property
     def ref_bits(self) -> int:

@@ -12,7 +12,7 @@ from amaranth.lib.wiring import In, Out
 
 from model.fixed import F_SYN, ONE, FixedParams
 
-from .consts import ShiftColumn, bits_for, check_fixed, class_column, dsp_mul, rom, round_shift
+from .consts import ClassedUnit, ShiftColumn, check_fixed, class_column, dsp_mul, rom, round_shift
 
 __all__ = ["SynapseUnit"]
 
@@ -22,7 +22,7 @@ U_BITS = F_SYN          # U1: UQ0.26
 HALF = 1 << (F_SYN - 1)
 
 
-class SynapseUnit(wiring.Component):
+class SynapseUnit(ClassedUnit, wiring.Component):
     """One synapse-terminal Euler step per cycle, exactly `model.golden.synapse.step`.
 
     x' = x + mulc(z, k_rec, s_rec) - rel              z = ONE - x - y            (4), (6)
@@ -104,25 +104,8 @@ class SynapseUnit(wiring.Component):
             "i_sp": In(1), "i_cls": In(self.cls_bits),
             "o_valid": Out(1), "o_x": Out(X_BITS), "o_y": Out(Y_BITS), "o_u": Out(U_BITS),
         }
-        if tag_width:
-            members.update(i_tag=In(tag_width), o_tag=Out(tag_width))
+        members.update(self.tag_members())
         super().__init__(members)
-
-    @property
-    def fixed(self) -> FixedParams:
-        return self._fixed
-
-    @property
-    def tag_width(self) -> int:
-        return self._tag_width
-
-    @property
-    def n_classes(self) -> int:
-        return self._n_classes
-
-    @property
-    def cls_bits(self) -> int:
-        return bits_for(self._n_classes - 1)
 
     def elaborate(self, platform):
         m = Module()
