@@ -21,13 +21,23 @@ def divisor_for(clk_hz: int, baud: int) -> int:
     return div
 
 
-def _check_divisor(divisor):
-    if isinstance(divisor, bool) or not isinstance(divisor, int) or divisor < 4:
-        raise ValueError(f"divisor must be an integer >= 4 clock cycles per bit, not {divisor!r}")
-    return divisor
+class BitTimedComponent(wiring.Component):
+    """What the receiver and the transmitter share: a bit period of ``divisor`` whole clock
+    cycles, checked to be an integer of at least 4."""
+
+    def __init__(self, *, divisor: int):
+        if isinstance(divisor, bool) or not isinstance(divisor, int) or divisor < 4:
+            raise ValueError(f"divisor must be an integer >= 4 clock cycles per bit, "
+                             f"not {divisor!r}")
+        self._divisor = divisor
+        super().__init__()
+
+    @property
+    def divisor(self) -> int:
+        return self._divisor
 
 
-class UARTRx(wiring.Component):
+class UARTRx(BitTimedComponent):
     """8N1 receiver: start bit found on a falling edge and checked at mid-bit, then each data bit
     sampled at its middle (LSB first), the stop bit checked at its middle.
 
@@ -53,14 +63,6 @@ class UARTRx(wiring.Component):
     data: Out(8)
     valid: Out(1)
     error: Out(1)
-
-    def __init__(self, *, divisor: int):
-        self._divisor = _check_divisor(divisor)
-        super().__init__()
-
-    @property
-    def divisor(self) -> int:
-        return self._divisor
 
     def elaborate(self, platform):
         m = Module()
@@ -109,7 +111,7 @@ class UARTRx(wiring.Component):
         return m
 
 
-class UARTTx(wiring.Component):
+class UARTTx(BitTimedComponent):
     """8N1 transmitter.
 
     Parameters
@@ -134,14 +136,6 @@ class UARTTx(wiring.Component):
     valid: In(1)
     ready: Out(1)
     tx: Out(1, init=1)
-
-    def __init__(self, *, divisor: int):
-        self._divisor = _check_divisor(divisor)
-        super().__init__()
-
-    @property
-    def divisor(self) -> int:
-        return self._divisor
 
     def elaborate(self, platform):
         m = Module()
