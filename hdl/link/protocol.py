@@ -33,8 +33,8 @@ from model.frame import Move, SensorFrame, Side
 
 __all__ = ["SYNC_REQUEST", "SYNC_RESPONSE", "REQUEST_LENGTH", "RESPONSE_LENGTH", "CRC_POLY",
            "CRC_BITS", "CRC_BYTES", "CRC_INIT", "CRC_RESIDUE", "Field", "RESPONSE_FIELDS",
-           "ProtocolError", "Request", "Response", "crc32", "pack_request", "decode_response",
-           "frame_to_mm", "STATUS_REPEAT"]
+           "ProtocolError", "RequestFields", "Request", "Response", "crc32", "pack_request",
+           "decode_response", "frame_to_mm", "STATUS_REPEAT"]
 
 SYNC_REQUEST = 0xA5
 SYNC_RESPONSE = 0x5A
@@ -151,14 +151,23 @@ def frame_to_mm(frame: SensorFrame, d_max_mm: int) -> tuple[int, int, int]:
 
 
 @dataclass(frozen=True)
-class Request:
-    """One sensor frame for the board, validated at construction (errors name the value)."""
+class RequestFields:
+    """The values a request carries, in the order of its fields: what the host sends
+    (`Request`) and what the board's parser passes on (`hdl.link.reference.Frame`). follow is
+    the side bit (0 left, 1 right), burst the burst bit."""
     seq: int
     n_ticks: int
     d_left: int
     d_front: int
     d_right: int
     closest_sonar: int
+    follow: int
+    burst: int
+
+
+@dataclass(frozen=True)
+class Request(RequestFields):
+    """One sensor frame for the board, validated at construction (errors name the value)."""
     follow: Side
     burst: bool
     d_max_mm: int

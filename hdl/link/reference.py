@@ -22,16 +22,8 @@ GAP = 257           # the line idle for longer than the board's inter-byte timeo
 
 
 @dataclass(frozen=True)
-class Frame:
+class Frame(P.RequestFields):
     """An accepted request's fields, as the parser passes them on."""
-    seq: int
-    n_ticks: int
-    d_left: int
-    d_front: int
-    d_right: int
-    closest_sonar: int
-    follow: int
-    burst: int
 
 
 @dataclass
