@@ -1,18 +1,18 @@
-"""TD learning arithmetic, fixed point (10)-(14): rewards, V, delta, ASE (SQ4.16 / UQ8.16)."""
+"""TD learning arithmetic, fixed point (10)-(14): rewards, V, delta, ASE (SQ4.16 / UQ8.16).
+
+What the float reference does alike (the value (14), the kept state, the cuts) is in
+`model.td_steps`."""
 
 from numba import njit
 
+from .. import td_steps
 from ..fixed import TD_ONE
+from ..td_steps import ase_init, forward_cut, turn_cut  # noqa: F401 (this arithmetic's td)
 
 
 @njit(inline="always")
 def mulc(v, k, s):
     return (v * k + (1 << (s - 1))) >> s
-
-
-@njit(inline="always")
-def ase_init(C):
-    return C.ase_init
 
 
 @njit(inline="always")
@@ -28,37 +28,20 @@ def reward(m, frame, value, C):
 @njit(inline="always")
 def start(S, j, m, frame, value, C):
     """Before the first second of a movement: r(S0) and V(S0) = 1.98 (14)."""
-    S.r_prev[j, m] = reward(m, frame, value, C)
-    S.v_prev[j, m] = C.v0
+    td_steps.begin(S, j, m, reward(m, frame, value, C), C)
 
 
 @njit(inline="always")
 def epoch(S, j, m, t, frame, value, C):
-    """End of second t = 1..3: V(St) by (14), delta by (10), ASE by (11)."""
+    """End of second t = 1..3: V(St) by (14), delta by (10), ASE by (11) clamped to
+    0..C.ase_max."""
     r = reward(m, frame, value, C)
-    v = C.v_coef[t - 1][0] * r + C.v_coef[t - 1][1] * S.r_prev[j, m]
+    v = td_steps.value(S, j, m, t, r, C)
     delta = r + mulc(v, C.k_gamma, C.s_gamma) - S.v_prev[j, m]
     a = S.ase[j, m] + mulc(delta, C.k_eta, C.s_eta)
     if a < 0:
         a = 0
     if a > C.ase_max:
         a = C.ase_max
-    S.ase[j, m] = a
-    S.r_prev[j, m] = r
-    S.v_prev[j, m] = v
+    td_steps.keep(S, j, m, r, v, a)
     return r, delta
-
-
-@njit(inline="always")
-def forward_cut(ase, C):
-    return ase < C.ase_init
-
-
-@njit(inline="always")
-def turn_cut(a_left, a_right, C):
-    d = a_left - a_right
-    if d < 0:
-        d = -d
-    if d < C.turn_small_difference:
-        return 3
-    return 1 if a_left < a_right else 2

@@ -1,11 +1,10 @@
-"""TD learning arithmetic in float (10)-(14)."""
+"""TD learning arithmetic in float (10)-(14); what the golden model does alike (the value (14),
+the kept state, the cuts) is in `model.td_steps`."""
 
 from numba import njit
 
-
-@njit(inline="always")
-def ase_init(C):
-    return C.ase_init
+from .. import td_steps
+from ..td_steps import ase_init, forward_cut, turn_cut  # noqa: F401 (this arithmetic's td)
 
 
 @njit(inline="always")
@@ -18,29 +17,14 @@ def reward(m, frame, value, C):
 
 @njit(inline="always")
 def start(S, j, m, frame, value, C):
-    S.r_prev[j, m] = reward(m, frame, value, C)
-    S.v_prev[j, m] = C.v0
+    td_steps.begin(S, j, m, reward(m, frame, value, C), C)
 
 
 @njit(inline="always")
 def epoch(S, j, m, t, frame, value, C):
     r = reward(m, frame, value, C)
-    v = C.v_coef[t - 1][0] * r + C.v_coef[t - 1][1] * S.r_prev[j, m]   # (14)
+    v = td_steps.value(S, j, m, t, r, C)                                # (14)
     delta = r + C.gamma * v - S.v_prev[j, m]                            # (10)
     a = S.ase[j, m] + C.eta * delta                                     # (11)
-    S.ase[j, m] = min(max(a, 0.0), C.ase_max)
-    S.r_prev[j, m] = r
-    S.v_prev[j, m] = v
+    td_steps.keep(S, j, m, r, v, min(max(a, 0.0), C.ase_max))
     return r, delta
-
-
-@njit(inline="always")
-def forward_cut(ase, C):
-    return ase < C.ase_init
-
-
-@njit(inline="always")
-def turn_cut(a_left, a_right, C):
-    if abs(a_left - a_right) < C.turn_small_difference:
-        return 3
-    return 1 if a_left < a_right else 2
