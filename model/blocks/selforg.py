@@ -12,6 +12,28 @@ from .. import topology as T
 
 
 @njit(inline="always")
+def new_index(grown, count, side, code, capacity):
+    """The index in its layer of the neuron grown for input combination ``code`` of ``side``,
+    claimed now, the first time the combination is active while the layer has room; -1 when it
+    was grown before or the layer is full. ``grown`` maps a combination to its index (-1: none),
+    ``count`` holds the neurons grown so far."""
+    if grown[side, code] >= 0 or count[side] >= capacity:
+        return -1
+    i = count[side]
+    grown[side, code] = i
+    count[side] = i + 1
+    return i
+
+
+@njit(inline="always")
+def wire(S, n, in0, in1):
+    """Neuron n made live, with terminals in0 and in1 as its inputs."""
+    S.n_in[n, 0] = in0
+    S.n_in[n, 1] = in1
+    S.n_live[n] = 1
+
+
+@njit(inline="always")
 def grow(S):
     front = S.active[T.C_FRONT]
     orient = S.active[T.C_ORIENT]
@@ -20,14 +42,10 @@ def grow(S):
         sd = S.active[T.C_LEFT + side]
         if front >= 0 and sd >= 0:
             pair = (front - T.FRONT_NEURONS[0]) * 3 + (sd - T.SIDE_NEURONS[side][0])
-            if S.map2[side, pair] < 0 and S.cnt2[side] < T.N_L2:
-                i = S.cnt2[side]
-                S.map2[side, pair] = i
-                S.cnt2[side] = i + 1
-                n = T.L2_BASE[side] + i
-                S.n_in[n, 0] = T.T_L2 + (front - T.FRONT_NEURONS[0])
-                S.n_in[n, 1] = T.T_L2 + 2 + side * 3 + (sd - T.SIDE_NEURONS[side][0])
-                S.n_live[n] = 1
+            i = new_index(S.map2, S.cnt2, side, pair, T.N_L2)
+            if i >= 0:
+                wire(S, T.L2_BASE[side] + i, T.T_L2 + (front - T.FRONT_NEURONS[0]),
+                     T.T_L2 + 2 + side * 3 + (sd - T.SIDE_NEURONS[side][0]))
                 S.t_live[T.T_L3_L2 + side * T.N_L2 + i] = 1
         # Layer 3: a new neuron the first time an orientation neuron and an L2 neuron are
         # active together; its layer-4 neighbour and the decision gate come with it
@@ -35,19 +53,12 @@ def grow(S):
         if orient >= 0 and l2 >= 0:
             j = l2 - T.L2_BASE[side]
             code = (orient - T.ORIENT_NEURONS[0]) * T.N_L2 + j
-            if S.map3[side, code] < 0 and S.cnt3[side] < T.N_L3:
-                i = S.cnt3[side]
-                S.map3[side, code] = i
-                S.cnt3[side] = i + 1
-                n3 = T.L3_BASE[side] + i
-                S.n_in[n3, 0] = T.T_L3_ORIENT + (orient - T.ORIENT_NEURONS[0])
-                S.n_in[n3, 1] = T.T_L3_L2 + side * T.N_L2 + j
-                S.n_live[n3] = 1
+            i = new_index(S.map3, S.cnt3, side, code, T.N_L3)
+            if i >= 0:
+                wire(S, T.L3_BASE[side] + i, T.T_L3_ORIENT + (orient - T.ORIENT_NEURONS[0]),
+                     T.T_L3_L2 + side * T.N_L2 + j)
                 S.t_live[T.T_L4 + side * T.N_L3 + i] = 1
-                n4 = T.L4_BASE[side] + i
-                S.n_in[n4, 0] = T.T_L4 + side * T.N_L3 + i
-                S.n_in[n4, 1] = T.T_GATE + side
-                S.n_live[n4] = 1
+                wire(S, T.L4_BASE[side] + i, T.T_L4 + side * T.N_L3 + i, T.T_GATE + side)
 
 
 @njit(inline="always")
