@@ -11,7 +11,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-__all__ = ["Parser", "duration", "finite", "non_negative", "positive_int", "arena", "writable_dir", "fail"]
+__all__ = ["Parser", "duration", "finite", "non_negative", "positive_int", "arena", "writable_dir",
+           "fail"]
 
 
 class Parser(argparse.ArgumentParser):
@@ -20,6 +21,14 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         fail(self.prog, message)
 
+    def parsed(self, option: str, parse, value):
+        """``parse(value)`` for the value of ``option``; a ValueError is the user's error,
+        reported as ``option: message``."""
+        try:
+            return parse(value)
+        except ValueError as e:
+            self.error(f"{option}: {e}")
+
 
 def fail(prog: str, message: str):
     """Print ``prog: error: message`` (one line) and exit with status 2."""
@@ -27,12 +36,19 @@ def fail(prog: str, message: str):
     sys.exit(2)
 
 
+def converted(convert, text: str, fallback):
+    """``convert(text)``, or ``fallback`` when text is not in convert's form (a ValueError)."""
+    try:
+        return convert(text)
+    except ValueError:
+        return fallback
+
+
 def finite(text: str) -> float:
     """A finite number (argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a number, not {text!r}") from None
+    value = converted(float, text, None)
+    if value is None:
+        raise argparse.ArgumentTypeError(f"must be a number, not {text!r}")
     if not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be a finite number, not {text!r}")
     return value
@@ -48,10 +64,7 @@ def non_negative(text: str) -> float:
 
 def positive_int(text: str) -> int:
     """A whole number >= 1 (argparse type)."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
+    value = converted(int, text, 0)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be a positive whole number, not {text!r}")
     return value
@@ -59,11 +72,9 @@ def positive_int(text: str) -> int:
 
 def seed_list(text: str) -> list[int]:
     """Comma-separated distinct non-negative integers (``--seeds 0,1,2``)."""
-    try:
-        seeds = [int(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, not {text!r}") \
-            from None
+    seeds = converted(lambda t: [int(v) for v in t.split(",")], text, None)
+    if seeds is None:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, not {text!r}")
     if any(v < 0 for v in seeds) or len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"expected distinct non-negative integers, not {text!r}")
     return seeds
@@ -71,10 +82,7 @@ def seed_list(text: str) -> list[int]:
 
 def duration(text: str) -> float:
     """A finite, positive number of seconds (argparse type)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
+    value = converted(float, text, math.nan)
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite positive number of seconds, "
                                          f"not {text!r}")

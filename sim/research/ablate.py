@@ -128,10 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     sweep_options(p, table_dir="out/ablate",
                   out_help="the settings' runs, one folder each (default out/evaluate)")
     args = p.parse_args(argv)
-    try:
-        todo = settings(args.only)
-    except ValueError as e:
-        p.error(f"--only: {e}")
+    todo = p.parsed("--only", settings, args.only)
     seeds = args.seeds
     # every (setting, seed) run in one pool, in the table's order, so that no process idles
     # between settings; the table is rewritten as each run ends

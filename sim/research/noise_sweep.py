@@ -95,10 +95,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="comma-separated multiples of the sensor noise (default 0,1,3,10)")
     sweep_options(p, table_dir="out/noise")
     args = p.parse_args(argv)
-    try:
-        scales = _scales(args.scales)
-    except ValueError as e:
-        p.error(f"--scales: {e}")
+    scales = p.parsed("--scales", _scales, args.scales)
     seeds = args.seeds
     reports: dict[float, dict] = {}
     for scale in tqdm(scales, desc="noise levels", unit="level", disable=args.no_progress):
