@@ -22,8 +22,13 @@ def divisor_for(clk_hz: int, baud: int) -> int:
 
 
 class BitTimedComponent(wiring.Component):
-    """What the receiver and the transmitter share: a bit period of ``divisor`` whole clock
-    cycles, checked to be an integer of at least 4."""
+    """What the receiver and the transmitter share: a bit period of whole clock cycles.
+
+    Parameters
+    ----------
+    divisor : int
+        Clock cycles per bit, an integer of at least 4.
+    """
 
     def __init__(self, *, divisor: int):
         if isinstance(divisor, bool) or not isinstance(divisor, int) or divisor < 4:
@@ -39,12 +44,8 @@ class BitTimedComponent(wiring.Component):
 
 class UARTRx(BitTimedComponent):
     """8N1 receiver: start bit found on a falling edge and checked at mid-bit, then each data bit
-    sampled at its middle (LSB first), the stop bit checked at its middle.
-
-    Parameters
-    ----------
-    divisor : int
-        Clock cycles per bit.
+    sampled at its middle (LSB first), the stop bit checked at its middle. Parameters: those of
+    `BitTimedComponent`.
 
     Members
     -------
@@ -112,12 +113,7 @@ class UARTRx(BitTimedComponent):
 
 
 class UARTTx(BitTimedComponent):
-    """8N1 transmitter.
-
-    Parameters
-    ----------
-    divisor : int
-        Clock cycles per bit.
+    """8N1 transmitter. Parameters: those of `BitTimedComponent`.
 
     Members
     -------
