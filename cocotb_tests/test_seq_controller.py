@@ -26,7 +26,6 @@ import random
 import time
 
 import cocotb
-import pytest
 from cocotb.triggers import ClockCycles, FallingEdge, Timer
 
 from cocotb_tests.stimulus import CONFIGS, SEED, closed_loop_frames, random_frames

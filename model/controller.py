@@ -10,7 +10,7 @@ from collections import namedtuple
 import numpy as np
 
 from . import topology as T
-from .fixed import derive, F_ASE, F_MEM, F_SYN, F_TD, ONE
+from .fixed import derive, F_ASE, F_MEM, F_TD, ONE
 from .frame import Move, SensorFrame
 from .jit import cached_njit
 from .kernel import make_kernel

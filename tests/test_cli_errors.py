@@ -2,7 +2,6 @@
 and the make targets that call them): one line on stderr naming the bad value, exit status 2, no
 traceback, before any run starts (`sim.cli`)."""
 
-import os
 import re
 import subprocess
 import sys
