@@ -913,10 +913,22 @@ class Controller(wiring.Component):
                              wr[f"y{r}_{i}"].en.eq(syn[i].o_valid)]
 
         # ---- CONTROL ------------------------------------------------------------------------
-        self._control(m, locals())
+        shared = _Shared(ctrl=ctrl, idle=idle, rd=rd, wr=wr, maps=maps, map_wr=map_wr,
+                         t_fixed=t_fixed, ti_bits=ti_bits, r_bits=r_bits, v_bits=v_bits,
+                         epoch_bits=epoch_bits, bank=bank, f_d=f_d, f_sonar=f_sonar,
+                         f_follow=f_follow, spk=spk, spk_out=spk_out, active=active,
+                         active_now=active_now, hold=hold, n_live=n_live, t_live=t_live,
+                         n_count=n_count, t_count=t_count, c_count=c_count, map2=map2, map3=map3,
+                         cnt2=cnt2, cnt3=cnt3, l5_conn=l5_conn, complete=complete,
+                         epoch_at=epoch_at, cut_at=cut_at, epoch_row=epoch_row, cut_row=cut_row,
+                         ep_run=ep_run, ep_j=ep_j, ep_m=ep_m, ep_l=ep_l, ep_t=ep_t, ep_chg=ep_chg,
+                         ep_l1=ep_l1, motor_latch=motor_latch, motor_win=motor_win,
+                         motor_fired=motor_fired, clock=clock, rb_index=rb_index,
+                         rb_region=rb_region)
+        self._control(m, shared)
 
         # ---- readback (read ports while idle) and the INIT sweep ------------------------------
-        self._readback(m, locals())
+        self._readback(m, shared)
         with m.If(in_init):
             for name, mm in mems.items():
                 init = [int(v) for v in mm.init] + [0] * (mm.depth - len(mm.init))
@@ -927,21 +939,21 @@ class Controller(wiring.Component):
                                  wr[name].en.eq((1 << len(wr[name].en)) - 1)]
         return m
 
-    def _control(self, m: Module, s: dict):
+    def _control(self, m: Module, s: _Shared):
         fx, td = self._fixed, self._td
-        ctrl, wr, rd = s["ctrl"], s["wr"], s["rd"]
-        active, spk, spk_out = s["active_now"], s["spk"], s["spk_out"]
-        hold = s["hold"]
-        map2, map3, cnt2, cnt3 = s["map2"], s["map3"], s["cnt2"], s["cnt3"]
-        n_live, t_live, l5_conn, complete = s["n_live"], s["t_live"], s["l5_conn"], s["complete"]
-        epoch_at, cut_at, epoch_row, cut_row = (s[k] for k in (
+        ctrl, wr, rd = s.ctrl, s.wr, s.rd
+        active, spk, spk_out = s.active_now, s.spk, s.spk_out
+        hold = s.hold
+        map2, map3, cnt2, cnt3 = s.map2, s.map3, s.cnt2, s.cnt3
+        n_live, t_live, l5_conn, complete = s.n_live, s.t_live, s.l5_conn, s.complete
+        epoch_at, cut_at, epoch_row, cut_row = (getattr(s, k) for k in (
             "epoch_at", "cut_at", "epoch_row", "cut_row"))
-        ep_run, ep_j, ep_m, ep_t, ep_chg, ep_l1 = (s[k] for k in (
+        ep_run, ep_j, ep_m, ep_t, ep_chg, ep_l1 = (getattr(s, k) for k in (
             "ep_run", "ep_j", "ep_m", "ep_t", "ep_chg", "ep_l1"))
-        motor_latch, motor_win, motor_fired, clock = (s[k] for k in (
+        motor_latch, motor_win, motor_fired, clock = (getattr(s, k) for k in (
             "motor_latch", "motor_win", "motor_fired", "clock"))
-        f_d, f_sonar, f_follow = s["f_d"], s["f_sonar"], s["f_follow"]
-        r_bits, v_bits, epoch_bits = s["r_bits"], s["v_bits"], s["epoch_bits"]
+        f_d, f_sonar, f_follow = s.f_d, s.f_sonar, s.f_follow
+        r_bits, v_bits, epoch_bits = s.r_bits, s.v_bits, s.epoch_bits
         d_left, d_front, d_right = f_d
 
         # -- rewards (12), (13) of this tick's frame, for both kinds of movement
@@ -974,7 +986,7 @@ class Controller(wiring.Component):
             # whether an episode runs at the start of the tick (ep_run does not change before
             # CTRL4)
             ran = Signal(name="hold_ran")
-            with m.If(s["idle"] & self.tick):
+            with m.If(s.idle & self.tick):
                 m.d.sync += ran.eq(ep_run)
         if fx.regime_from_start:
             # the regime latched at the episode's start while one runs, else this tick's
@@ -1021,8 +1033,8 @@ class Controller(wiring.Component):
         l1_sources = T.FRONT_NEURONS + T.SIDE_NEURONS[0] + T.SIDE_NEURONS[1]
         # a neuron's inputs are terminal slots: fixed terminals have fixed slots, a grown one the
         # slot it took (t_slot_of); the grown terminals take the next free slots, in queue order
-        t_count, maps, map_wr = s["t_count"], s["maps"], s["map_wr"]
-        fixed_slot = {k: i for i, k in enumerate(s["t_fixed"])}
+        t_count, maps, map_wr = s.t_count, s.maps, s.map_wr
+        fixed_slot = {k: i for i, k in enumerate(s.t_fixed)}
         t_next = t_count
         for side in range(2):
             q = [dict(valid=Signal(name=f"grow_s{side}_{lay}_valid"),
@@ -1101,7 +1113,7 @@ class Controller(wiring.Component):
                                  q[2]["in1"].eq(fixed_slot[T.T_GATE + side])]
         # the grown neurons take the next free slots, in queue order
         P, lg = self._lanes, self._lanes.bit_length() - 1
-        n_count = s["n_count"]
+        n_count = s.n_count
         nxt = n_count
         with m.If(ctrl[0]):
             for g, e in zip(grown, slots):
@@ -1131,7 +1143,7 @@ class Controller(wiring.Component):
         tw_slot = Signal(TERM_BITS, name="t_info_slot")
         tw_k = Signal(TERM_BITS, name="t_info_terminal")
         tw_info = rom(m, tw_k, [term_info(k) for k in range(T.N_TERMINALS)], name="t_info_rom",
-                      width=s["ti_bits"])
+                      width=s.ti_bits)
         for b in range(P):
             with m.If(tw_en & (tw_slot[:lg] == b if lg else 1)):
                 m.d.comb += [wr[f"ti_{b}"].addr.eq(tw_slot >> lg), wr[f"ti_{b}"].data.eq(tw_info),
@@ -1174,7 +1186,7 @@ class Controller(wiring.Component):
         m.d.comb += rp_m.eq(_pick(_fields(rp_w, r_bits, N_MOVES), ep_m))
         # the episode's three ASE words (items 3 ep_l + k), one read per step in CTRL0-2 (at
         # P < 3 they can share a bank), each captured a step later: q_ase[k] from CTRL k + 2
-        ep_l = s["ep_l"]
+        ep_l = s.ep_l
         item0 = Signal(range(N_MOVES * T.N_L4), name="td_item")
         m.d.comb += item0.eq(_mul_const(ep_l, N_MOVES))
         a_bank_q = Signal(max(lg, 1), name="td_ase_bank_q")
@@ -1285,7 +1297,7 @@ class Controller(wiring.Component):
                                 & (w >= 0) & complete.bit_select(r_j, 1))
             r_q = Signal(name="relearn_q")
             r_item = Signal(range(N_MOVES * T.N_L4), name="relearn_item")
-            r_l = s["maps"]["connection_slot_of"].read_port(domain="comb")
+            r_l = s.maps["connection_slot_of"].read_port(domain="comb")
             m.d.comb += r_l.addr.eq(r_j)
             with m.If(ctrl[0]):
                 m.d.sync += r_q.eq(fire)
@@ -1336,7 +1348,7 @@ class Controller(wiring.Component):
         for k in range(1, N_MOVES):
             with m.Elif(pending[k]):
                 m.d.comb += s_m.eq(perm_rom[k])
-        l_port = s["maps"]["connection_slot_of"].read_port(domain="comb")
+        l_port = s.maps["connection_slot_of"].read_port(domain="comb")
         m.d.comb += l_port.addr.eq(s_j)
         with m.If(ctrl[5] & ~ep_run & s_ok):
             with m.If(epoch_at[s_j][s_m] == 0):                       # td.start
@@ -1385,7 +1397,7 @@ class Controller(wiring.Component):
         # entries are written one connection a cycle (cw): side 0's in CTRL5, side 1's in CTRL6
         # (what decides them, the winners, spk_out, l5_conn and the counts, is the same in
         # both: only CTRL0 and CTRL6 change it), the registers in CTRL6
-        c_count = s["c_count"]
+        c_count = s.c_count
         cw = dict(en=Signal(name="connect_write"), j=Signal(J_BITS, name="connect_write_j"),
                   l=Signal(J_BITS, name="connect_write_slot"),
                   t=Signal(TERM_BITS, name="connect_write_terminal_slot"))
@@ -1411,12 +1423,12 @@ class Controller(wiring.Component):
                                  epoch_row[j].eq(0), cut_row[j].eq(0)]
             m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
 
-    def _readback(self, m: Module, s: dict):
+    def _readback(self, m: Module, s: _Shared):
         """``rb_data`` two cycles after ``rb_addr``: cycle 1 the registered address selects a
         register (into ``rb_register_q``) or addresses the memories (the terminal and neuron
         regions through the slot maps), cycle 2 the memory data or the register."""
-        rb_index, rb_region = s["rb_index"], s["rb_region"]
-        rd, idle, ctrl = s["rd"], s["idle"], s["ctrl"]
+        rb_index, rb_region = s.rb_index, s.rb_region
+        rd, idle, ctrl = s.rd, s.idle, s.ctrl
         P, lg = self._lanes, self._lanes.bit_length() - 1
         w = self._rb_width
         tb = self._tables
@@ -1432,8 +1444,8 @@ class Controller(wiring.Component):
         k = rb_index[:TERM_BITS]
         n = Signal(NEURON_BITS, name="rb_neuron")
         m.d.comb += n.eq(Mux(rb_region == REGION["n_in"].number, rb_index >> 1, rb_index))
-        ts_port = s["maps"]["t_slot_of"].read_port(domain="comb")
-        ns_port = s["maps"]["n_slot_of"].read_port(domain="comb")
+        ts_port = s.maps["t_slot_of"].read_port(domain="comb")
+        ns_port = s.maps["n_slot_of"].read_port(domain="comb")
         ts = Signal(TERM_BITS, name="rb_t_slot")
         ns = Signal(NEURON_BITS, name="rb_n_slot")
         m.d.comb += [ts_port.addr.eq(k), ns_port.addr.eq(n), ts.eq(ts_port.data),
@@ -1442,7 +1454,7 @@ class Controller(wiring.Component):
         n_bank_q = Signal(max(lg, 1), name="rb_n_bank_q")
         m.d.sync += [t_bank_q.eq(ts[:lg] if lg else 0), n_bank_q.eq(ns[:lg] if lg else 0)]
         # the ASE word of (j, m): item 3 l + m of j's connection slot l
-        l_port = s["maps"]["connection_slot_of"].read_port(domain="comb")
+        l_port = s.maps["connection_slot_of"].read_port(domain="comb")
         m.d.comb += l_port.addr.eq(j[:J_BITS])
         a_item = Signal(range(4 * T.N_L4), name="rb_ase_item")
         m.d.comb += a_item.eq(_mul_const(l_port.data, N_MOVES) + mv)
@@ -1455,12 +1467,12 @@ class Controller(wiring.Component):
                 m.d.comb += [rd[f"{name}_{b}"].addr.eq(ns >> lg)
                              for name in ("nv", "nref", "act", "nw")]
         for name in ("r_prev", "v_prev"):
-            m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), s["ep_j"], rb_index >> 2))
-        t_live_k = s["t_live"].bit_select(k, 1)
-        n_mem = s["n_live"].bit_select(n, 1)
+            m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), s.ep_j, rb_index >> 2))
+        t_live_k = s.t_live.bit_select(k, 1)
+        n_mem = s.n_live.bit_select(n, 1)
 
         reg_sources = {
-            "rec_phase": _pick([s["bank"].phase[i] for i in range(len(T.RECEPTORS))], rb_index),
+            "rec_phase": _pick([s.bank.phase[i] for i in range(len(T.RECEPTORS))], rb_index),
             "tx": Const(ONE, X_BITS), "tu": Const(0, U_BITS),
             "ty": Const(0, Y_BITS),
             "t_live": t_live_k,
@@ -1469,28 +1481,28 @@ class Controller(wiring.Component):
             "t_cls": rom(m, rb_index, [int(v) for v in tb["t_cls"]], name="rb_t_cls"),
             "nv": Const(0), "nref": Const(0), "act": Const(0),
             "n_in": Const(-1, TID),
-            "n_live": s["n_live"].bit_select(rb_index, 1),
+            "n_live": s.n_live.bit_select(rb_index, 1),
             "n_cls": rom(m, rb_index, [int(v) for v in tb["n_cls"]], name="rb_n_cls"),
-            "spk_out": s["spk_out"].bit_select(rb_index, 1),
-            "active": _pick([s["active"][i] for i in range(T.N_CLUSTERS)], rb_index),
-            "map2": _pick([s["map2"][i] for i in range(2 * T.N_L2)], rb_index),
-            "cnt2": _pick([s["cnt2"][i] for i in range(2)], rb_index),
-            "map3": _pick([s["map3"][i] for i in range(2 * T.N_L3)], rb_index),
-            "cnt3": _pick([s["cnt3"][i] for i in range(2)], rb_index),
-            "l5_conn": s["l5_conn"].bit_select(rb_index, 1),
-            "complete": s["complete"].bit_select(rb_index, 1),
+            "spk_out": s.spk_out.bit_select(rb_index, 1),
+            "active": _pick([s.active[i] for i in range(T.N_CLUSTERS)], rb_index),
+            "map2": _pick([s.map2[i] for i in range(2 * T.N_L2)], rb_index),
+            "cnt2": _pick([s.cnt2[i] for i in range(2)], rb_index),
+            "map3": _pick([s.map3[i] for i in range(2 * T.N_L3)], rb_index),
+            "cnt3": _pick([s.cnt3[i] for i in range(2)], rb_index),
+            "l5_conn": s.l5_conn.bit_select(rb_index, 1),
+            "complete": s.complete.bit_select(rb_index, 1),
             "order": rom(m, rb_index, list(self._orders), name="rb_order"),
             "ase": Const(0, ASE_BITS),
-            "epoch": s["epoch_at"][j][mv], "cut": s["cut_at"][j][mv],
-            "clock": s["clock"],
+            "epoch": s.epoch_at[j][mv], "cut": s.cut_at[j][mv],
+            "clock": s.clock,
         }
         from_mem = {"tx": t_live_k, "ty": t_live_k, "tu": t_live_k,
-                    "ase": s["l5_conn"].bit_select(j, 1) & (mv < N_MOVES),
+                    "ase": s.l5_conn.bit_select(j, 1) & (mv < N_MOVES),
                     "nv": n_mem, "nref": n_mem, "act": n_mem, "n_in": n_mem,
                     "r_prev": 1, "v_prev": 1}
-        ep_vals = [s["ep_run"], s["ep_j"], s["ep_m"], s["ep_t"], s["ep_chg"]] + [
-            s["ep_l1"][i] for i in range(N_L1_CLUSTERS)]
-        motor_vals = [s["motor_latch"], s["motor_win"], s["motor_fired"]]
+        ep_vals = [s.ep_run, s.ep_j, s.ep_m, s.ep_t, s.ep_chg] + [
+            s.ep_l1[i] for i in range(N_L1_CLUSTERS)]
+        motor_vals = [s.motor_latch, s.motor_win, s.motor_fired]
         m.d.sync += mem_q.eq(0)
         with m.Switch(rb_region):
             for name in list(reg_sources) + [k for k in from_mem if k not in reg_sources]:
@@ -1509,7 +1521,7 @@ class Controller(wiring.Component):
                     for i, v in enumerate(motor_vals):
                         with m.Case(i):
                             m.d.sync += reg_q.eq(v)
-            hold = s["hold"]
+            hold = s.hold
             if hold:
                 regime = Signal(signed(3), name="rb_hold_regime")     # turn_regime: -1, 0, 1
                 m.d.comb += regime.eq(hold["regime"] - 1)
@@ -1526,7 +1538,7 @@ class Controller(wiring.Component):
             return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]
         nw = banked("nw", n_bank_q)
         in_slot = nw.word_select(index_q[0], TID.width).as_signed()     # a terminal slot or -1
-        in_port = s["maps"]["t_slot"].read_port(domain="comb")
+        in_port = s.maps["t_slot"].read_port(domain="comb")
         m.d.comb += in_port.addr.eq(in_slot[:TERM_BITS])
         mem_sources = {
             "tx": banked("tx", t_bank_q), "ty": banked("ty", t_bank_q),
@@ -1544,3 +1556,58 @@ class Controller(wiring.Component):
                 for name, src in mem_sources.items():
                     with m.Case(REGION[name].number):
                         m.d.comb += self.rb_data.eq(src)
+
+
+@dataclass
+class _Shared:
+    """What `Controller._core` hands to its control steps (`Controller._control`) and readback
+    (`Controller._readback`): the sequencing signals, the memory ports, the frame and the state
+    registers."""
+    ctrl: object
+    idle: object
+    rd: object
+    wr: object
+    maps: object
+    map_wr: object
+    t_fixed: object
+    ti_bits: object
+    r_bits: object
+    v_bits: object
+    epoch_bits: object
+    bank: object
+    f_d: object
+    f_sonar: object
+    f_follow: object
+    spk: object
+    spk_out: object
+    active: object
+    active_now: object
+    hold: object
+    n_live: object
+    t_live: object
+    n_count: object
+    t_count: object
+    c_count: object
+    map2: object
+    map3: object
+    cnt2: object
+    cnt3: object
+    l5_conn: object
+    complete: object
+    epoch_at: object
+    cut_at: object
+    epoch_row: object
+    cut_row: object
+    ep_run: object
+    ep_j: object
+    ep_m: object
+    ep_l: object
+    ep_t: object
+    ep_chg: object
+    ep_l1: object
+    motor_latch: object
+    motor_win: object
+    motor_fired: object
+    clock: object
+    rb_index: object
+    rb_region: object
