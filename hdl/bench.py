@@ -71,7 +71,11 @@ def deposit(dut, S, lanes: int, H=None) -> dict:
     (to be read back: a name that synthesis made an alias of another signal would silently not
     take the value)."""
     from hdl.controller import N_MOVES, term_info
+    from hdl.verilated.probe import Direct
     core = dut.core
+
+    def at(name):
+        return Direct.locate(core, name)
     lay = grown_layout(S, lanes)
     t_slot_of = [0] * T.N_TERMINALS
     for s, k in enumerate(lay["t_slots"]):
@@ -85,21 +89,22 @@ def deposit(dut, S, lanes: int, H=None) -> dict:
         "t_count": len(lay["t_slots"]), "n_count": len(lay["n_slots"]),
         "c_count": len(lay["c_slots"]),
     }
-    for name, width in (("map2", len(core.map2) // (2 * T.N_L2)),
-                        ("map3", len(core.map3) // (2 * T.N_L3)),
-                        ("cnt2", len(core.cnt2) // 2), ("cnt3", len(core.cnt3) // 2)):
+    for name, width in (("map2", len(at("map2")) // (2 * T.N_L2)),
+                        ("map3", len(at("map3")) // (2 * T.N_L3)),
+                        ("cnt2", len(at("cnt2")) // 2), ("cnt3", len(at("cnt3")) // 2)):
         regs[name] = _pack(np.asarray(getattr(S, name)).reshape(-1), width)
     if H is not None:   # model.blocks.learning.HOLD_*: winners, hold ticks, regime, out, value
-        regs["hold_winner"] = _pack(H[0:2], len(core.hold_winner) // 2)
+        episode = getattr(core, Direct.owner("hold_winner"))
+        regs["hold_winner"] = _pack(H[0:2], len(at("hold_winner")) // 2)
         regs["hold_regime"] = int(H[4]) + 1
-        if hasattr(core, "hold_ticks"):
-            regs["hold_ticks"] = _pack(H[2:4], len(core.hold_ticks) // 2)
-        if hasattr(core, "hold_out"):
+        if hasattr(episode, "hold_ticks"):
+            regs["hold_ticks"] = _pack(H[2:4], len(at("hold_ticks")) // 2)
+        if hasattr(episode, "hold_out"):
             regs["hold_out"] = int(H[5])
-        if hasattr(core, "hold_value"):
+        if hasattr(episode, "hold_value"):
             regs["hold_value"] = int(H[6])
     for name, v in regs.items():
-        getattr(core, name).value = v
+        at(name).value = v
     c_slots = lay["c_slots"]
     for name, entries in (("t_slot", lay["t_slots"]), ("t_slot_of", t_slot_of),
                           ("n_slot_of", n_slot_of), ("c_slot", c_slots),
@@ -107,14 +112,14 @@ def deposit(dut, S, lanes: int, H=None) -> dict:
                           ("connection_slot_of", [c_slots.index(j) if j in c_slots else 0
                                                   for j in range(T.N_L4)])):
         for i, v in enumerate(entries):
-            getattr(core, name)[i].value = v
+            at(name)[i].value = v
     for s, w in enumerate(lay["words"]):
-        getattr(core, f"nw_{s % lanes}")[s // lanes].value = w
+        at(f"nw_{s % lanes}")[s // lanes].value = w
     for s, k in enumerate(lay["t_slots"]):
-        getattr(core, f"ti_{s % lanes}")[s // lanes].value = term_info(k)
+        at(f"ti_{s % lanes}")[s // lanes].value = term_info(k)
     for item in range(N_MOVES * len(lay["c_slots"])):     # ASE by item 3 l + m
         j = lay["c_slots"][item // N_MOVES]
-        getattr(core, f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % N_MOVES])
+        at(f"ase_{item % lanes}")[item // lanes].value = int(S.ase[j, item % N_MOVES])
     return regs
 
 
@@ -125,8 +130,7 @@ DEPOSITED = ("c_count", "t_slot_of", "n_slot_of", "c_slot", "c_terminal_slot")
 def public(lanes: int) -> dict[str, tuple[str, ...]]:
     """The signals the bench reads and writes (`run_cocotb`'s ``public``)."""
     from hdl.verilated.probe import Direct
-    sig = Direct.signals(lanes)
-    return {**sig, "core": sig["core"] + DEPOSITED}
+    return Direct.signals(lanes, extra=DEPOSITED)
 
 
 def random_frames(rng: random.Random, n: int, d_max: int):
@@ -168,7 +172,7 @@ if cocotb is not None:
         regs = deposit(dut, g.state, lanes, g.hold if hold else None)
         await RisingEdge(dut.clk)
         await RisingEdge(dut.clk)
-        lost = [k for k, v in regs.items() if int(getattr(dut.core, k).value) != v]
+        lost = [k for k, v in regs.items() if int(Direct.locate(dut.core, k).value) != v]
         assert not lost, f"deposited registers did not keep their values: {lost}"
         frames = random_frames(random.Random(SEED), n, g.fixed.d_max_mm)
         h = {k: getattr(dut, k) for k in ("tick", "d_left", "d_front", "d_right",

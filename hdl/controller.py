@@ -47,9 +47,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from amaranth.hdl import (Array, Cat, ClockDomain, ClockSignal, Const, DomainRenamer, Module, Mux,
                           ResetSignal, Signal, signed)
-from amaranth.lib import data, wiring
-from amaranth.lib.memory import Memory
-from amaranth.lib.wiring import In, Out
+from amaranth.lib import wiring
+from amaranth.lib.wiring import In, Out, connect, flipped
 
 from model import golden
 from model import topology as T
@@ -57,14 +56,23 @@ from model.blocks import learning as LP
 from model.blocks.receptors import TURN_VALUE_MAX, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import golden_constants, initial_state, new_hold
-from model.fixed import ASE_BITS, MEM_BITS, ONE, TD_ONE, FixedParams, mulc
+from model.fixed import ASE_BITS, MEM_BITS, ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
 from . import schedule
 from .consts import bits_for, check_fixed, class_column, mulc_const, rom
+from .lane.activity import Activity
+from .lane.episode import Episode
+from .lane.growth import Growth
+from .lane.memories import Geometry, Memories, join
+from .lane.motor import Motor
+from .lane.readback import Readback
+from .lane.regime import TurnRegime
+from .lane.reward import Reward
+from .lane.td import TD
 from .neuron import GateInput, Layer5Input, MembraneUnit, input_bound, input_from_y
 from .receptors import ReceptorBank
-from .synapse import U_BITS, X_BITS, Y_BITS, SynapseUnit
+from .synapse import X_BITS, Y_BITS, SynapseUnit
 
 __all__ = ["Controller", "Region", "REGIONS", "REGION", "RB_LATENCY", "td_ranges", "signed_bits",
            "has_hold"]
@@ -424,18 +432,14 @@ class Controller(wiring.Component):
         lg = P.bit_length() - 1
         n_cls = [int(v) for v in tb["n_cls"]]
         cls_bits = bits_for(len(class_column(fx, "theta")) - 1)
-        ep_t_bits = bits_for(fx.epoch_ticks)
-        epoch_bits = bits_for(fx.epochs)
         act_bits = bits_for(fx.act_max)
-        ref_bits = bits_for(fx.refractory)
         cur_bits = bits_for(input_bound(fx))
-        r_bits, v_bits = td.r_bits, td.v_bits
-        win_bits = bits_for(fx.motor_window)
+        hold = has_hold(fx)
 
         m.submodules.receptors = bank = ReceptorBank(fixed=fx)
         assert bank.distance_bits == self._distance_bits
-        t_depth, n_depth = -(-T.N_TERMINALS // P), -(-N_SLOTS // P)
-        a_depth = -(-N_MOVES * T.N_L4 // P)
+        geo = Geometry.of(fx, P, td.r_bits, td.v_bits)
+        t_depth, n_depth = geo.depths["tx"], geo.depths["nv"]
         t_abits, n_abits = bits_for(t_depth - 1), bits_for(n_depth - 1)
         syn = [SynapseUnit(fixed=fx, tag_width=t_abits) for _ in range(P)]
         mem = [MembraneUnit(fixed=fx, current_width=cur_bits,
@@ -449,122 +453,48 @@ class Controller(wiring.Component):
             m.submodules[f"l5in_{i}"] = l5in[i]
 
         # ---- memories: terminal and neuron state by slot, bank = slot mod P -------------------
-        n_live0, t_live0 = np.asarray(_INITIAL.n_live), np.asarray(_INITIAL.t_live)
+        t_live0 = np.asarray(_INITIAL.t_live)
+        n_live0 = np.asarray(_INITIAL.n_live)
         # the always-live terminals take the first slots, in index order
         t_fixed = list(FIXED_TERMINALS)
-        # neuron slot words (`slot_word`); the first slots hold the always-live neurons, whose
-        # inputs are always-live terminals or none
-        nw_bits = 2 * TID.width + NEURON_BITS
 
         def fixed_input(k):
             return t_fixed.index(int(k)) if k >= 0 else -1
+        # neuron slot words (`slot_word`); the first slots hold the always-live neurons, whose
+        # inputs are always-live terminals or none
         none = slot_word(-1, -1, 0)
         slot_words = [slot_word(fixed_input(tb["n_in"][n][0]), fixed_input(tb["n_in"][n][1]), n)
                       for n in FIXED_NEURONS]
         slot_words += [none] * (N_SLOTS - len(FIXED_NEURONS))
         # terminal info words (`term_info`) by slot: the fixed terminals' from the start, a grown
         # terminal's written when it takes its slot
-        ti_bits = 1 + NEURON_BITS + cls_bits
-        t_infos = [term_info(k) for k in t_fixed]
-        mems = {}
-        for i in range(P):
-            infos = t_infos[i::P]
-            mems[f"ti_{i}"] = Memory(shape=ti_bits, depth=t_depth,
-                                     init=infos + [0] * (t_depth - len(infos)))
-            mems[f"tx_{i}"] = Memory(shape=X_BITS, depth=t_depth, init=[ONE] * t_depth)
-            mems[f"ty_{i}"] = Memory(shape=Y_BITS, depth=t_depth, init=[])
-            mems[f"tu_{i}"] = Memory(shape=U_BITS, depth=t_depth, init=[])
-            mems[f"nv_{i}"] = Memory(shape=MEM_BITS, depth=n_depth, init=[])
-            mems[f"nref_{i}"] = Memory(shape=ref_bits, depth=n_depth, init=[])
-            mems[f"act_{i}"] = Memory(shape=act_bits, depth=n_depth, init=[])
-            words = slot_words[i::P]
-            mems[f"nw_{i}"] = Memory(shape=nw_bits, depth=n_depth,
-                                     init=words + [none] * (n_depth - len(words)))
-        # y of the terminal slots, replicated: copy (r, b) of bank b serves reader r (lane r // 2:
-        # its first neuron input or its layer-5 terminal, r even; its second input, r odd), so
-        # the 2 P reads of a cycle may hit any banks; every copy of bank b is written by lane b
-        for r in range(2 * P):
-            for b in range(P):
-                mems[f"y{r}_{b}"] = Memory(shape=Y_BITS, depth=t_depth, init=[])
-        # layer-4 -> layer-5 efficacy by item 3 l + m (connection slot l, movement m), bank =
-        # item mod P: the L5 pass reads bank i at its group address in lane i. Every word starts
-        # at ase_init (connect_layer5's value: a connection slot is taken once, so no write)
-        for b in range(P):
-            mems[f"ase_{b}"] = Memory(shape=ASE_BITS, depth=a_depth, init=[fx.ase_init] * a_depth)
-        mems["r_prev"] = Memory(shape=N_MOVES * r_bits, depth=T.N_L4, init=[])
-        mems["v_prev"] = Memory(shape=N_MOVES * v_bits, depth=T.N_L4, init=[])
-        for name, mm in mems.items():
-            m.submodules[name] = mm
-        rd = {name: mm.read_port() for name, mm in mems.items()}
-        wr = {name: mm.write_port() for name, mm in mems.items() if name[:1] != "r"
-              and name[:1] != "v"}
-        for name, g in (("r_prev", r_bits), ("v_prev", v_bits)):
-            wr[name] = mems[name].write_port(granularity=g)
+        m.submodules.memories = memories = Memories(
+            geometry=geo, ase_init=fx.ase_init, t_infos=[term_info(k) for k in t_fixed],
+            slot_words=slot_words, empty_word=none, t_fixed=t_fixed, n_fixed=FIXED_NEURONS)
+        # (the passes' requests, driven from here: the clients' side of the interfaces)
+        M = {c: flipped(getattr(memories, c)) for c in ("l5", "neuron", "terminal")}
 
-        # ---- registers (the golden state arrays not in memories) ------------------------------
+        # ---- the control steps' blocks --------------------------------------------------------
+        m.submodules.activity = activity = Activity(fixed=fx, lanes=P,
+                                                    fixed_neurons=FIXED_NEURONS)
+        m.submodules.turn_regime = regime = TurnRegime(fixed=fx)
+        m.submodules.reward = reward = Reward(fixed=fx, td=td)
+        m.submodules.growth = growth = Growth(geometry=geo, n_live=n_live0, t_live=t_live0,
+                                              t_fixed=t_fixed,
+                                              term_infos=[term_info(k)
+                                                          for k in range(T.N_TERMINALS)])
+        m.submodules.td = tdb = TD(fixed=fx, td=td, geometry=geo)
+        m.submodules.episode = episode = Episode(fixed=fx, orders=self._orders, hold=hold,
+                                                 geometry=geo)
+        m.submodules.motor_step = motor = Motor(fixed=fx)
+
+        # ---- registers (the golden state arrays not in memories or blocks) --------------------
         spk = Signal(T.N_NEURONS, name="spk")               # this tick's raw spikes
-        spk_out = Signal(T.N_NEURONS, name="spk_out")       # gated spikes (terminals' input)
         spk_prev = Signal(T.N_NEURONS, name="spk_prev")     # spk_out at the start of the tick
-        n_live = Signal(T.N_NEURONS, name="n_live", init=_bits(n_live0))
-        t_live = Signal(T.N_TERMINALS, name="t_live", init=_bits(t_live0))
-        # slot maps: live items in slot order (neurons: in the nw words), counts, inverses
-        n_count = Signal(range(N_SLOTS + 1), name="n_count", init=len(FIXED_NEURONS))
-        t_count = Signal(range(T.N_TERMINALS + 1), name="t_count", init=len(t_fixed))
-        c_count = Signal(range(T.N_L4 + 1), name="c_count")
-        # the slot maps (terminal of a slot, slot of a terminal, slot of a neuron): memories read
-        # asynchronously (distributed RAM), written one entry a cycle when an item takes its
-        # slot; every entry is written before it is read, so the INIT sweep leaves them alone
-        maps = {
-            "t_slot": Memory(shape=TERM_BITS, depth=T.N_TERMINALS,
-                             init=t_fixed + [0] * (T.N_TERMINALS - len(t_fixed))),
-            "t_slot_of": Memory(shape=TERM_BITS, depth=T.N_TERMINALS,
-                                init=[t_fixed.index(k) if k in t_fixed else 0
-                                      for k in range(T.N_TERMINALS)]),
-            "n_slot_of": Memory(shape=NEURON_BITS, depth=N_SLOTS,
-                                init=[FIXED_NEURONS.index(n) if n in FIXED_NEURONS else 0
-                                      for n in range(N_SLOTS)]),
-            # layer-5 connections: the layer-4 neuron and the terminal slot of each connection
-            # slot, the connection slot of each layer-4 neuron
-            "c_slot": Memory(shape=J_BITS, depth=T.N_L4, init=[]),
-            "c_terminal_slot": Memory(shape=TERM_BITS, depth=T.N_L4, init=[]),
-            "connection_slot_of": Memory(shape=J_BITS, depth=T.N_L4, init=[]),
-        }
-        for name, mm in maps.items():
-            m.submodules[name] = mm
-        map_wr = {name: mm.write_port() for name, mm in maps.items()}
-        # the three layer-5 neurons (the last items of every neuron pass, in any lane)
-        active = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="active",
-                        init=[-1] * T.N_CLUSTERS)
-        best_a = Signal(data.ArrayLayout(act_bits, T.N_CLUSTERS), name="argmax_trace")
-        map2_shape = signed(bits_for(T.N_L2 - 1) + 1)
-        map3_shape = signed(bits_for(T.N_L3 - 1) + 1)
-        map2 = Signal(data.ArrayLayout(map2_shape, 2 * T.N_L2), name="map2",
-                      init=[-1] * (2 * T.N_L2))
-        map3 = Signal(data.ArrayLayout(map3_shape, 2 * T.N_L3), name="map3",
-                      init=[-1] * (2 * T.N_L3))
-        cnt2 = Signal(data.ArrayLayout(bits_for(T.N_L2), 2), name="cnt2")
-        cnt3 = Signal(data.ArrayLayout(bits_for(T.N_L3), 2), name="cnt3")
-        l5_conn = Signal(T.N_L4, name="l5_conn")
-        complete = Signal(T.N_L4, name="complete")
-        epoch = Signal(data.ArrayLayout(data.ArrayLayout(epoch_bits, N_MOVES), T.N_L4),
-                       name="epoch")
-        cut = Signal(data.ArrayLayout(data.ArrayLayout(1, N_MOVES), T.N_L4), name="cut")
-        # (j, m) access by Value indices: multiplexers / decoders
-        epoch_at = Array(Array(epoch[j][k] for k in range(N_MOVES)) for j in range(T.N_L4))
+        n_count, t_count, c_count = growth.n_count, growth.t_count, growth.c_count
+        ep_run, ep_j, ep_m = episode.ep_run, episode.ep_j, episode.ep_m
+        cut, complete = episode.cut, episode.complete
         cut_at = Array(Array(cut[j][k] for k in range(N_MOVES)) for j in range(T.N_L4))
-        epoch_row = Array(epoch.as_value().word_select(j, epoch_bits * N_MOVES)
-                          for j in range(T.N_L4))
-        cut_row = Array(cut.as_value().word_select(j, N_MOVES) for j in range(T.N_L4))
-        ep_run = Signal(name="ep_run")
-        ep_j = Signal(J_BITS, name="ep_j")
-        ep_m = Signal(M_BITS, name="ep_m")
-        ep_l = Signal(J_BITS, name="ep_connection_slot")        # the connection slot of ep_j
-        ep_t = Signal(ep_t_bits, name="ep_t")
-        ep_chg = Signal(name="ep_chg")
-        ep_l1 = Signal(data.ArrayLayout(NID, N_L1_CLUSTERS), name="ep_l1")
-        motor_latch = Signal(N_MOVES, name="motor_latch")      # S.motor[0]
-        motor_win = Signal(win_bits, name="motor_win")          # S.motor[1]
-        motor_fired = Signal(N_MOVES, name="motor_fired")      # S.motor[2]
         clock = Signal(self._clock_bits, name="clock")
         # the frame of the running tick
         f_d = [Signal(self._distance_bits, name=f"frame_{n}")
@@ -572,18 +502,6 @@ class Controller(wiring.Component):
         f_sonar = Signal(SONAR_BITS, name="frame_sonar")
         f_follow = Signal(name="frame_follow")
         acc = [Signal(cur_bits, name=f"l5_current_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
-        # the protocol variants' state H (model.blocks.learning.HOLD_*), when a variant reads it
-        hold = {}
-        if has_hold(fx):
-            hold["winner"] = Signal(data.ArrayLayout(NID, 2), name="hold_winner", init=[-1, -1])
-            hold["regime"] = Signal(2, name="hold_regime", init=1)     # turn_regime + 1
-            if fx.start_hold_ticks:
-                hold["ticks"] = Signal(data.ArrayLayout(bits_for(fx.start_hold_ticks), 2),
-                                       name="hold_ticks")
-            if fx.relearn_ticks:
-                hold["out"] = Signal(range(fx.relearn_ticks + 1), name="hold_out")
-            if fx.turn_from_start:
-                hold["value"] = Signal(3, name="hold_value")     # (13)'s value at the start
 
         # ---- sequencing ------------------------------------------------------------------------
         init_addr = Signal(range(schedule.init_cycles(P) + 1), name="init_addr")
@@ -606,6 +524,8 @@ class Controller(wiring.Component):
         ctl_fin = Signal(name="ctl_finished")
         t_fin = Signal(name="t_finished")
         m.d.sync += [ctl_sr.eq(ctl_sr << 1), t_sr.eq(t_sr << 1)]
+        start = Signal(name="tick_start")               # the tick request, accepted
+        m.d.comb += start.eq(idle & self.tick)
 
         def groups(items):
             return (items + (P - 1)) >> lg
@@ -627,11 +547,10 @@ class Controller(wiring.Component):
                     for reg, port in zip(f_d, (self.d_left, self.d_front, self.d_right)):
                         m.d.sync += reg.eq(Mux(port > fx.d_max_mm, fx.d_max_mm, port))
                     m.d.sync += [f_sonar.eq(self.closest_sonar), f_follow.eq(self.follow),
-                                 l5_base.eq(0), l5_mv.eq(0), grp.eq(0), spk_prev.eq(spk_out),
-                                 n_tot.eq(n_count),
+                                 l5_base.eq(0), l5_mv.eq(0), grp.eq(0),
+                                 spk_prev.eq(activity.spk_out), n_tot.eq(n_count),
                                  t_tot.eq(t_count), c_tot.eq(c_count), spk.eq(0),
-                                 active.as_value().eq((1 << len(active.as_value())) - 1),
-                                 best_a.as_value().eq(0), ctl_fin.eq(0), t_fin.eq(0)]
+                                 ctl_fin.eq(0), t_fin.eq(0)]
                     m.d.sync += [a.eq(0) for a in acc]
                     with m.If(c_count != 0):
                         m.d.sync += last_grp.eq(groups(c_count * N_MOVES) - 1)
@@ -672,29 +591,27 @@ class Controller(wiring.Component):
         # (the control steps may also end while the terminal pass is still issuing)
         with m.If(ctrl[-1]):
             m.d.sync += ctl_fin.eq(1)
+        with m.If(ctrl[6]):
+            m.d.sync += clock.eq(clock + 1)
+        m.d.comb += [memories.init.eq(in_init), memories.init_addr.eq(init_addr)]
 
         # receptors: advanced in the request cycle, from the frame inputs of that cycle
-        m.d.comb += [bank.tick.eq(idle & self.tick), bank.d_left.eq(self.d_left),
+        m.d.comb += [bank.tick.eq(start), bank.d_left.eq(self.d_left),
                      bank.d_front.eq(self.d_front), bank.d_right.eq(self.d_right),
                      bank.closest_sonar.eq(self.closest_sonar), bank.follow.eq(self.follow)]
 
-        # ---- readback address decode (used by the read ports while idle) ---------------------
-        # registered first: the address decode and the read muxes then depend on registers only
-        # (a simulator re-evaluates logic fed by top-level inputs on every clock edge)
-        rb_addr_q = Signal.like(self.rb_addr, name="rb_addr_q")
-        m.d.sync += rb_addr_q.eq(self.rb_addr)
-        rb_index = rb_addr_q[:INDEX_BITS]
-        rb_region = rb_addr_q[INDEX_BITS:]
-
-        def y_read(r, slot, en):
-            """Reader r of the replicated y: in a cycle where en, address every bank's copy with
-            slot // P; returns the data of the slot's bank (the next cycle)."""
+        def y_read(client, k, slot, en):
+            """Reader k of a client of the replicated y: in a cycle where en, address every
+            bank's copy with slot // P; returns the data of the slot's bank (the next cycle)."""
+            r = geo.y_readers(client)[k]
+            reqs = M[client].y_rd[k]
             bank_q = Signal(max(lg, 1), name=f"y{r}_bank_q")
             with m.If(en):
-                m.d.comb += [rd[f"y{r}_{b}"].addr.eq(slot >> lg) for b in range(P)]
+                m.d.comb += [reqs[b].en.eq(1) for b in range(P)]
+                m.d.comb += [reqs[b].addr.eq(slot >> lg) for b in range(P)]
                 if lg:
                     m.d.sync += bank_q.eq(slot[:lg])
-            return Array(rd[f"y{r}_{b}"].data for b in range(P))[bank_q]
+            return Array(reqs[b].data for b in range(P))[bank_q]
 
         # ---- L5 pass: layer-5 input currents ---------------------------------------------------
         # lane i takes item g P + i = 3 (l5_base + d) + mv' of connection slot l5_base + d
@@ -709,8 +626,8 @@ class Controller(wiring.Component):
             cs = Signal.like(l5_base, name=f"l5_{i}_slot")
             m.d.comb += cs.eq(l5_base + dl)
             j = Signal(J_BITS, name=f"l5_{i}_j")
-            j_port = maps["c_slot"].read_port(domain="comb")
-            t_port = maps["c_terminal_slot"].read_port(domain="comb")
+            j_port = M["l5"].c_slot_rd[i]
+            t_port = M["l5"].c_terminal_slot_rd[i]
             m.d.comb += [j_port.addr.eq(cs[:J_BITS]), t_port.addr.eq(cs[:J_BITS]),
                          j.eq(j_port.data)]
             # transmit mask from the start-of-tick state (learning.transmit_mask)
@@ -721,10 +638,10 @@ class Controller(wiring.Component):
                       ase=Signal(ASE_BITS, name=f"l5_{i}_s1_ase"),
                       m=Signal(M_BITS, name=f"l5_{i}_s1_m"), mask=Signal(name=f"l5_{i}_s1_mask"))
             # y of the connection's layer-5 terminal (reader 2 i), ASE of item g P + i (bank i)
-            m.d.comb += s1["y"].eq(y_read(2 * i, t_port.data, l5_issue))
+            m.d.comb += s1["y"].eq(y_read("l5", i, t_port.data, l5_issue))
             with m.If(l5_issue):
-                m.d.comb += rd[f"ase_{i}"].addr.eq(grp)
-            m.d.comb += s1["ase"].eq(rd[f"ase_{i}"].data)
+                m.d.comb += [M["l5"].ase_rd[i].en.eq(1), M["l5"].ase_rd[i].addr.eq(grp)]
+            m.d.comb += s1["ase"].eq(M["l5"].ase_rd[i].data)
             m.d.sync += [s1["valid"].eq(l5_issue & (cs < c_tot)), s1["m"].eq(mv),
                          s1["mask"].eq(tmask)]
             tags = [dict(m=s1["m"], mask=s1["mask"])]
@@ -753,7 +670,7 @@ class Controller(wiring.Component):
         # candidate. The layer-5 neurons are slots 0-2: their input sums are complete L5_DRAIN
         # cycles after the last L5 group, before the membrane stage of the first neuron group
         n_cluster = [int(c) if c >= 0 else NO_CLUSTER for c in tb["n_cluster"]]
-        cand = []
+        Mn = M["neuron"]
         for i in range(P):
             pos = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_pos")
             m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
@@ -762,7 +679,7 @@ class Controller(wiring.Component):
             m.d.sync += [ns[1]["valid"].eq(n_issue & (pos < n_tot)), ns[1]["g"].eq(grp)]
             for a, b in zip(ns[1:], ns[2:]):
                 m.d.sync += [b[k].eq(a[k]) for k in a]
-            word = rd[f"nw_{i}"].data
+            word = Mn.nw_rd[i].data
             in0 = Signal(TID, name=f"n_{i}_s1_in0")
             in1 = Signal(TID, name=f"n_{i}_s1_in1")
             n1 = Signal(NEURON_BITS, name=f"n_{i}_s1_n")
@@ -778,8 +695,9 @@ class Controller(wiring.Component):
             y1 = Signal(Y_BITS, name=f"n_{i}_s2_y1")
             # the inputs are terminal slots (-1: none); y of reader 2 i and 2 i + 1
             m.d.sync += has1.eq(in1 >= 0)
-            m.d.comb += [y0.eq(y_read(2 * i, Mux(in0 >= 0, in0, 0), ns[1]["valid"])),
-                         y1.eq(y_read(2 * i + 1, Mux(in1 >= 0, in1, 0), ns[1]["valid"]))]
+            m.d.comb += [y0.eq(y_read("neuron", 2 * i, Mux(in0 >= 0, in0, 0), ns[1]["valid"])),
+                         y1.eq(y_read("neuron", 2 * i + 1, Mux(in1 >= 0, in1, 0),
+                                      ns[1]["valid"]))]
             own3 = Signal(Y_BITS + 5, name=f"n_{i}_s3_own")             # two own-class inputs
             y0s3 = Signal(Y_BITS + 4, name=f"n_{i}_s3_y0")
             m.d.sync += [own3.eq(input_from_y(y0) + Mux(has1, input_from_y(y1), 0)),
@@ -798,13 +716,15 @@ class Controller(wiring.Component):
             with m.Else():
                 m.d.comb += current.eq(own4)
             with m.If(n_issue):
-                m.d.comb += rd[f"nw_{i}"].addr.eq(grp)
+                m.d.comb += [Mn.nw_rd[i].en.eq(1), Mn.nw_rd[i].addr.eq(grp)]
             with m.If(ns[3]["valid"]):
-                m.d.comb += [rd[f"{name}_{i}"].addr.eq(ns[3]["g"]) for name in ("nv", "nref", "act")]
-            m.d.comb += [mem[i].i_valid.eq(s4["valid"]), mem[i].i_v.eq(rd[f"nv_{i}"].data),
-                         mem[i].i_ref.eq(rd[f"nref_{i}"].data), mem[i].i_current.eq(current),
+                for name in ("nv", "nref", "act"):
+                    req = getattr(Mn, f"{name}_rd")[i]
+                    m.d.comb += [req.en.eq(1), req.addr.eq(ns[3]["g"])]
+            m.d.comb += [mem[i].i_valid.eq(s4["valid"]), mem[i].i_v.eq(Mn.nv_rd[i].data),
+                         mem[i].i_ref.eq(Mn.nref_rd[i].data), mem[i].i_current.eq(current),
                          mem[i].i_cls.eq(rom(m, n4, n_cls, name=f"n_{i}_s4_cls", width=cls_bits)),
-                         mem[i].i_tag.eq(Cat(n4, rd[f"act_{i}"].data, s4["g"]))]
+                         mem[i].i_tag.eq(Cat(n4, Mn.act_rd[i].data, s4["g"]))]
             # write-back, trace (activity.update_trace), raw spike
             tag = mem[i].o_tag
             n7 = tag[:NEURON_BITS]
@@ -817,797 +737,105 @@ class Controller(wiring.Component):
             a_new = Signal(act_bits, name=f"n_{i}_s7_trace")
             m.d.comb += a_new.eq(Mux(mem[i].o_fired, Mux(a_inc > fx.act_max, fx.act_max, a_inc),
                                      a_dec))
-            m.d.comb += [wr[f"nv_{i}"].data.eq(mem[i].o_v), wr[f"nref_{i}"].data.eq(mem[i].o_ref),
-                         wr[f"act_{i}"].data.eq(a_new)]
-            for name in ("nv", "nref", "act"):
-                m.d.comb += [wr[f"{name}_{i}"].addr.eq(g7),
-                             wr[f"{name}_{i}"].en.eq(mem[i].o_valid)]
+            for name, value in (("nv", mem[i].o_v), ("nref", mem[i].o_ref), ("act", a_new)):
+                req = getattr(Mn, f"{name}_wr")[i]
+                m.d.comb += [req.data.eq(value), req.addr.eq(g7), req.en.eq(mem[i].o_valid)]
             with m.If(mem[i].o_valid & mem[i].o_fired):
                 m.d.sync += spk.bit_select(n7, 1).eq(1)
             c7 = rom(m, n7, n_cluster, name=f"n_{i}_s7_cluster", width=CLUSTER_BITS)
-            cand.append((mem[i].o_valid & (c7 != NO_CLUSTER), c7, a_new, n7))
-        # per-cluster argmax of the traces (activity.find_active): the largest trace above 0,
-        # the lowest index among equal ones. Within a cluster slot order is index order (the
-        # fixed neurons take their slots in index order; a grown neuron's index is its layer's
-        # base plus the count grown before it, and it takes a slot after all of theirs), and
-        # the candidates arrive in slot order (group by group, lane order within a group), so
-        # among equal traces the first is the lowest index: a strict > decides. A lane takes
-        # part only in the clusters whose members can be in it (a fixed neuron's lane is fixed).
-        any_cand = Cat(*[ok for ok, _, _, _ in cand]).any()
-        for c in range(T.N_CLUSTERS):
-            _, base, size = T.CLUSTERS[c]
-            members = range(base, base + size)
-            if all(n in FIXED_NEURONS for n in members):
-                in_lanes = {FIXED_NEURONS.index(n) % P for n in members}
-            else:
-                in_lanes = set(range(P))
-            b_a, b_n = best_a[c], active[c]
-            for i, (ok, c7, a, n) in enumerate(cand):
-                if i not in in_lanes:
-                    continue
-                better = ok & (c7 == c) & (a > b_a)
-                # one signal per step: the expression would otherwise grow 3^P
-                nb_a = Signal(act_bits, name=f"argmax_{c}_{i}_trace")
-                nb_n = Signal(NID, name=f"argmax_{c}_{i}_neuron")
-                m.d.comb += [nb_a.eq(Mux(better, a, b_a)), nb_n.eq(Mux(better, n, b_n))]
-                b_a, b_n = nb_a, nb_n
-            with m.If(any_cand):
-                m.d.sync += [best_a[c].eq(b_a), active[c].eq(b_n)]
-        # the active neurons the control steps see (activity.find_active's result)
-        active_now = [active[c] for c in range(T.N_CLUSTERS)]
-        if fx.act_hysteresis:
-            # hysteresis: the incumbent (last tick's active neuron, latched at the request, and
-            # its new trace) stays unless the argmax beats it by act_hysteresis or more; the
-            # result is written back into ``active`` in CTRL0. The trace is stored plus
-            # act_hysteresis (added as it is caught), so that the sum is off the path from the
-            # argmax result through the control steps (the board's critical path)
-            inc = Signal(data.ArrayLayout(NID, T.N_CLUSTERS), name="incumbent",
-                         init=[-1] * T.N_CLUSTERS)
-            inc_ah = Signal(data.ArrayLayout(act_bits + 1, T.N_CLUSTERS),
-                            name="incumbent_trace_plus_hysteresis",
-                            init=[fx.act_hysteresis] * T.N_CLUSTERS)
-            with m.If(idle & self.tick):
-                m.d.sync += inc.eq(active)
-            active_now = []
-            for c in range(T.N_CLUSTERS):
-                for ok, c7, a, n in cand:
-                    with m.If(ok & (c7 == c) & (n == inc[c])):
-                        m.d.sync += inc_ah[c].eq(a + fx.act_hysteresis)
-                keep = ((active[c] != inc[c]) & (inc[c] >= 0) & (inc_ah[c] > fx.act_hysteresis)
-                        & (best_a[c] < inc_ah[c]))
-                now = Signal(NID, name=f"active_{c}_now")
-                m.d.comb += now.eq(Mux(keep, inc[c], active[c]))
-                active_now.append(now)
-                with m.If(ctrl[0]):
-                    m.d.sync += active[c].eq(now)
+            cand = activity.candidates[i]
+            m.d.comb += [cand.valid.eq(mem[i].o_valid & (c7 != NO_CLUSTER)), cand.cluster.eq(c7),
+                         cand.trace.eq(a_new), cand.neuron.eq(n7)]
 
         # ---- TERMINAL pass --------------------------------------------------------------------
         # lane i, group g: slot g P + i (bank i, address g); spike = the receptor spike of this
         # tick or last tick's gated spike of the source neuron (spk_prev)
         rec_bits = bits_for(len(T.RECEPTORS) - 1)
+        Mt = M["terminal"]
         for i in range(P):
             pos = Signal(range(T.N_TERMINALS + P), name=f"t_{i}_s0_slot")
             m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
             ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"))
             m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp)]
-            info = rd[f"ti_{i}"].data
+            info = Mt.ti_rd[i].data
             src = info[1:1 + NEURON_BITS]
             sp1 = Signal(name=f"t_{i}_s1_spike")
             m.d.comb += sp1.eq(Mux(info[0], bank.spikes.bit_select(src[:rec_bits], 1),
                                    spk_prev.bit_select(src, 1)))
             ts1.update(sp=sp1, cls=info[1 + NEURON_BITS:])
-            m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(rd[f"tx_{i}"].data),
-                         syn[i].i_y.eq(rd[f"ty_{i}"].data), syn[i].i_u.eq(rd[f"tu_{i}"].data),
+            m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(Mt.tx_rd[i].data),
+                         syn[i].i_y.eq(Mt.ty_rd[i].data), syn[i].i_u.eq(Mt.tu_rd[i].data),
                          syn[i].i_sp.eq(ts1["sp"]), syn[i].i_cls.eq(ts1["cls"]),
                          syn[i].i_tag.eq(ts1["g"])]
             with m.If(t_issue):
-                m.d.comb += [rd[f"{name}_{i}"].addr.eq(grp) for name in ("tx", "ty", "tu", "ti")]
-            m.d.comb += [wr[f"tx_{i}"].data.eq(syn[i].o_x), wr[f"ty_{i}"].data.eq(syn[i].o_y),
-                         wr[f"tu_{i}"].data.eq(syn[i].o_u)]
-            for name in ("tx", "ty", "tu"):
-                m.d.comb += [wr[f"{name}_{i}"].addr.eq(syn[i].o_tag),
-                             wr[f"{name}_{i}"].en.eq(syn[i].o_valid)]
-            for r in range(2 * P):
-                m.d.comb += [wr[f"y{r}_{i}"].addr.eq(syn[i].o_tag),
-                             wr[f"y{r}_{i}"].data.eq(syn[i].o_y),
-                             wr[f"y{r}_{i}"].en.eq(syn[i].o_valid)]
+                for name in ("tx", "ty", "tu", "ti"):
+                    req = getattr(Mt, f"{name}_rd")[i]
+                    m.d.comb += [req.en.eq(1), req.addr.eq(grp)]
+            for req, value in ((Mt.tx_wr[i], syn[i].o_x), (Mt.ty_wr[i], syn[i].o_y),
+                               (Mt.tu_wr[i], syn[i].o_u), (Mt.y_wr[i], syn[i].o_y)):
+                m.d.comb += [req.addr.eq(syn[i].o_tag), req.data.eq(value),
+                             req.en.eq(syn[i].o_valid)]
 
         # ---- CONTROL ------------------------------------------------------------------------
-        shared = _Shared(ctrl=ctrl, idle=idle, rd=rd, wr=wr, maps=maps, map_wr=map_wr,
-                         t_fixed=t_fixed, ti_bits=ti_bits, r_bits=r_bits, v_bits=v_bits,
-                         epoch_bits=epoch_bits, bank=bank, f_d=f_d, f_sonar=f_sonar,
-                         f_follow=f_follow, spk=spk, spk_out=spk_out, active=active,
-                         active_now=active_now, hold=hold, n_live=n_live, t_live=t_live,
-                         n_count=n_count, t_count=t_count, c_count=c_count, map2=map2, map3=map3,
-                         cnt2=cnt2, cnt3=cnt3, l5_conn=l5_conn, complete=complete,
-                         epoch_at=epoch_at, cut_at=cut_at, epoch_row=epoch_row, cut_row=cut_row,
-                         ep_run=ep_run, ep_j=ep_j, ep_m=ep_m, ep_l=ep_l, ep_t=ep_t, ep_chg=ep_chg,
-                         ep_l1=ep_l1, motor_latch=motor_latch, motor_win=motor_win,
-                         motor_fired=motor_fired, clock=clock, rb_index=rb_index,
-                         rb_region=rb_region)
-        self._control(m, shared)
-
-        # ---- readback (read ports while idle) and the INIT sweep ------------------------------
-        self._readback(m, shared)
-        with m.If(in_init):
-            for name, mm in mems.items():
-                init = [int(v) for v in mm.init] + [0] * (mm.depth - len(mm.init))
-                value = (init[0] if len(set(init)) == 1 else
-                         rom(m, init_addr, init, name=f"init_{name}", width=len(wr[name].data)))
-                with m.If(init_addr < mm.depth):
-                    m.d.comb += [wr[name].addr.eq(init_addr), wr[name].data.eq(value),
-                                 wr[name].en.eq((1 << len(wr[name].en)) - 1)]
-        return m
-
-    def _control(self, m: Module, s: _Shared):
-        fx, td = self._fixed, self._td
-        ctrl, wr, rd = s.ctrl, s.wr, s.rd
-        active, spk, spk_out = s.active_now, s.spk, s.spk_out
-        hold = s.hold
-        map2, map3, cnt2, cnt3 = s.map2, s.map3, s.cnt2, s.cnt3
-        n_live, t_live, l5_conn, complete = s.n_live, s.t_live, s.l5_conn, s.complete
-        epoch_at, cut_at, epoch_row, cut_row = (getattr(s, k) for k in (
-            "epoch_at", "cut_at", "epoch_row", "cut_row"))
-        ep_run, ep_j, ep_m, ep_t, ep_chg, ep_l1 = (getattr(s, k) for k in (
-            "ep_run", "ep_j", "ep_m", "ep_t", "ep_chg", "ep_l1"))
-        motor_latch, motor_win, motor_fired, clock = (getattr(s, k) for k in (
-            "motor_latch", "motor_win", "motor_fired", "clock"))
-        f_d, f_sonar, f_follow = s.f_d, s.f_sonar, s.f_follow
-        r_bits, v_bits, epoch_bits = s.r_bits, s.v_bits, s.epoch_bits
-        d_left, d_front, d_right = f_d
-
-        # -- rewards (12), (13) of this tick's frame, for both kinds of movement
-        regime = Signal(2, name="turn_regime")              # receptors.turn_regime + 1
-        d_side = Mux(f_follow, d_right, d_left)
-        d_min = Signal.like(d_front, name="turn_distance")
-        m.d.comb += d_min.eq(Mux(d_front < d_side, d_front, d_side))
-        m.d.comb += regime.eq(Mux(d_min < fx.turn_near_mm, 0, Mux(d_min > fx.turn_far_mm, 2, 1)))
-        l1_now = [active[c] for c in T.L1_CLUSTERS]
-        regime_now = regime                 # the regime a starting episode scores against
+        join(m, growth.mem, memories.growth)
+        join(m, tdb.mem, memories.td)
+        join(m, episode.mem, memories.episode)
+        active = activity.active_now
+        m.d.comb += [activity.start.eq(start), activity.gate.eq(ctrl[0]), activity.spk.eq(spk)]
+        m.d.comb += [regime.d_left.eq(f_d[0]), regime.d_front.eq(f_d[1]),
+                     regime.d_right.eq(f_d[2]), regime.follow.eq(f_follow)]
         if fx.regime_from_layer1:
-            # learning.layer1_regime, + 1 as `regime`: front near (D) or follow side near -> 0,
-            # side far -> 2, side at the target -> 1, no follow-side neuron active -> `regime`
-            regime_now = Signal(2, name="turn_regime_layer1")
-            l1_side = Mux(f_follow, l1_now[1 + 1], l1_now[1 + 0])
-            near = Mux(f_follow, T.SIDE_NEURONS[1][0], T.SIDE_NEURONS[0][0])
-            far = Mux(f_follow, T.SIDE_NEURONS[1][2], T.SIDE_NEURONS[0][2])
-            with m.If(l1_now[0] == T.FRONT_NEURONS[0]):
-                m.d.comb += regime_now.eq(0)
-            with m.Elif(l1_side < 0):
-                m.d.comb += regime_now.eq(regime)
-            with m.Elif(l1_side == near):
-                m.d.comb += regime_now.eq(0)
-            with m.Elif(l1_side == far):
-                m.d.comb += regime_now.eq(2)
-            with m.Else():
-                m.d.comb += regime_now.eq(1)
-        reg = regime_now
-        if fx.regime_from_start or fx.turn_from_start:
-            # whether an episode runs at the start of the tick (ep_run does not change before
-            # CTRL4)
-            ran = Signal(name="hold_ran")
-            with m.If(s.idle & self.tick):
-                m.d.sync += ran.eq(ep_run)
+            m.d.comb += [regime.l1[i].eq(active[c]) for i, c in enumerate(T.L1_CLUSTERS)]
         if fx.regime_from_start:
-            # the regime latched at the episode's start while one runs, else this tick's
-            reg = Signal(2, name="turn_regime_used")
-            m.d.comb += reg.eq(Mux(ran, hold["regime"], regime_now))
+            m.d.comb += [regime.ran.eq(episode.ran), regime.latched.eq(episode.hold_regime)]
+        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(f_sonar),
+                     reward.follow.eq(f_follow), reward.regime.eq(regime.used)]
         if fx.turn_from_start:
-            # learning.value_from_start while an episode runs: TURN_KEPT + (13)'s value - its
-            # value at the start, clamped to 0..TURN_VALUE_MAX; a starting one scores TURN_KEPT
-            v_abs = rom(m, Cat(f_sonar, f_follow, reg), td.turn_value, name="turn_value", width=3)
-            change = Signal(signed(5), name="turn_value_change")
-            m.d.comb += change.eq(LP.TURN_KEPT + v_abs - hold["value"])
-            v_used = Signal(3, name="turn_value_used")
-            m.d.comb += v_used.eq(Mux(~ran, v_abs, Mux(change < 0, 0, Mux(
-                change > TURN_VALUE_MAX, TURN_VALUE_MAX, change))))
-            r_turn = rom(m, v_used, td.value_reward, name="reward_turn", width=r_bits)
-            r_turn_start = Const(td.value_reward[LP.TURN_KEPT], r_bits)
-        else:
-            r_turn = rom(m, Cat(f_sonar, f_follow, reg), td.turn_reward, name="reward_turn",
-                         width=r_bits)
-            r_turn_start = r_turn
-        r_fwd = Signal(r_bits, name="reward_forward")
-        m.d.comb += r_fwd.eq(Mux(d_front >= fx.front_far_mm, TD_ONE,
-                                 mulc_const(fx.forward_offset_mm + d_front, fx.k_per_mm,
-                                            fx.s_per_mm)))
-
-        def reward(mv):
-            return Mux(mv == LP.FORWARD, r_fwd, r_turn)
-
-        # -- CTRL0: winner-take-all gate, growth, TD operands ------------------------------------
-        winner = [active[T.C_L4[side]] for side in range(2)]
-        with m.If(ctrl[0]):
-            gated = []
-            for n in range(T.N_NEURONS):
-                side = next((sd for sd in range(2)
-                             if T.L4_BASE[sd] <= n < T.L4_BASE[sd] + T.N_L3), None)
-                gated.append(spk[n] if side is None else spk[n] & (winner[side] == n))
-            m.d.sync += spk_out.eq(Cat(*gated))
-
-        # growth (selforg.grow): one n_in write queued per grown neuron, written in CTRL1-6.
-        # The active neuron of a cluster is -1 or one of its members, so the offsets below are
-        # in range whenever the growth condition holds.
-        slots, grown, t_grown = [], [], []
-        front, orient = active[T.C_FRONT], active[T.C_ORIENT]
-        l1_sources = T.FRONT_NEURONS + T.SIDE_NEURONS[0] + T.SIDE_NEURONS[1]
-        # a neuron's inputs are terminal slots: fixed terminals have fixed slots, a grown one the
-        # slot it took (t_slot_of); the grown terminals take the next free slots, in queue order
-        t_count, maps, map_wr = s.t_count, s.maps, s.map_wr
-        fixed_slot = {k: i for i, k in enumerate(s.t_fixed)}
-        t_next = t_count
+            m.d.comb += [reward.ran.eq(episode.ran), reward.start_value.eq(episode.hold_value)]
+        m.d.comb += [growth.ctrl.eq(ctrl), growth.active.eq(active),
+                     growth.spk_out.eq(activity.spk_out)]
+        m.d.comb += [tdb.ctrl.eq(ctrl), tdb.j.eq(ep_j), tdb.m.eq(ep_m),
+                     tdb.l.eq(episode.ep_connection_slot), tdb.t.eq(episode.t),
+                     tdb.forward.eq(reward.forward), tdb.turn.eq(reward.turn),
+                     tdb.turn_start.eq(reward.turn_start), tdb.commit.eq(episode.commit),
+                     tdb.start.eq(episode.start & episode.first_start),
+                     tdb.start_j.eq(episode.start_j), tdb.start_m.eq(episode.start_m)]
+        m.d.comb += [episode.ctrl.eq(ctrl), episode.start_tick.eq(start),
+                     episode.active.eq(active), episode.spk.eq(spk),
+                     episode.l5_conn.eq(growth.l5_conn), episode.regime_now.eq(regime.regime_now),
+                     episode.ase_new.eq(tdb.ase_new)]
+        m.d.comb += [episode.ase[k].eq(tdb.ase[k]) for k in range(N_MOVES)]
         for side in range(2):
-            q = [dict(valid=Signal(name=f"grow_s{side}_{lay}_valid"),
-                      n=Signal(NEURON_BITS, name=f"grow_s{side}_{lay}_n"),
-                      in0=Signal(TID, name=f"grow_s{side}_{lay}_in0"),
-                      in1=Signal(TID, name=f"grow_s{side}_{lay}_in1"),
-                      slot=Signal(NEURON_BITS, name=f"grow_s{side}_{lay}_slot"))
-                 for lay in ("l2", "l3", "l4")]
-            slots += q
-            # layer 2: a front / side pair active together for the first time
-            sd = active[T.C_LEFT + side]
-            c2 = cnt2[side]
-            n_side = len(T.SIDE_NEURONS[side])
-            pair = Signal(range(len(T.FRONT_NEURONS) * n_side), name=f"grow_s{side}_pair")
-            m.d.comb += pair.eq(_mul_const(front - T.FRONT_NEURONS[0], n_side)
-                                + (sd - T.SIDE_NEURONS[side][0]))
-            slot2 = _pick([map2[side * T.N_L2 + p] for p in range(T.N_L2)], pair)
-            grow2 = Signal(name=f"grow_s{side}_l2")
-            m.d.comb += grow2.eq((front >= 0) & (sd >= 0) & (slot2 < 0) & (c2 < T.N_L2))
-            # the slots of the layer-2-class terminals of the L1 neurons (topology.l2_terminal_of)
-            term_of = [fixed_slot[T.l2_terminal_of(n)] if n in l1_sources else 0
-                       for n in range(T.N_L1)]
-            # layer 3 (and its layer-4 neighbour): orientation + L2 neuron, first time
-            l2 = active[T.C_L2[side]]
-            c3 = cnt3[side]
-            o_i = Signal(range(len(T.ORIENT_NEURONS)), name=f"grow_s{side}_orient")
-            l2_i = Signal(range(T.N_L2), name=f"grow_s{side}_l2_index")
-            m.d.comb += [o_i.eq(orient - T.ORIENT_NEURONS[0]), l2_i.eq(l2 - T.L2_BASE[side])]
-            code = Signal(range(T.N_L3), name=f"grow_s{side}_code")
-            m.d.comb += code.eq(_mul_const(o_i, T.N_L2) + l2_i)
-            slot3 = _pick([map3[side * T.N_L3 + c] for c in range(T.N_L3)], code)
-            grow3 = Signal(name=f"grow_s{side}_l3")
-            m.d.comb += grow3.eq((orient >= 0) & (l2 >= 0) & (slot3 < 0) & (c3 < T.N_L3))
-            grown += [grow2, grow3, grow3]
-            # (t2_slot is t_next itself: a Signal copy of t_count would alias the register, and
-            # the simulator's name for it would be the copy's)
-            t2_slot = t_next
-            t3_slot = Signal(TERM_BITS, name=f"grow_s{side}_t_l3_slot")
-            m.d.comb += t3_slot.eq(t_next + grow2)
-            t_next = t3_slot + grow3
-            t_grown += [(grow2, T.T_L3_L2 + side * T.N_L2 + c2, t2_slot),
-                        (grow3, T.T_L4 + side * T.N_L3 + c3, t3_slot)]
-            orient_slot = rom(m, o_i, [fixed_slot[T.T_L3_ORIENT + o]
-                                       for o in range(len(T.ORIENT_NEURONS))],
-                              name=f"grow_s{side}_orient_slot", width=TERM_BITS)
-            l2_port = maps["t_slot_of"].read_port(domain="comb")
-            m.d.comb += l2_port.addr.eq(T.T_L3_L2 + side * T.N_L2 + l2_i)
-            l2_slot = l2_port.data
-            # the live bits of this side's layers (a bit written at a Value offset then decodes
-            # only its layer's slice, not the whole vector)
-            live2 = n_live[T.L2_BASE[side]:T.L2_BASE[side] + T.N_L2]
-            live3 = n_live[T.L3_BASE[side]:T.L3_BASE[side] + T.N_L3]
-            live4 = n_live[T.L4_BASE[side]:T.L4_BASE[side] + T.N_L3]
-            t_base2, t_base3 = T.T_L3_L2 + side * T.N_L2, T.T_L4 + side * T.N_L3
-            t_live2 = t_live[t_base2:t_base2 + T.N_L2]
-            t_live3 = t_live[t_base3:t_base3 + T.N_L3]
-            with m.If(ctrl[0]):
-                m.d.sync += [q[0]["valid"].eq(grow2), q[1]["valid"].eq(grow3),
-                             q[2]["valid"].eq(grow3)]
-                with m.If(grow2):
-                    m.d.sync += [slot2.eq(c2), c2.eq(c2 + 1),
-                                 live2.bit_select(c2, 1).eq(1), t_live2.bit_select(c2, 1).eq(1),
-                                 q[0]["n"].eq(T.L2_BASE[side] + c2),
-                                 q[0]["in0"].eq(rom(m, front[:NEURON_BITS], term_of,
-                                                    name=f"grow_s{side}_in0", width=TERM_BITS)),
-                                 q[0]["in1"].eq(rom(m, sd[:NEURON_BITS], term_of,
-                                                    name=f"grow_s{side}_in1", width=TERM_BITS))]
-                with m.If(grow3):
-                    m.d.sync += [slot3.eq(c3), c3.eq(c3 + 1),
-                                 live3.bit_select(c3, 1).eq(1), live4.bit_select(c3, 1).eq(1),
-                                 t_live3.bit_select(c3, 1).eq(1),
-                                 q[1]["n"].eq(T.L3_BASE[side] + c3),
-                                 q[1]["in0"].eq(orient_slot), q[1]["in1"].eq(l2_slot),
-                                 q[2]["n"].eq(T.L4_BASE[side] + c3),
-                                 q[2]["in0"].eq(t3_slot),
-                                 q[2]["in1"].eq(fixed_slot[T.T_GATE + side])]
-        # the grown neurons take the next free slots, in queue order
-        P, lg = self._lanes, self._lanes.bit_length() - 1
-        n_count = s.n_count
-        nxt = n_count
-        with m.If(ctrl[0]):
-            for g, e in zip(grown, slots):
-                m.d.sync += e["slot"].eq(nxt)
-                nxt = nxt + g
-            m.d.sync += n_count.eq(nxt)
-        assert len(slots) <= schedule.CONTROL_CYCLES - 1
-        for i, e in enumerate(slots):
-            with m.If(ctrl[1 + i] & e["valid"]):
-                for b in range(P):
-                    with m.If(e["slot"][:lg] == b if lg else 1):
-                        m.d.comb += [wr[f"nw_{b}"].addr.eq(e["slot"] >> lg),
-                                     wr[f"nw_{b}"].data.eq(Cat(e["in0"], e["in1"], e["n"])),
-                                     wr[f"nw_{b}"].en.eq(1)]
-                m.d.comb += [map_wr["n_slot_of"].addr.eq(e["n"]),
-                             map_wr["n_slot_of"].data.eq(e["slot"]), map_wr["n_slot_of"].en.eq(1)]
-        tq = [dict(valid=Signal(name=f"grow_t{i}_valid"), k=Signal(TERM_BITS, name=f"grow_t{i}_k"),
-                   slot=Signal(TERM_BITS, name=f"grow_t{i}_slot")) for i in range(len(t_grown))]
-        with m.If(ctrl[0]):
-            for (g, k, slot), e in zip(t_grown, tq):
-                m.d.sync += [e["valid"].eq(g), e["k"].eq(k), e["slot"].eq(slot)]
-            m.d.sync += t_count.eq(t_next)
-        assert len(tq) <= schedule.CONTROL_CYCLES - 3     # CTRL5-6: connect_layer5
-        # each new terminal's info word and slot-map entries: one write a cycle (tw_*), the
-        # growth queue's in CTRL1-4, connect_layer5's in CTRL5-6
-        tw_en = Signal(name="t_info_write")
-        tw_slot = Signal(TERM_BITS, name="t_info_slot")
-        tw_k = Signal(TERM_BITS, name="t_info_terminal")
-        tw_info = rom(m, tw_k, [term_info(k) for k in range(T.N_TERMINALS)], name="t_info_rom",
-                      width=s.ti_bits)
-        for b in range(P):
-            with m.If(tw_en & (tw_slot[:lg] == b if lg else 1)):
-                m.d.comb += [wr[f"ti_{b}"].addr.eq(tw_slot >> lg), wr[f"ti_{b}"].data.eq(tw_info),
-                             wr[f"ti_{b}"].en.eq(1)]
-        m.d.comb += [map_wr["t_slot"].addr.eq(tw_slot), map_wr["t_slot"].data.eq(tw_k),
-                     map_wr["t_slot"].en.eq(tw_en), map_wr["t_slot_of"].addr.eq(tw_k),
-                     map_wr["t_slot_of"].data.eq(tw_slot), map_wr["t_slot_of"].en.eq(tw_en)]
-        for i, e in enumerate(tq):
-            with m.If(ctrl[1 + i] & e["valid"]):
-                m.d.comb += [tw_en.eq(1), tw_slot.eq(e["slot"]), tw_k.eq(e["k"])]
-
-        # TD operands (learning.step, first half)
-        q_t = Signal(epoch_bits + 1, name="td_t")            # epoch[j, m] + 1
-        q_tick = Signal.like(ep_t, name="td_tick")
-        q_chg = Signal(name="td_changed")
-        q_end = Signal(name="td_epoch_end")
-        q_r = Signal(r_bits, name="td_r")
-        end = ep_t + 1 == fx.epoch_ticks
+            connect(m, growth.connect[side], episode.connect[side])
         if fx.forward_stop_mm:
-            # C.forward_stop: a learning forward whose dfront falls to the stop ends this tick
-            q_stop = Signal(name="td_forward_stop")
-            stop = ep_run & (ep_m == LP.FORWARD) & (d_front <= fx.forward_stop_mm)
-            end = end | stop
-            with m.If(ctrl[0]):
-                m.d.sync += q_stop.eq(stop)
-        changed = Cat(*[l1_now[i] != ep_l1[i] for i in range(N_L1_CLUSTERS)]).any()
-        chg = ep_chg | changed
-        if fx.winner_interrupt:          # the layer-4 winner of the episode's cluster changed
-            chg = chg | (Mux(ep_j >= T.N_L3, winner[1], winner[0]) != T.L4_BASE[0] + ep_j)
-        with m.If(ctrl[0]):
-            m.d.sync += [q_t.eq(epoch_at[ep_j][ep_m] + 1), q_tick.eq(ep_t + 1),
-                         q_chg.eq(chg), q_end.eq(ep_run & end), q_r.eq(reward(ep_m))]
-
-        # -- CTRL1: V(St) (14) ------------------------------------------------------------------
-        rp_w, vp_w = rd["r_prev"].data, rd["v_prev"].data
-        q_v = Signal(signed(v_bits), name="td_v")
-        q_vp = Signal(signed(v_bits), name="td_v_prev")
-        q_ase = [Signal(ASE_BITS, name=f"td_ase_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
-        rp_m = Signal(r_bits, name="td_r_prev")
-        m.d.comb += rp_m.eq(_pick(_fields(rp_w, r_bits, N_MOVES), ep_m))
-        # the episode's three ASE words (items 3 ep_l + k), one read per step in CTRL0-2 (at
-        # P < 3 they can share a bank), each captured a step later: q_ase[k] from CTRL k + 2
-        ep_l = s.ep_l
-        item0 = Signal(range(N_MOVES * T.N_L4), name="td_item")
-        m.d.comb += item0.eq(_mul_const(ep_l, N_MOVES))
-        a_bank_q = Signal(max(lg, 1), name="td_ase_bank_q")
-        a_data = Array(rd[f"ase_{b}"].data for b in range(P))[a_bank_q]
-
-        def ase_bank(item, b):
-            return (item[:lg] == b) if lg else Const(1)
-        for k in range(N_MOVES):
-            item = item0 + k
-            with m.If(ctrl[k]):
-                for b in range(P):
-                    with m.If(ase_bank(item, b)):
-                        m.d.comb += rd[f"ase_{b}"].addr.eq(item >> lg)
-                if lg:
-                    m.d.sync += a_bank_q.eq(item[:lg])
-            with m.If(ctrl[k + 1]):
-                m.d.sync += q_ase[k].eq(a_data)
-        with m.If(ctrl[1]):
-            m.d.sync += q_vp.eq(_pick(_fields(vp_w, v_bits, N_MOVES), ep_m).as_signed())
-            with m.Switch(q_t):
-                for t, (c0, c1) in enumerate(np.asarray(fx.v_coef), start=1):
-                    with m.Case(t):
-                        m.d.sync += q_v.eq(_mul_const(q_r, int(c0)) + _mul_const(rp_m, int(c1)))
-
-        # -- CTRL2: delta (10) ----------------------------------------------------------------
-        q_delta = Signal(signed(signed_bits(*td.delta)), name="td_delta")
-        with m.If(ctrl[2]):
-            m.d.sync += q_delta.eq(q_r + _mulc(q_v, fx.k_gamma, fx.s_gamma) - q_vp)
-
-        # -- CTRL3: ASE (11), saturating -------------------------------------------------------
-        ase_m = Signal(ASE_BITS, name="td_ase_m")
-        for k in range(N_MOVES):
-            with m.If(ep_m == k):          # in CTRL3 the last word is still on the read port
-                m.d.comb += ase_m.eq(q_ase[k] if k < N_MOVES - 1 else a_data)
-        a_raw = Signal(signed(signed_bits(*td.ase_raw)), name="td_ase_raw")
-        m.d.comb += a_raw.eq(ase_m + _mulc(q_delta, fx.k_eta, fx.s_eta))
-        q_a = Signal(ASE_BITS, name="td_ase_new")
-        with m.If(ctrl[3]):
-            m.d.sync += q_a.eq(Mux(a_raw < 0, 0, Mux(a_raw > fx.ase_max, fx.ase_max, a_raw)))
-
-        # -- CTRL4: commit the epoch (learning.step, _finish) ---------------------------------
-        with m.If(ctrl[4] & ep_run):
-            m.d.sync += [ep_t.eq(q_tick), ep_chg.eq(q_chg)]
-            with m.If(q_end):
-                m.d.comb += [wr["r_prev"].addr.eq(ep_j), wr["v_prev"].addr.eq(ep_j),
-                             wr["r_prev"].data.eq(Cat(*[q_r] * N_MOVES)),
-                             wr["v_prev"].data.eq(Cat(*[q_v] * N_MOVES))]
-                for name in ("r_prev", "v_prev"):
-                    m.d.comb += wr[name].en.eq(1 << ep_m)
-                item_m = item0 + ep_m
-                for b in range(P):
-                    with m.If(ase_bank(item_m, b)):
-                        m.d.comb += [wr[f"ase_{b}"].addr.eq(item_m >> lg),
-                                     wr[f"ase_{b}"].data.eq(q_a), wr[f"ase_{b}"].en.eq(1)]
-                # epoch[j, m] = t (epochs at a forward stop) and the finish of a movement
-                q_e = q_t
-                if fx.forward_stop_mm:
-                    q_e = Mux(q_stop, fx.epochs, q_t)
-                    with m.If(q_stop):
-                        m.d.sync += motor_latch.eq(0)   # the latched forward does not go on
-                e_new = [Mux(ep_m == k, q_e, epoch_at[ep_j][k]) for k in range(N_MOVES)]
-                a_new = [Mux(ep_m == k, q_a, q_ase[k]) for k in range(N_MOVES)]
-                m.d.sync += epoch_at[ep_j][ep_m].eq(q_e)
-                with m.If(q_e == fx.epochs):
-                    m.d.sync += ep_run.eq(0)
-                    done_all = Cat(*[e >= fx.epochs for e in e_new]).all()
-                    a_l, a_r = a_new[LP.LEFT], a_new[LP.RIGHT]
-                    diff = Signal(ASE_BITS, name="turn_cut_difference")
-                    m.d.comb += diff.eq(Mux(a_l > a_r, a_l - a_r, a_r - a_l))
-                    which = Signal(2, name="turn_cut_which")         # bit 0 left, bit 1 right
-                    m.d.comb += which.eq(Mux(diff < fx.turn_small_difference, 3,
-                                             Mux(a_l < a_r, 1, 2)))
-                    m.d.sync += complete.bit_select(ep_j, 1).eq(done_all)
-                    with m.If(ep_m == LP.FORWARD):
-                        with m.If(q_a < fx.ase_init):                         # forward_cut
-                            m.d.sync += cut_at[ep_j][LP.FORWARD].eq(1)
-                    with m.Elif((e_new[LP.LEFT] == fx.epochs) & (e_new[LP.RIGHT] == fx.epochs)):
-                        m.d.sync += [cut_at[ep_j][LP.LEFT].eq(which[0]),
-                                     cut_at[ep_j][LP.RIGHT].eq(which[1])]
-                with m.Elif(q_chg):
-                    m.d.sync += ep_run.eq(0)            # interrupted
-                with m.Else():
-                    m.d.sync += [ep_t.eq(0), ep_chg.eq(0)] + [
-                        ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
-
-        # -- CTRL0-3: the variants' state H (learning._track_winners, at the start of step) ----
-        if hold:
-            with m.If(ctrl[0]):
-                for side in range(2):
-                    m.d.sync += hold["winner"][side].eq(winner[side])
-                    if fx.start_hold_ticks:         # how long the winner has held, saturating
-                        h_t = hold["ticks"][side]
-                        with m.If(winner[side] != hold["winner"][side]):
-                            m.d.sync += h_t.eq(0)
-                        with m.Elif(h_t < fx.start_hold_ticks):
-                            m.d.sync += h_t.eq(h_t + 1)
+            m.d.comb += episode.d_front.eq(f_d[1])
         if fx.relearn_ticks:
-            # relearning: relearn_ticks out of the target distance (regime not 0) with no episode
-            # running; the completed follow-side winner j is then learned again: in CTRL0 its
-            # complete bit, epoch and cut rows, in CTRL1-3 one of its ASE items each (3 l + m,
-            # connection slot l; at P < 3 two may share a bank) back to ase_init
-            h_out = hold["out"]
-            w = Mux(f_follow, winner[1], winner[0])
-            r_j = Signal(J_BITS, name="relearn_j")
-            m.d.comb += r_j.eq(w - T.L4_BASE[0])
-            fire = Signal(name="relearn")
-            m.d.comb += fire.eq((regime != 1) & ~ep_run & (h_out >= fx.relearn_ticks - 1)
-                                & (w >= 0) & complete.bit_select(r_j, 1))
-            r_q = Signal(name="relearn_q")
-            r_item = Signal(range(N_MOVES * T.N_L4), name="relearn_item")
-            r_l = s.maps["connection_slot_of"].read_port(domain="comb")
-            m.d.comb += r_l.addr.eq(r_j)
-            with m.If(ctrl[0]):
-                m.d.sync += r_q.eq(fire)
-                with m.If((regime == 1) | ep_run | fire):
-                    m.d.sync += h_out.eq(0)
-                with m.Elif(h_out < fx.relearn_ticks):
-                    m.d.sync += h_out.eq(h_out + 1)
-                with m.If(fire):
-                    m.d.sync += [complete.bit_select(r_j, 1).eq(0), epoch_row[r_j].eq(0),
-                                 cut_row[r_j].eq(0),
-                                 r_item.eq(_mul_const(r_l.data, N_MOVES))]
-            for k in range(N_MOVES):
-                item = r_item + k
-                with m.If(ctrl[1 + k] & r_q):
-                    for b in range(P):
-                        with m.If(ase_bank(item, b)):
-                            m.d.comb += [wr[f"ase_{b}"].addr.eq(item >> lg),
-                                         wr[f"ase_{b}"].data.eq(fx.ase_init),
-                                         wr[f"ase_{b}"].en.eq(1)]
+            m.d.comb += [episode.follow.eq(f_follow), episode.regime.eq(regime.regime)]
+        if fx.turn_from_start:
+            m.d.comb += episode.value.eq(reward.value)
+        m.d.comb += [motor.stop.eq(episode.stop), motor.start.eq(episode.start),
+                     motor.start_m.eq(episode.start_m), motor.step.eq(ctrl[6]),
+                     motor.fired.eq(spk[T.L5_BASE:T.L5_BASE + N_MOVES]),
+                     motor.ep_run.eq(ep_run), motor.ep_m.eq(ep_m), self.motor.eq(motor.motor)]
 
-        # -- CTRL5: start (or resume) a learning movement -------------------------------------
-        perms = [LP.PERMUTATIONS[o] for o in self._orders]
-        cand = []
-        for side in range(2):
-            n = winner[side]
-            j = Signal(J_BITS, name=f"start_j_{side}")
-            m.d.comb += j.eq(n - T.L4_BASE[0])
-            ok = Signal(name=f"start_ok_{side}")
-            start = ((n >= 0) & spk.bit_select(n[:NEURON_BITS], 1)
-                     & l5_conn.bit_select(j, 1) & ~complete.bit_select(j, 1))
-            if fx.start_hold_ticks:       # the winner has held start_hold_ticks
-                start = start & (hold["ticks"][side] >= fx.start_hold_ticks)
-            m.d.comb += ok.eq(start)
-            cand.append((ok, j))
-        s_ok = Signal(name="start_ok")
-        s_j = Signal(J_BITS, name="start_j")
-        m.d.comb += [s_ok.eq(cand[0][0] | cand[1][0]),
-                     s_j.eq(Mux(cand[0][0], cand[0][1], cand[1][1]))]
-        s_m = Signal(M_BITS, name="start_m")
-        perm_rom = [rom(m, s_j, [p[k] for p in perms], name=f"start_perm{k}", width=M_BITS)
-                    for k in range(N_MOVES)]
-        # the first movement of the neuron's order whose epochs are not done
-        pending = [Signal(name=f"start_open{k}") for k in range(N_MOVES)]
-        for k in range(N_MOVES):
-            m.d.comb += pending[k].eq(epoch_at[s_j][perm_rom[k]] < fx.epochs)
-        with m.If(pending[0]):
-            m.d.comb += s_m.eq(perm_rom[0])
-        for k in range(1, N_MOVES):
-            with m.Elif(pending[k]):
-                m.d.comb += s_m.eq(perm_rom[k])
-        l_port = s.maps["connection_slot_of"].read_port(domain="comb")
-        m.d.comb += l_port.addr.eq(s_j)
-        with m.If(ctrl[5] & ~ep_run & s_ok):
-            with m.If(epoch_at[s_j][s_m] == 0):                       # td.start
-                m.d.comb += [wr["r_prev"].addr.eq(s_j), wr["v_prev"].addr.eq(s_j),
-                             wr["r_prev"].data.eq(Cat(*[Mux(s_m == LP.FORWARD, r_fwd,
-                                                             r_turn_start)] * N_MOVES)),
-                             wr["v_prev"].data.eq(Cat(*[Const(fx.v0, signed(v_bits))] * N_MOVES)),
-                             wr["r_prev"].en.eq(1 << s_m), wr["v_prev"].en.eq(1 << s_m)]
-            m.d.sync += [ep_run.eq(1), ep_j.eq(s_j), ep_m.eq(s_m), ep_t.eq(0), ep_chg.eq(0),
-                         ep_l.eq(l_port.data),
-                         motor_latch.eq(1 << s_m), motor_win.eq(0)]
-            m.d.sync += [ep_l1[i].eq(l1_now[i]) for i in range(N_L1_CLUSTERS)]
-            if hold:
-                m.d.sync += hold["regime"].eq(regime_now)
-            if fx.turn_from_start:
-                m.d.sync += hold["value"].eq(v_abs)
-
-        # -- CTRL6: motor latch (motor.step), connect_layer5, tick counter --------------------
-        fired = spk[T.L5_BASE:T.L5_BASE + N_MOVES]
-        w1 = Signal.like(motor_win, name="motor_win_1")
-        f1 = Signal.like(motor_fired, name="motor_fired_1")
-        m.d.comb += [w1.eq(motor_win), f1.eq(motor_fired)]
-        with m.If(motor_win == 0):
-            with m.If(fired != 0):
-                m.d.comb += [w1.eq(fx.motor_window), f1.eq(fired)]
-        with m.Else():
-            m.d.comb += f1.eq(motor_fired | fired)
-        w2 = Signal.like(motor_win, name="motor_win_2")
-        l2_ = Signal.like(motor_latch, name="motor_latch_2")
-        m.d.comb += [w2.eq(w1), l2_.eq(motor_latch)]
-        with m.If(w1 > 0):
-            m.d.comb += w2.eq(w1 - 1)
-            with m.If(w1 == 1):
-                m.d.comb += l2_.eq(f1)
-        conn = []
-        for side in range(2):
-            n = winner[side]
-            j = Signal(J_BITS, name=f"connect_j_{side}")
-            m.d.comb += j.eq(n - T.L4_BASE[0])
-            ok = Signal(name=f"connect_ok_{side}")
-            m.d.comb += ok.eq((n >= 0) & spk_out.bit_select(n[:NEURON_BITS], 1)
-                              & ~l5_conn.bit_select(j, 1))
-            conn.append((ok, j))
-        # connect_layer5: the new connections (both sides at once) take the next connection and
-        # terminal slots (their ASE words hold ase_init since the INIT sweep). Their slot-map
-        # entries are written one connection a cycle (cw): side 0's in CTRL5, side 1's in CTRL6
-        # (what decides them, the winners, spk_out, l5_conn and the counts, is the same in
-        # both: only CTRL0 and CTRL6 change it), the registers in CTRL6
-        c_count = s.c_count
-        cw = dict(en=Signal(name="connect_write"), j=Signal(J_BITS, name="connect_write_j"),
-                  l=Signal(J_BITS, name="connect_write_slot"),
-                  t=Signal(TERM_BITS, name="connect_write_terminal_slot"))
-        t_nxt, c_nxt = t_count, c_count
-        for side, (ok, j) in enumerate(conn):
-            with m.If(ctrl[5 + side]):
-                m.d.comb += [cw["en"].eq(ok), cw["j"].eq(j), cw["l"].eq(c_nxt), cw["t"].eq(t_nxt)]
-            t_nxt, c_nxt = t_nxt + ok, c_nxt + ok
-        with m.If(cw["en"]):
-            m.d.comb += [tw_en.eq(1), tw_slot.eq(cw["t"]), tw_k.eq(T.T_L5 + cw["j"])]
-        for name, addr, value in (("c_slot", cw["l"], cw["j"]),
-                                  ("c_terminal_slot", cw["l"], cw["t"]),
-                                  ("connection_slot_of", cw["j"], cw["l"])):
-            m.d.comb += [map_wr[name].addr.eq(addr), map_wr[name].data.eq(value),
-                         map_wr[name].en.eq(cw["en"])]
-        with m.If(ctrl[6]):
-            m.d.sync += [motor_win.eq(w2), motor_fired.eq(f1), motor_latch.eq(l2_),
-                         self.motor.eq(Mux(ep_run, 1 << ep_m, l2_)), clock.eq(clock + 1)]
-            for ok, j in conn:
-                with m.If(ok):
-                    m.d.sync += [l5_conn.bit_select(j, 1).eq(1),
-                                 t_live[T.T_L5:T.T_L5 + T.N_L4].bit_select(j, 1).eq(1),
-                                 epoch_row[j].eq(0), cut_row[j].eq(0)]
-            m.d.sync += [t_count.eq(t_nxt), c_count.eq(c_nxt)]
-
-    def _readback(self, m: Module, s: _Shared):
-        """``rb_data`` two cycles after ``rb_addr``: cycle 1 the registered address selects a
-        register (into ``rb_register_q``) or addresses the memories (the terminal and neuron
-        regions through the slot maps), cycle 2 the memory data or the register."""
-        rb_index, rb_region = s.rb_index, s.rb_region
-        rd, idle, ctrl = s.rd, s.idle, s.ctrl
-        P, lg = self._lanes, self._lanes.bit_length() - 1
-        w = self._rb_width
-        tb = self._tables
-        region_q = Signal(REGION_BITS, name="rb_region_q")
-        index_q = Signal(INDEX_BITS, name="rb_index_q")
-        reg_q = Signal(w, name="rb_register_q")
-        mem_q = Signal(name="rb_from_memory_q")
-        m.d.sync += [region_q.eq(rb_region), index_q.eq(rb_index)]
-        j = rb_index >> 2
-        mv = rb_index[:2]
-
-        # slots of the addressed terminal / neuron
-        k = rb_index[:TERM_BITS]
-        n = Signal(NEURON_BITS, name="rb_neuron")
-        m.d.comb += n.eq(Mux(rb_region == REGION["n_in"].number, rb_index >> 1, rb_index))
-        ts_port = s.maps["t_slot_of"].read_port(domain="comb")
-        ns_port = s.maps["n_slot_of"].read_port(domain="comb")
-        ts = Signal(TERM_BITS, name="rb_t_slot")
-        ns = Signal(NEURON_BITS, name="rb_n_slot")
-        m.d.comb += [ts_port.addr.eq(k), ns_port.addr.eq(n), ts.eq(ts_port.data),
-                     ns.eq(ns_port.data)]
-        t_bank_q = Signal(max(lg, 1), name="rb_t_bank_q")
-        n_bank_q = Signal(max(lg, 1), name="rb_n_bank_q")
-        m.d.sync += [t_bank_q.eq(ts[:lg] if lg else 0), n_bank_q.eq(ns[:lg] if lg else 0)]
-        # the ASE word of (j, m): item 3 l + m of j's connection slot l
-        l_port = s.maps["connection_slot_of"].read_port(domain="comb")
-        m.d.comb += l_port.addr.eq(j[:J_BITS])
-        a_item = Signal(range(4 * T.N_L4), name="rb_ase_item")
-        m.d.comb += a_item.eq(_mul_const(l_port.data, N_MOVES) + mv)
-        a_bank_q = Signal(max(lg, 1), name="rb_ase_bank_q")
-        m.d.sync += a_bank_q.eq(a_item[:lg] if lg else 0)
-        with m.If(idle):
-            for b in range(P):
-                m.d.comb += rd[f"ase_{b}"].addr.eq(a_item >> lg)
-                m.d.comb += [rd[f"{name}_{b}"].addr.eq(ts >> lg) for name in ("tx", "ty", "tu")]
-                m.d.comb += [rd[f"{name}_{b}"].addr.eq(ns >> lg)
-                             for name in ("nv", "nref", "act", "nw")]
-        for name in ("r_prev", "v_prev"):
-            m.d.comb += rd[name].addr.eq(Mux(ctrl.any(), s.ep_j, rb_index >> 2))
-        t_live_k = s.t_live.bit_select(k, 1)
-        n_mem = s.n_live.bit_select(n, 1)
-
-        reg_sources = {
-            "rec_phase": _pick([s.bank.phase[i] for i in range(len(T.RECEPTORS))], rb_index),
-            "tx": Const(ONE, X_BITS), "tu": Const(0, U_BITS),
-            "ty": Const(0, Y_BITS),
-            "t_live": t_live_k,
-            "t_src": rom(m, rb_index, [int(v) & 0xFF for v in tb["t_src"]], name="rb_t_src",
-                         width=TID.width).as_signed(),
-            "t_cls": rom(m, rb_index, [int(v) for v in tb["t_cls"]], name="rb_t_cls"),
-            "nv": Const(0), "nref": Const(0), "act": Const(0),
-            "n_in": Const(-1, TID),
-            "n_live": s.n_live.bit_select(rb_index, 1),
-            "n_cls": rom(m, rb_index, [int(v) for v in tb["n_cls"]], name="rb_n_cls"),
-            "spk_out": s.spk_out.bit_select(rb_index, 1),
-            "active": _pick([s.active[i] for i in range(T.N_CLUSTERS)], rb_index),
-            "map2": _pick([s.map2[i] for i in range(2 * T.N_L2)], rb_index),
-            "cnt2": _pick([s.cnt2[i] for i in range(2)], rb_index),
-            "map3": _pick([s.map3[i] for i in range(2 * T.N_L3)], rb_index),
-            "cnt3": _pick([s.cnt3[i] for i in range(2)], rb_index),
-            "l5_conn": s.l5_conn.bit_select(rb_index, 1),
-            "complete": s.complete.bit_select(rb_index, 1),
-            "order": rom(m, rb_index, list(self._orders), name="rb_order"),
-            "ase": Const(0, ASE_BITS),
-            "epoch": s.epoch_at[j][mv], "cut": s.cut_at[j][mv],
-            "clock": s.clock,
-        }
-        from_mem = {"tx": t_live_k, "ty": t_live_k, "tu": t_live_k,
-                    "ase": s.l5_conn.bit_select(j, 1) & (mv < N_MOVES),
-                    "nv": n_mem, "nref": n_mem, "act": n_mem, "n_in": n_mem,
-                    "r_prev": 1, "v_prev": 1}
-        ep_vals = [s.ep_run, s.ep_j, s.ep_m, s.ep_t, s.ep_chg] + [
-            s.ep_l1[i] for i in range(N_L1_CLUSTERS)]
-        motor_vals = [s.motor_latch, s.motor_win, s.motor_fired]
-        m.d.sync += mem_q.eq(0)
-        with m.Switch(rb_region):
-            for name in list(reg_sources) + [k for k in from_mem if k not in reg_sources]:
-                with m.Case(REGION[name].number):
-                    if name in reg_sources:
-                        m.d.sync += reg_q.eq(reg_sources[name])
-                    if name in from_mem:
-                        m.d.sync += mem_q.eq(from_mem[name])
-            with m.Case(REGION["ep"].number):
-                with m.Switch(rb_index):
-                    for i, v in enumerate(ep_vals):
-                        with m.Case(i):
-                            m.d.sync += reg_q.eq(v)
-            with m.Case(REGION["motor"].number):
-                with m.Switch(rb_index):
-                    for i, v in enumerate(motor_vals):
-                        with m.Case(i):
-                            m.d.sync += reg_q.eq(v)
-            hold = s.hold
-            if hold:
-                regime = Signal(signed(3), name="rb_hold_regime")     # turn_regime: -1, 0, 1
-                m.d.comb += regime.eq(hold["regime"] - 1)
-                hold_vals = [hold["winner"][0], hold["winner"][1]] + [
-                    hold["ticks"][i] if "ticks" in hold else 0 for i in range(2)] + [
-                    regime, hold.get("out", 0), hold.get("value", 0)]
-                with m.Case(REGION["hold"].number):
-                    with m.Switch(rb_index):
-                        for i, v in enumerate(hold_vals):
-                            with m.Case(i):
-                                m.d.sync += reg_q.eq(v)
-
-        def banked(name, bank_q):
-            return Array(rd[f"{name}_{b}"].data for b in range(P))[bank_q]
-        nw = banked("nw", n_bank_q)
-        in_slot = nw.word_select(index_q[0], TID.width).as_signed()     # a terminal slot or -1
-        in_port = s.maps["t_slot"].read_port(domain="comb")
-        m.d.comb += in_port.addr.eq(in_slot[:TERM_BITS])
-        mem_sources = {
-            "tx": banked("tx", t_bank_q), "ty": banked("ty", t_bank_q),
-            "tu": banked("tu", t_bank_q), "ase": banked("ase", a_bank_q),
-            "nv": banked("nv", n_bank_q), "nref": banked("nref", n_bank_q),
-            "act": banked("act", n_bank_q),
-            "n_in": Mux(in_slot < 0, Const(-1, TID), in_port.data),
-            "r_prev": _pick(_fields(rd["r_prev"].data, self._td.r_bits, N_MOVES), index_q[:2]),
-            "v_prev": _pick(_fields(rd["v_prev"].data, self._td.v_bits, N_MOVES),
-                            index_q[:2]).as_signed(),
-        }
-        m.d.comb += self.rb_data.eq(reg_q)
-        with m.If(mem_q):
-            with m.Switch(region_q):
-                for name, src in mem_sources.items():
-                    with m.Case(REGION[name].number):
-                        m.d.comb += self.rb_data.eq(src)
-
-
-@dataclass
-class _Shared:
-    """What `Controller._core` hands to its control steps (`Controller._control`) and readback
-    (`Controller._readback`): the sequencing signals, the memory ports, the frame and the state
-    registers."""
-    ctrl: object
-    idle: object
-    rd: object
-    wr: object
-    maps: object
-    map_wr: object
-    t_fixed: object
-    ti_bits: object
-    r_bits: object
-    v_bits: object
-    epoch_bits: object
-    bank: object
-    f_d: object
-    f_sonar: object
-    f_follow: object
-    spk: object
-    spk_out: object
-    active: object
-    active_now: object
-    hold: object
-    n_live: object
-    t_live: object
-    n_count: object
-    t_count: object
-    c_count: object
-    map2: object
-    map3: object
-    cnt2: object
-    cnt3: object
-    l5_conn: object
-    complete: object
-    epoch_at: object
-    cut_at: object
-    epoch_row: object
-    cut_row: object
-    ep_run: object
-    ep_j: object
-    ep_m: object
-    ep_l: object
-    ep_t: object
-    ep_chg: object
-    ep_l1: object
-    motor_latch: object
-    motor_win: object
-    motor_fired: object
-    clock: object
-    rb_index: object
-    rb_region: object
+        # ---- readback (read ports while idle) ---------------------------------------------------
+        hold_fields = tuple(k for k in ("winner", "regime", "ticks", "out", "value")
+                            if hasattr(episode, f"hold_{k}"))
+        state = {"phase": bank.phase, "clock": clock, "t_live": growth.t_live,
+                 "n_live": growth.n_live, "spk_out": activity.spk_out,
+                 "active": activity.active, "map2": growth.map2, "map3": growth.map3,
+                 "cnt2": growth.cnt2, "cnt3": growth.cnt3, "l5_conn": growth.l5_conn}
+        state.update({k: getattr(episode, k) for k in (
+            "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t", "ep_chg", "ep_l1")})
+        state.update({k: getattr(motor, k) for k in ("motor_latch", "motor_win", "motor_fired")})
+        state.update({f"hold_{k}": getattr(episode, f"hold_{k}") for k in hold_fields})
+        m.submodules.readback = readback = Readback(
+            fixed=fx, geometry=geo, regions=REGION, index_bits=INDEX_BITS,
+            region_bits=REGION_BITS, width=self._rb_width, td=td, tables=tb, orders=self._orders,
+            hold=hold_fields, ep_fields=len(EP_FIELDS),
+            shapes={k: v.shape() for k, v in state.items()})
+        join(m, readback.mem, memories.readback)
+        m.d.comb += [readback.rb_addr.eq(self.rb_addr), readback.idle.eq(idle),
+                     self.rb_data.eq(readback.rb_data)]
+        m.d.comb += [getattr(readback, k).eq(v) for k, v in state.items()]
+        return m

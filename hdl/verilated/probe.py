@@ -75,10 +75,11 @@ def _wide(handle) -> int:
 class Direct:
     """Every state variable straight from the simulator, no clock cycles: the memories element by
     element (the per-lane banks put back into golden index order through the slot maps), the
-    registers as the flat vectors Amaranth emits (names: docs/hardware.md). Uses cocotb's raw
-    simulator handles (``_handle``): the public ``.value`` costs several times more per
-    element. A full read (`read`) takes the live slots of the memories it needs (the banks of
-    `BANKED`, t_slot, connection_slot_of) and unpacks the registers with numpy."""
+    registers as the flat vectors Amaranth emits (names: docs/hardware.md; each in the block
+    that holds it, `OWNER`). Uses cocotb's raw simulator handles (``_handle``): the public
+    ``.value`` costs several times more per element. A full read (`read`) takes the live slots of
+    the memories it needs (the banks of `BANKED`, t_slot, connection_slot_of) and unpacks the
+    registers with numpy."""
 
     REGISTERS = ("spk_out", "n_live", "t_live", "active", "map2", "map3", "cnt2", "cnt3",
                  "l5_conn", "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
@@ -89,6 +90,27 @@ class Direct:
     BANKS = BANKED + ("ti",)                      # ti: checked by `stale_copies`
     MAPS = ("t_slot", "connection_slot_of")
     HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out", "hold_value")
+    # the submodule of the controller's core (`hdl.lane`) that holds each register; the
+    # memories are all in MEMORIES; "" the core itself
+    MEMORIES = "memories"
+    OWNER = {**dict.fromkeys(("spk_out", "active"), "activity"),
+             **dict.fromkeys(("n_live", "t_live", "map2", "map3", "cnt2", "cnt3", "l5_conn",
+                              "t_count", "n_count", "c_count"), "growth"),
+             **dict.fromkeys(("complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
+                              "ep_chg", "ep_l1") + HOLD, "episode"),
+             **dict.fromkeys(("motor_latch", "motor_win", "motor_fired"), "motor_step"),
+             "clock": ""}
+
+    @classmethod
+    def owner(cls, name: str) -> str:
+        """The submodule of the core that holds register or memory ``name``."""
+        return cls.OWNER.get(name, cls.MEMORIES)
+
+    @classmethod
+    def locate(cls, core, name: str):
+        """The simulator handle of register or memory ``name`` below ``core`` (the dut's)."""
+        where = cls.owner(name)
+        return getattr(getattr(core, where) if where else core, name)
 
     @staticmethod
     def copies_of(lanes: int) -> dict[str, str]:
@@ -96,12 +118,17 @@ class Direct:
         return {f"y{r}_{b}": f"ty_{b}" for r in range(2 * lanes) for b in range(lanes)}
 
     @classmethod
-    def signals(cls, lanes: int) -> dict[str, tuple[str, ...]]:
-        """What `Direct` reads, by submodule (`run_cocotb`'s ``public``): the banks of every
-        lane, y's copies, the packed and map memories, the registers."""
+    def signals(cls, lanes: int, extra=()) -> dict[str, tuple[str, ...]]:
+        """What `Direct` reads (and ``extra``), by submodule (`run_cocotb`'s ``public``): the
+        banks of every lane, y's copies, the packed and map memories, the registers."""
         banks = [f"{k}_{b}" for k in cls.BANKS for b in range(lanes)]
-        return {"core": tuple(banks) + tuple(cls.copies_of(lanes)) + tuple(cls.PACKED)
-                + cls.MAPS + cls.REGISTERS + cls.HOLD, "core.receptors": ("phase",)}
+        names = (tuple(banks) + tuple(cls.copies_of(lanes)) + tuple(cls.PACKED) + cls.MAPS
+                 + cls.REGISTERS + cls.HOLD + tuple(extra))
+        out: dict[str, tuple[str, ...]] = {}
+        for k in names:
+            where = "core" + (f".{cls.owner(k)}" if cls.owner(k) else "")
+            out[where] = out.get(where, ()) + (k,)
+        return {**out, "core.receptors": ("phase",)}
 
     def __init__(self, dut, lanes: int, hold: bool):
         core = dut.core
@@ -114,17 +141,18 @@ class Direct:
         self.banks.update({k: depth["t"] for k in self.copies})
         self.banks.update(r_prev=T.N_L4, v_prev=T.N_L4, t_slot=T.N_TERMINALS,
                           connection_slot_of=T.N_L4)
-        self.mem = {k: [getattr(core, k)[i]._handle for i in range(d)]
+        self.mem = {k: [self.locate(core, k)[i]._handle for i in range(d)]
                     for k, d in self.banks.items()}
-        self.width = {k: len(getattr(core, k)[0]) for k in self.banks}
+        self.width = {k: len(self.locate(core, k)[0]) for k in self.banks}
         # the memories `read` needs, one reader per word
         self.reader = {k: self._readers(k) for k in
                        list(self.MAPS) + [f"{k}_{b}" for k in self.BANKED for b in range(P)]}
         # the variants' state H, where the build has it (the counters only if their variant is
         # on; golden 0 otherwise)
-        self.hold = [k for k in self.HOLD if hold and hasattr(core, k)]
+        episode = getattr(core, self.owner("hold_winner"))
+        self.hold = [k for k in self.HOLD if hold and hasattr(episode, k)]
         names = self.REGISTERS + tuple(self.hold)
-        self.reg = {k: getattr(core, k)._handle for k in names}
+        self.reg = {k: self.locate(core, k)._handle for k in names}
         self.phase = core.receptors.phase._handle
 
     def _readers(self, k) -> list:

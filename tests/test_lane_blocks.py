@@ -1,0 +1,486 @@
+"""The lane controller's blocks (`hdl.lane`) against their golden functions, one at a time, in
+Amaranth's simulator: every output of every vector is compared, the mismatches are counted and
+the count must be 0 (as in `cocotb_tests/test_synapse.py`).
+
+* `TurnRegime` on all its inputs: every (d_left, d_front, d_right, follow) of an instance with
+  5-bit distances; the controller's instances on every distance against the bounds; every
+  combination of the layer-1 actives, the follow side, the distances' regime, the running flag
+  and the latched regime;
+* `Reward` on all its inputs (d_front; sonar x follow x regime x running x start value);
+* `Motor` on random tick sequences (starts, forward stops, layer-5 spikes) against
+  `model.blocks.motor.step`;
+* `TD` on random epochs (j, m, t, r_prev, v_prev, ASE words) against `model.golden.td.epoch`
+  and `model.golden.td.start`, through real memories;
+* `Activity` on random trace streams over several ticks against
+  `model.blocks.activity.find_active` (with and without hysteresis) and `gate_layer4`.
+
+The whole controller is held to the golden model tick by tick by `cocotb_tests/test_controller.py`.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from amaranth.hdl import Module
+from amaranth.lib.memory import Memory
+from amaranth.sim import Simulator
+
+from cocotb_tests.stimulus import CONFIGS
+from hdl import controller as ctl
+from hdl.lane import common
+from hdl.lane.activity import Activity
+from hdl.lane.memories import Geometry
+from hdl.lane.motor import Motor
+from hdl.lane.regime import TurnRegime
+from hdl.lane.reward import Reward
+from hdl.lane.td import TD
+from model import golden
+from model import topology as T
+from model.blocks import activity, learning, motor, receptors
+from model.controller import golden_constants
+from model.fixed import derive
+
+# configurations whose blocks differ: the regime's variants (default: regime latched at the
+# start; variants_boundary: also the layer-1 regime), the turn scored from the start (default)
+# or not (learning_stress), hysteresis 2048 / 8 / none
+NAMES = ("default", "learning_stress", "variants_boundary")
+SEED = 1
+
+
+def fixed(name):
+    return derive(CONFIGS[name])
+
+
+def run(dut, bench, clocked=False):
+    sim = Simulator(dut)
+    if clocked:
+        sim.add_clock(1e-6)
+    sim.add_testbench(bench)
+    sim.run()
+
+
+def test_widths_are_the_controllers():
+    """`hdl.lane.common` repeats the index widths `hdl.controller` defines."""
+    for name in ("N_MOVES", "NEURON_BITS", "TERM_BITS", "NID", "TID", "J_BITS", "M_BITS",
+                 "N_SLOTS", "NO_CLUSTER", "CLUSTER_BITS", "N_L1_CLUSTERS", "SONAR_BITS"):
+        assert getattr(common, name) == getattr(ctl, name), name
+
+
+# ---- TurnRegime ---------------------------------------------------------------------------------
+
+def _regime_bench(fx, vectors):
+    """``regime`` (turn_regime + 1) of TurnRegime(fx) for each (d_left, d_front, d_right,
+    follow), against `receptors.turn_regime`; the mismatches."""
+    C = golden_constants(fx)
+    dut = TurnRegime(fixed=fx)
+    bad = []
+
+    async def bench(ctx):
+        for dl, df, dr, f in vectors:
+            ctx.set(dut.d_left, dl)
+            ctx.set(dut.d_front, df)
+            ctx.set(dut.d_right, dr)
+            ctx.set(dut.follow, f)
+            want = receptors.turn_regime(np.array([dl, df, dr, 0, f], np.int64), C) + 1
+            if ctx.get(dut.regime) != want:
+                bad.append(((dl, df, dr, f), ctx.get(dut.regime), want))
+    run(dut, bench)
+    return bad
+
+
+@pytest.mark.parametrize("name", ("default", "variants_boundary"))
+def test_turn_regime_every_input(name):
+    """Every input of the distance regime: all (d_left, d_front, d_right, follow) of an instance
+    whose distances are 5 bits (d_max_mm 31, the bounds 10 / 20 mm: the block is generated from
+    FixedParams, so its logic is this one's at other widths and bounds)."""
+    fx = replace(fixed(name), d_max_mm=31, turn_near_mm=10, turn_far_mm=20)
+    vectors = [(dl, df, dr, f) for f in (0, 1) for dl in range(32) for df in range(32)
+               for dr in range(32)]
+    bad = _regime_bench(fx, vectors)
+    assert not bad, (len(bad), bad[:10])
+
+
+@pytest.mark.parametrize("name", ("default", "variants_boundary"))
+def test_turn_regime_every_distance(name):
+    """The controller's own instance: every d_front 0..d_max_mm against follow-side distances at
+    the bounds, the ends and random ones, and every follow-side distance against such fronts,
+    both sides (the other side random)."""
+    fx = fixed(name)
+    d_max, near, far = fx.d_max_mm, fx.turn_near_mm, fx.turn_far_mm
+    rng = random.Random(SEED)
+    marks = sorted({0, 1, near - 1, near, near + 1, far - 1, far, far + 1, d_max - 1, d_max}
+                   | {rng.randrange(d_max + 1) for _ in range(4)})
+    vectors = []
+    for f in (0, 1):
+        for d in range(d_max + 1):
+            for mk in marks:
+                for front, side in ((d, mk), (mk, d)):
+                    other = rng.randrange(d_max + 1)
+                    dl, dr = (other, side) if f else (side, other)
+                    vectors.append((dl, front, dr, f))
+    bad = _regime_bench(fx, vectors)
+    assert not bad, (len(bad), bad[:10])
+
+
+def _l1_values():
+    """Every value of the layer-1 actives the regime reads: none or one of the members."""
+    return ([-1] + list(T.FRONT_NEURONS), [-1] + list(T.SIDE_NEURONS[0]),
+            [-1] + list(T.SIDE_NEURONS[1]))
+
+
+@pytest.mark.parametrize("name", ("default", "variants_boundary"))
+def test_turn_regime_layer1_and_latched(name):
+    """``regime_now`` and ``used`` on every combination of the layer-1 actives (front, left,
+    right), the follow side, the distances' regime, the running flag and the latched regime,
+    against `layer1_regime` and `learning.step`'s choice."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    dut = TurnRegime(fixed=fx)
+    # a distance of each regime (d_front = d_side = d)
+    dists = {-1: fx.turn_near_mm - 1, 0: fx.turn_near_mm, 1: fx.turn_far_mm + 1}
+    fronts, lefts, rights = _l1_values()
+    rng = random.Random(SEED)
+    bad = []
+
+    async def bench(ctx):
+        n = 0
+        for fr in fronts:
+            for le in lefts:
+                for ri in rights:
+                    for f in (0, 1):
+                        for reg, d in dists.items():
+                            for ran in (0, 1):
+                                for latched in (-1, 0, 1):
+                                    orient = rng.choice([-1] + list(T.ORIENT_NEURONS))
+                                    frame = np.array([d, d, d, 0, f], np.int64)
+                                    assert receptors.turn_regime(frame, C) == reg
+                                    active = np.full(T.N_CLUSTERS, -1, np.int64)
+                                    for c, v in zip(T.L1_CLUSTERS, (fr, le, ri, orient)):
+                                        active[c] = v
+                                    S = SimpleNamespace(active=active)
+                                    now = reg
+                                    if fx.regime_from_layer1:
+                                        now = learning.layer1_regime.py_func(S, f, reg)
+                                    used = latched if ran and fx.regime_from_start else now
+                                    for k, port in (("d_left", dut.d_left),
+                                                    ("d_front", dut.d_front),
+                                                    ("d_right", dut.d_right)):
+                                        ctx.set(port, d)
+                                    ctx.set(dut.follow, f)
+                                    if fx.regime_from_layer1:
+                                        for i, v in enumerate((fr, le, ri, orient)):
+                                            ctx.set(dut.l1[i], v)
+                                    if fx.regime_from_start:
+                                        ctx.set(dut.ran, ran)
+                                        ctx.set(dut.latched, latched + 1)
+                                    got = (ctx.get(dut.regime) - 1, ctx.get(dut.regime_now) - 1,
+                                           ctx.get(dut.used) - 1)
+                                    n += 1
+                                    if got != (reg, now, used):
+                                        bad.append((fr, le, ri, f, reg, ran, latched, got,
+                                                    (reg, now, used)))
+        assert n == len(fronts) * len(lefts) * len(rights) * 2 * 3 * 2 * 3
+    run(dut, bench)
+    assert not bad, bad[:10]
+
+
+# ---- Reward -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", NAMES)
+def test_reward_every_input(name):
+    """``forward`` for every d_front; ``turn``, ``turn_start`` and ``value`` for every sonar,
+    follow side, regime, running flag and start value, against `golden.td.reward` of
+    `turn_value` (and `value_from_start` with turn_from_start)."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    td = ctl.td_ranges(fx)
+    dut = Reward(fixed=fx, td=td)
+    frame = np.zeros(5, np.int64)
+    bad = []
+
+    async def bench(ctx):
+        for d in range(fx.d_max_mm + 1):
+            frame[1] = d
+            ctx.set(dut.d_front, d)
+            want = int(golden.td.reward(learning.FORWARD, frame, 0, C))
+            if ctx.get(dut.forward) != want:
+                bad.append(("forward", d, ctx.get(dut.forward), want))
+        ctx.set(dut.d_front, 0)
+        for sonar in range(16):
+            for f in (0, 1):
+                for reg in (-1, 0, 1):
+                    v_abs = int(receptors.turn_value(sonar, f, reg, C.turn_ideal_offset))
+                    for ran in (0, 1):
+                        for start in range(receptors.TURN_VALUE_MAX + 1):
+                            ctx.set(dut.sonar, sonar)
+                            ctx.set(dut.follow, f)
+                            ctx.set(dut.regime, reg + 1)
+                            value = v_abs
+                            if fx.turn_from_start:
+                                ctx.set(dut.ran, ran)
+                                ctx.set(dut.start_value, start)
+                                if ran:
+                                    value = int(learning.value_from_start(v_abs, start))
+                            elif ran or start:
+                                continue
+                            r_start = (learning.TURN_KEPT if fx.turn_from_start else v_abs)
+                            want = (int(golden.td.reward(learning.LEFT, frame, value, C)),
+                                    int(golden.td.reward(learning.LEFT, frame, r_start, C)))
+                            got = (ctx.get(dut.turn), ctx.get(dut.turn_start))
+                            if fx.turn_from_start and ctx.get(dut.value) != v_abs:
+                                bad.append(("value", sonar, f, reg, ctx.get(dut.value), v_abs))
+                            if got != want:
+                                bad.append(("turn", sonar, f, reg, ran, start, got, want))
+    run(dut, bench)
+    assert not bad, bad[:10]
+
+
+# ---- Motor --------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ("default", "learning_stress"))
+def test_motor_random_ticks(name):
+    """Random ticks: a forward stop (CTRL4), a movement start (CTRL5), then `motor.step` with
+    random layer-5 spikes (CTRL6); S.motor and the command compared after every tick."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    assert not fx.persist_l1
+    dut = Motor(fixed=fx)
+    rng = random.Random(SEED)
+    S = SimpleNamespace(motor=np.zeros(3, np.int64), ep=np.zeros(9, np.int64),
+                        active=np.full(T.N_CLUSTERS, -1, np.int64))
+    H = np.zeros(12, np.int64)
+    spk = np.zeros(T.N_NEURONS, np.int64)
+    bad = []
+
+    async def bench(ctx):
+        for tick in range(3000):
+            stop = rng.random() < 0.05
+            start = rng.random() < 0.05
+            m_start = rng.randrange(3)
+            fired = rng.choice((0, 0, 0, 0, 1, 2, 4, 3, 5, 6, 7))
+            S.ep[0], S.ep[2] = rng.random() < 0.3, rng.randrange(3)
+            for k in range(3):
+                spk[T.L5_BASE + k] = (fired >> k) & 1
+            if stop:                    # learning.step: the forward stop
+                S.motor[0] = 0
+            if start:                   # learning.step: a movement starts
+                S.motor[0], S.motor[1] = 1 << m_start, 0
+            want_cmd = motor.step.py_func(S, H, spk, C)
+            ctx.set(dut.stop, stop)
+            await ctx.tick()
+            ctx.set(dut.stop, 0)
+            ctx.set(dut.start, start)
+            ctx.set(dut.start_m, m_start)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            ctx.set(dut.fired, fired)
+            ctx.set(dut.ep_run, int(S.ep[0]))
+            ctx.set(dut.ep_m, int(S.ep[2]))
+            ctx.set(dut.step, 1)
+            await ctx.tick()
+            ctx.set(dut.step, 0)
+            got = (ctx.get(dut.motor_latch), ctx.get(dut.motor_win), ctx.get(dut.motor_fired),
+                   ctx.get(dut.motor))
+            want = (int(S.motor[0]), int(S.motor[1]), int(S.motor[2]), int(want_cmd))
+            if got != want:
+                bad.append((tick, got, want))
+    run(dut, bench, clocked=True)
+    assert not bad, bad[:10]
+
+
+# ---- TD -----------------------------------------------------------------------------------------
+
+class _TdHarness:
+    """`TD` with real memories serving its requests (ASE banks, r_prev, v_prev)."""
+
+    def __init__(self, fx, td, lanes, ase, r_prev, v_prev):
+        self.geo = geo = Geometry.of(fx, lanes, td.r_bits, td.v_bits)
+        self.dut = TD(fixed=fx, td=td, geometry=geo)
+        m = self.m = Module()
+        m.submodules.td = dut = self.dut
+        P = lanes
+        items = ase.reshape(-1)            # item 3 l + m (connection slot l = j here)
+        depth = geo.depths["ase"]
+        self.ase = [Memory(shape=geo.widths["ase"], depth=depth,
+                           init=[int(v) for v in items[b::P]] + [0] * (depth - len(items[b::P])))
+                    for b in range(P)]
+        r_bits, v_bits = td.r_bits, td.v_bits
+
+        def pack(rows, bits):
+            return [sum((int(v) & ((1 << bits) - 1)) << (bits * k) for k, v in enumerate(row))
+                    for row in rows]
+        self.r_prev = Memory(shape=geo.widths["r_prev"], depth=T.N_L4, init=pack(r_prev, r_bits))
+        self.v_prev = Memory(shape=geo.widths["v_prev"], depth=T.N_L4, init=pack(v_prev, v_bits))
+        for i, mm in enumerate(self.ase):
+            m.submodules[f"ase_{i}"] = mm
+        m.submodules.r_prev, m.submodules.v_prev = self.r_prev, self.v_prev
+        mem = dut.mem
+        for b, mm in enumerate(self.ase):
+            self._serve(mm, mem.ase_rd[b], mem.ase_wr[b])
+        for mm, rd, wr, g in ((self.r_prev, mem.r_prev_rd, mem.r_prev_wr, r_bits),
+                              (self.v_prev, mem.v_prev_rd, mem.v_prev_wr, v_bits)):
+            self._serve(mm, rd, wr, g)
+
+    def _serve(self, mm, rd, wr, granularity=None):
+        m = self.m
+        rp = mm.read_port()
+        wp = mm.write_port(granularity=granularity)
+        with m.If(rd.en):
+            m.d.comb += rp.addr.eq(rd.addr)
+        m.d.comb += [rd.data.eq(rp.data), wp.addr.eq(wr.addr), wp.data.eq(wr.data),
+                     wp.en.eq(wr.en)]
+
+
+@pytest.mark.parametrize("name,lanes", [("default", 1), ("learning_stress", 4)])
+def test_td_random_epochs(name, lanes):
+    """Random epochs: the episode (j, m) at epoch t with random r_prev, v_prev and ASE words;
+    CTRL0-4 run, then a first start of another (j', m') in CTRL5; the outputs and the memories
+    against `golden.td.epoch` and `golden.td.start`."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    td = ctl.td_ranges(fx)
+    rng = np.random.default_rng(SEED)
+    bad = []
+    for trial in range(12):
+        r_lo, r_hi = td.reward
+        v_lo, v_hi = td.v_prev
+        ase = rng.integers(0, fx.ase_max + 1, (T.N_L4, 3))
+        ase[rng.random((T.N_L4, 3)) < 0.1] = 0
+        ase[rng.random((T.N_L4, 3)) < 0.1] = fx.ase_max
+        r_prev = rng.integers(r_lo, r_hi + 1, (T.N_L4, 3))
+        v_prev = rng.integers(v_lo, v_hi + 1, (T.N_L4, 3))
+        h = _TdHarness(fx, td, lanes, ase, r_prev, v_prev)
+        dut = h.dut
+        cases = []
+        for _ in range(8):
+            j, mv = int(rng.integers(T.N_L4)), int(rng.integers(3))
+            t = int(rng.integers(1, fx.epochs + 1))
+            frame = np.array([0, int(rng.integers(fx.d_max_mm + 1)), 0, 0, 0], np.int64)
+            value = int(rng.integers(receptors.TURN_VALUE_MAX + 1))
+            cases.append((j, mv, t, frame, value, int(rng.integers(T.N_L4)),
+                          int(rng.integers(3))))
+
+        async def bench(ctx):
+            S = SimpleNamespace(ase=ase.copy(), r_prev=r_prev.copy(), v_prev=v_prev.copy())
+            for j, mv, t, frame, value, j2, m2 in cases:
+                before = S.ase[j].copy()
+                r, _ = golden.td.epoch.py_func(S, j, mv, t, frame, value, C)
+                r_fwd = int(golden.td.reward(learning.FORWARD, frame, value, C))
+                r_turn = int(golden.td.reward(learning.LEFT, frame, value, C))
+                ctx.set(dut.j, j)
+                ctx.set(dut.m, mv)
+                ctx.set(dut.l, j)
+                ctx.set(dut.forward, r_fwd)
+                ctx.set(dut.turn, r_turn)
+                ctx.set(dut.turn_start, r_turn)
+                for step in range(5):
+                    ctx.set(dut.ctrl, 1 << step)
+                    if step == 1:
+                        ctx.set(dut.t, t)
+                    ctx.set(dut.commit, step == 4)
+                    await ctx.tick()
+                got = (ctx.get(dut.r), ctx.get(dut.v), ctx.get(dut.ase_new),
+                       [ctx.get(dut.ase[k]) for k in range(3)])
+                want = (int(r), int(S.v_prev[j, mv]), int(S.ase[j, mv]),
+                        [int(v) for v in before])
+                if got != want:
+                    bad.append((trial, j, mv, t, got, want))
+                # a first start (td.start) of (j2, m2)
+                golden.td.start.py_func(S, j2, m2, frame, value, C)
+                ctx.set(dut.commit, 0)
+                ctx.set(dut.ctrl, 1 << 5)
+                ctx.set(dut.start, 1)
+                ctx.set(dut.start_j, j2)
+                ctx.set(dut.start_m, m2)
+                await ctx.tick()
+                ctx.set(dut.start, 0)
+                ctx.set(dut.ctrl, 0)
+                await ctx.tick()
+            # the memories hold the golden arrays
+            P = lanes
+            words = [[ctx.get(h.ase[b].data[a]) for a in range(h.geo.depths["ase"])]
+                     for b in range(P)]
+            got_ase = np.array([words[i % P][i // P] for i in range(3 * T.N_L4)])
+            rb, vb = td.r_bits, td.v_bits
+            got_r = np.array([[(ctx.get(h.r_prev.data[j]) >> (rb * k)) & ((1 << rb) - 1)
+                               for k in range(3)] for j in range(T.N_L4)])
+            got_v = np.array([[(ctx.get(h.v_prev.data[j]) >> (vb * k)) & ((1 << vb) - 1)
+                               for k in range(3)] for j in range(T.N_L4)])
+            got_v -= (got_v >> (vb - 1)) << vb
+            for what, a, b in (("ase", got_ase, S.ase.reshape(-1)), ("r_prev", got_r, S.r_prev),
+                               ("v_prev", got_v, S.v_prev)):
+                if not np.array_equal(a, b):
+                    bad.append((trial, what, np.argwhere(a != b)[:4].tolist()))
+        run(h.m, bench, clocked=True)
+    assert not bad, bad[:10]
+
+
+# ---- Activity -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name,lanes", [("default", 1), ("learning_stress", 4),
+                                        ("variants_boundary", 2)])
+def test_activity_random_ticks(name, lanes):
+    """Random ticks of a random grown network: every live neuron's new trace streamed in slot
+    order, P per cycle (as the neuron pass writes them back), then CTRL0; ``active`` and
+    ``spk_out`` against `find_active` (last tick's active neurons the incumbents) and
+    `gate_layer4`."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    dut = Activity(fixed=fx, lanes=lanes, fixed_neurons=ctl.FIXED_NEURONS)
+    rng = np.random.default_rng(SEED)
+    n_live = np.asarray(ctl._INITIAL.n_live).copy()
+    grown = [n for n in range(T.N_NEURONS) if not n_live[n]]
+    n_live[rng.choice(grown, len(grown) // 2, replace=False)] = 1
+    # slots: the fixed neurons first, then the grown ones in index order (growth order)
+    slots = list(ctl.FIXED_NEURONS) + [n for n in range(T.N_NEURONS)
+                                       if n_live[n] and n not in ctl.FIXED_NEURONS]
+    cluster = [int(c) for c in T.static_tables()["n_cluster"]]
+    active = np.full(T.N_CLUSTERS, -1, np.int64)
+    act = np.zeros(T.N_NEURONS, np.int64)
+    bad = []
+
+    async def bench(ctx):
+        for tick in range(60):
+            # traces: mostly small changes, sometimes ties and zeros
+            for n in slots:
+                r = rng.random()
+                if r < 0.1:
+                    act[n] = 0
+                elif r < 0.2:
+                    act[n] = act[slots[int(rng.integers(len(slots)))]]
+                else:
+                    act[n] = int(np.clip(act[n] + rng.integers(-20, 21), 0, fx.act_max))
+            spk = rng.integers(0, 2, T.N_NEURONS) * n_live
+            activity.find_active.py_func(active, n_live, act, C)
+            want_out = spk.copy()
+            activity.gate_layer4.py_func(want_out, active, spk)
+            ctx.set(dut.start, 1)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            for g in range(0, len(slots), lanes):
+                for i in range(lanes):
+                    c = dut.candidates[i]
+                    ok = g + i < len(slots) and cluster[slots[g + i]] >= 0
+                    n = slots[g + i] if g + i < len(slots) else 0
+                    ctx.set(c.valid, ok)
+                    ctx.set(c.cluster, cluster[n] if ok else common.NO_CLUSTER)
+                    ctx.set(c.trace, int(act[n]))
+                    ctx.set(c.neuron, n)
+                await ctx.tick()
+            for i in range(lanes):
+                ctx.set(dut.candidates[i].valid, 0)
+            ctx.set(dut.spk, int(sum(int(v) << k for k, v in enumerate(spk))))
+            ctx.set(dut.gate, 1)
+            await ctx.tick()
+            ctx.set(dut.gate, 0)
+            got = [ctx.get(dut.active[c]) for c in range(T.N_CLUSTERS)]
+            got_out = ctx.get(dut.spk_out)
+            want_bits = sum(int(v) << k for k, v in enumerate(want_out))
+            if got != [int(v) for v in active] or got_out != want_bits:
+                bad.append((tick, got, list(active)))
+    run(dut, bench, clocked=True)
+    assert not bad, bad[:5]
