@@ -45,10 +45,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from amaranth.hdl import (Array, Cat, ClockDomain, ClockSignal, Const, DomainRenamer, Module, Mux,
+from amaranth.hdl import (Array, ClockDomain, ClockSignal, Const, DomainRenamer, Module,
                           ResetSignal, Signal, signed)
 from amaranth.lib import wiring
-from amaranth.lib.wiring import In, Out, connect, flipped
+from amaranth.lib.wiring import In, Out, connect
 
 from model import golden
 from model import topology as T
@@ -60,19 +60,22 @@ from model.fixed import ASE_BITS, MEM_BITS, ONE, FixedParams, mulc
 from model.frame import N_SONARS
 
 from . import schedule
-from .consts import bits_for, check_fixed, class_column, mulc_const, rom
+from .consts import bits_for, check_fixed, mulc_const
 from .lane.activity import Activity
 from .lane.episode import Episode
 from .lane.growth import Growth
+from .lane.l5_pass import L5Pass
 from .lane.memories import Geometry, Memories, join
 from .lane.motor import Motor
+from .lane.neuron_pass import NeuronPass
 from .lane.readback import Readback
 from .lane.regime import TurnRegime
 from .lane.reward import Reward
+from .lane.sequencer import Sequencer
 from .lane.td import TD
-from .neuron import GateInput, Layer5Input, MembraneUnit, input_bound, input_from_y
+from .lane.terminal_pass import TerminalPass
 from .receptors import ReceptorBank
-from .synapse import X_BITS, Y_BITS, SynapseUnit
+from .synapse import X_BITS
 
 __all__ = ["Controller", "Region", "REGIONS", "REGION", "RB_LATENCY", "td_ranges", "signed_bits",
            "has_hold"]
@@ -424,372 +427,91 @@ class Controller(wiring.Component):
         return m
 
     def _core(self):
+        """The blocks (`hdl.lane`) and their wiring."""
         m = Module()
-        fx = self._fixed
-        td = self._td
-        tb = self._tables
-        P = self._lanes
-        lg = P.bit_length() - 1
-        n_cls = [int(v) for v in tb["n_cls"]]
-        cls_bits = bits_for(len(class_column(fx, "theta")) - 1)
-        act_bits = bits_for(fx.act_max)
-        cur_bits = bits_for(input_bound(fx))
+        fx, td, tb, P = self._fixed, self._td, self._tables, self._lanes
         hold = has_hold(fx)
-
-        m.submodules.receptors = bank = ReceptorBank(fixed=fx)
-        assert bank.distance_bits == self._distance_bits
         geo = Geometry.of(fx, P, td.r_bits, td.v_bits)
-        t_depth, n_depth = geo.depths["tx"], geo.depths["nv"]
-        t_abits, n_abits = bits_for(t_depth - 1), bits_for(n_depth - 1)
-        syn = [SynapseUnit(fixed=fx, tag_width=t_abits) for _ in range(P)]
-        mem = [MembraneUnit(fixed=fx, current_width=cur_bits,
-                            tag_width=NEURON_BITS + act_bits + n_abits) for _ in range(P)]
-        gate = [GateInput(fixed=fx) for _ in range(P)]
-        l5in = [Layer5Input(fixed=fx) for _ in range(P)]
-        for i in range(P):
-            m.submodules[f"synapse_{i}"] = syn[i]
-            m.submodules[f"membrane_{i}"] = mem[i]
-            m.submodules[f"gate_{i}"] = gate[i]
-            m.submodules[f"l5in_{i}"] = l5in[i]
-
-        # ---- memories: terminal and neuron state by slot, bank = slot mod P -------------------
-        t_live0 = np.asarray(_INITIAL.t_live)
-        n_live0 = np.asarray(_INITIAL.n_live)
-        # the always-live terminals take the first slots, in index order
+        # the always-live terminals take the first slots, in index order; the first neuron
+        # slots hold the always-live neurons, whose inputs are always-live terminals or none
         t_fixed = list(FIXED_TERMINALS)
 
         def fixed_input(k):
             return t_fixed.index(int(k)) if k >= 0 else -1
-        # neuron slot words (`slot_word`); the first slots hold the always-live neurons, whose
-        # inputs are always-live terminals or none
         none = slot_word(-1, -1, 0)
         slot_words = [slot_word(fixed_input(tb["n_in"][n][0]), fixed_input(tb["n_in"][n][1]), n)
                       for n in FIXED_NEURONS]
         slot_words += [none] * (N_SLOTS - len(FIXED_NEURONS))
-        # terminal info words (`term_info`) by slot: the fixed terminals' from the start, a grown
-        # terminal's written when it takes its slot
+
+        m.submodules.sequencer = seq = Sequencer(fixed=fx, lanes=P, clock_bits=self._clock_bits)
+        m.submodules.receptors = bank = ReceptorBank(fixed=fx)
+        assert bank.distance_bits == self._distance_bits
         m.submodules.memories = memories = Memories(
             geometry=geo, ase_init=fx.ase_init, t_infos=[term_info(k) for k in t_fixed],
             slot_words=slot_words, empty_word=none, t_fixed=t_fixed, n_fixed=FIXED_NEURONS)
-        # (the passes' requests, driven from here: the clients' side of the interfaces)
-        M = {c: flipped(getattr(memories, c)) for c in ("l5", "neuron", "terminal")}
-
-        # ---- the control steps' blocks --------------------------------------------------------
+        m.submodules.l5_pass = l5 = L5Pass(fixed=fx, geometry=geo, group_shape=seq.group_shape,
+                                           base_shape=seq.base_shape)
+        m.submodules.neuron_pass = neurons = NeuronPass(fixed=fx, geometry=geo,
+                                                        group_shape=seq.group_shape, tables=tb)
+        m.submodules.terminal_pass = terminals = TerminalPass(fixed=fx, geometry=geo,
+                                                              group_shape=seq.group_shape)
         m.submodules.activity = activity = Activity(fixed=fx, lanes=P,
                                                     fixed_neurons=FIXED_NEURONS)
         m.submodules.turn_regime = regime = TurnRegime(fixed=fx)
         m.submodules.reward = reward = Reward(fixed=fx, td=td)
-        m.submodules.growth = growth = Growth(geometry=geo, n_live=n_live0, t_live=t_live0,
-                                              t_fixed=t_fixed,
-                                              term_infos=[term_info(k)
-                                                          for k in range(T.N_TERMINALS)])
+        m.submodules.growth = growth = Growth(
+            geometry=geo, n_live=np.asarray(_INITIAL.n_live), t_live=np.asarray(_INITIAL.t_live),
+            t_fixed=t_fixed, term_infos=[term_info(k) for k in range(T.N_TERMINALS)])
         m.submodules.td = tdb = TD(fixed=fx, td=td, geometry=geo)
         m.submodules.episode = episode = Episode(fixed=fx, orders=self._orders, hold=hold,
                                                  geometry=geo)
         m.submodules.motor_step = motor = Motor(fixed=fx)
+        for name, client in (("l5", l5), ("neuron", neurons), ("terminal", terminals),
+                             ("growth", growth), ("td", tdb), ("episode", episode)):
+            join(m, client.mem, getattr(memories, name))
 
-        # ---- registers (the golden state arrays not in memories or blocks) --------------------
-        spk = Signal(T.N_NEURONS, name="spk")               # this tick's raw spikes
-        spk_prev = Signal(T.N_NEURONS, name="spk_prev")     # spk_out at the start of the tick
-        n_count, t_count, c_count = growth.n_count, growth.t_count, growth.c_count
-        ep_run, ep_j, ep_m = episode.ep_run, episode.ep_j, episode.ep_m
-        cut, complete = episode.cut, episode.complete
-        cut_at = Array(Array(cut[j][k] for k in range(N_MOVES)) for j in range(T.N_L4))
-        clock = Signal(self._clock_bits, name="clock")
-        # the frame of the running tick
-        f_d = [Signal(self._distance_bits, name=f"frame_{n}")
-               for n in ("d_left", "d_front", "d_right")]
-        f_sonar = Signal(SONAR_BITS, name="frame_sonar")
-        f_follow = Signal(name="frame_follow")
-        acc = [Signal(cur_bits, name=f"l5_current_{T.L5_NAMES[k]}") for k in range(N_MOVES)]
-
-        # ---- sequencing ------------------------------------------------------------------------
-        init_addr = Signal(range(schedule.init_cycles(P) + 1), name="init_addr")
-        grp = Signal(range(max(t_depth, n_depth, -(-N_MOVES * T.N_L4 // P)) + 1), name="group")
-        last_grp = Signal.like(grp, name="last_group")
-        n_tot = Signal(range(T.N_NEURONS + 1), name="pass_neurons")     # start-of-tick counts
-        t_tot = Signal.like(t_count, name="pass_terminals")
-        c_tot = Signal.like(c_count, name="pass_connections")
-        l5_base = Signal(range(T.N_L4 + P), name="l5_connection")     # item g P = 3 L + M
-        l5_mv = Signal(M_BITS, name="l5_movement")
-        l5_issue = Signal(name="l5_issue")
-        n_issue = Signal(name="n_issue")
-        t_issue = Signal(name="t_issue")
-        in_init = Signal(name="in_init")
-        idle = Signal(name="idle")
-        ctl_sr = Signal(schedule.CONTROL_START + schedule.CONTROL_CYCLES - 1, name="ctl_sr")
-        ctrl = Signal(schedule.CONTROL_CYCLES, name="ctrl")   # one-hot control step
-        m.d.comb += ctrl.eq(ctl_sr[schedule.CONTROL_START - 1:])
-        t_sr = Signal(schedule.TERMINAL_DRAIN, name="t_sr")
-        ctl_fin = Signal(name="ctl_finished")
-        t_fin = Signal(name="t_finished")
-        m.d.sync += [ctl_sr.eq(ctl_sr << 1), t_sr.eq(t_sr << 1)]
-        start = Signal(name="tick_start")               # the tick request, accepted
-        m.d.comb += start.eq(idle & self.tick)
-
-        def groups(items):
-            return (items + (P - 1)) >> lg
-
-        m.d.comb += self.busy.eq(~idle)
-        m.d.sync += self.done.eq(0)
-        with m.If(self.tick & ~idle):
-            m.d.sync += self.overrun.eq(1)
-
-        with m.FSM(init="INIT"):
-            with m.State("INIT"):
-                m.d.comb += in_init.eq(1)
-                m.d.sync += init_addr.eq(init_addr + 1)
-                with m.If(init_addr == schedule.init_cycles(P) - 1):
-                    m.next = "IDLE"
-            with m.State("IDLE"):
-                m.d.comb += idle.eq(1)
-                with m.If(self.tick):
-                    for reg, port in zip(f_d, (self.d_left, self.d_front, self.d_right)):
-                        m.d.sync += reg.eq(Mux(port > fx.d_max_mm, fx.d_max_mm, port))
-                    m.d.sync += [f_sonar.eq(self.closest_sonar), f_follow.eq(self.follow),
-                                 l5_base.eq(0), l5_mv.eq(0), grp.eq(0),
-                                 spk_prev.eq(activity.spk_out), n_tot.eq(n_count),
-                                 t_tot.eq(t_count), c_tot.eq(c_count), spk.eq(0),
-                                 ctl_fin.eq(0), t_fin.eq(0)]
-                    m.d.sync += [a.eq(0) for a in acc]
-                    with m.If(c_count != 0):
-                        m.d.sync += last_grp.eq(groups(c_count * N_MOVES) - 1)
-                        m.next = "L5"
-                    with m.Else():
-                        m.d.sync += last_grp.eq(groups(n_count) - 1)
-                        m.next = "NEURON"
-            with m.State("L5"):
-                m.d.comb += l5_issue.eq(1)
-                m.d.sync += grp.eq(grp + 1)
-                with m.Switch(l5_mv):
-                    for mv in range(N_MOVES):
-                        with m.Case(mv):
-                            m.d.sync += [l5_base.eq(l5_base + (mv + P) // N_MOVES),
-                                         l5_mv.eq((mv + P) % N_MOVES)]
-                with m.If(grp == last_grp):
-                    m.d.sync += [grp.eq(0), last_grp.eq(groups(n_tot) - 1)]
-                    m.next = "NEURON"
-            with m.State("NEURON"):
-                m.d.comb += n_issue.eq(1)
-                m.d.sync += grp.eq(grp + 1)
-                with m.If(grp == last_grp):
-                    m.d.sync += [grp.eq(0), last_grp.eq(groups(t_tot) - 1), ctl_sr[0].eq(1)]
-                    m.next = "TERMINAL"
-            with m.State("TERMINAL"):
-                m.d.comb += t_issue.eq(1)
-                m.d.sync += grp.eq(grp + 1)
-                with m.If(grp == last_grp):
-                    m.d.sync += t_sr[0].eq(1)
-                    m.next = "TAIL"
-            with m.State("TAIL"):
-                fin_c = ctl_fin | ctrl[-1]
-                fin_t = t_fin | t_sr[-1]
-                m.d.sync += [ctl_fin.eq(fin_c), t_fin.eq(fin_t)]
-                with m.If(fin_c & fin_t):
-                    m.d.sync += self.done.eq(1)
-                    m.next = "IDLE"
-        # (the control steps may also end while the terminal pass is still issuing)
-        with m.If(ctrl[-1]):
-            m.d.sync += ctl_fin.eq(1)
-        with m.If(ctrl[6]):
-            m.d.sync += clock.eq(clock + 1)
-        m.d.comb += [memories.init.eq(in_init), memories.init_addr.eq(init_addr)]
-
+        # the sequencer: the controller's ports, the live counts
+        for name in ("tick", "d_left", "d_front", "d_right", "closest_sonar", "follow"):
+            m.d.comb += getattr(seq, name).eq(getattr(self, name))
+        m.d.comb += [seq.n_count.eq(growth.n_count), seq.t_count.eq(growth.t_count),
+                     seq.c_count.eq(growth.c_count), self.busy.eq(seq.busy),
+                     self.done.eq(seq.done), self.overrun.eq(seq.overrun),
+                     memories.init.eq(seq.init), memories.init_addr.eq(seq.init_addr)]
+        start, ctrl = seq.start, seq.ctrl
+        f_d = [seq.frame_d_left, seq.frame_d_front, seq.frame_d_right]
         # receptors: advanced in the request cycle, from the frame inputs of that cycle
         m.d.comb += [bank.tick.eq(start), bank.d_left.eq(self.d_left),
                      bank.d_front.eq(self.d_front), bank.d_right.eq(self.d_right),
                      bank.closest_sonar.eq(self.closest_sonar), bank.follow.eq(self.follow)]
 
-        def y_read(client, k, slot, en):
-            """Reader k of a client of the replicated y: in a cycle where en, address every
-            bank's copy with slot // P; returns the data of the slot's bank (the next cycle)."""
-            r = geo.y_readers(client)[k]
-            reqs = M[client].y_rd[k]
-            bank_q = Signal(max(lg, 1), name=f"y{r}_bank_q")
-            with m.If(en):
-                m.d.comb += [reqs[b].en.eq(1) for b in range(P)]
-                m.d.comb += [reqs[b].addr.eq(slot >> lg) for b in range(P)]
-                if lg:
-                    m.d.sync += bank_q.eq(slot[:lg])
-            return Array(reqs[b].data for b in range(P))[bank_q]
-
-        # ---- L5 pass: layer-5 input currents ---------------------------------------------------
-        # lane i takes item g P + i = 3 (l5_base + d) + mv' of connection slot l5_base + d
-        sums = [[] for _ in range(N_MOVES)]
+        # the passes
+        ep_run, ep_j, ep_m = episode.ep_run, episode.ep_j, episode.ep_m
+        m.d.comb += [l5.start.eq(start), l5.issue.eq(seq.l5_issue), l5.group.eq(seq.group),
+                     l5.base.eq(seq.l5_base), l5.move.eq(seq.l5_move),
+                     l5.connections.eq(seq.pass_connections), l5.cut.eq(episode.cut),
+                     l5.complete.eq(episode.complete), l5.ep_run.eq(ep_run), l5.ep_j.eq(ep_j),
+                     l5.ep_m.eq(ep_m)]
+        m.d.comb += [neurons.start.eq(start), neurons.issue.eq(seq.n_issue),
+                     neurons.group.eq(seq.group), neurons.neurons.eq(seq.pass_neurons)]
+        m.d.comb += [neurons.current[k].eq(l5.current[k]) for k in range(N_MOVES)]
+        m.d.comb += [terminals.start.eq(start), terminals.spk_out.eq(activity.spk_out),
+                     terminals.receptor_spikes.eq(bank.spikes), terminals.issue.eq(seq.t_issue),
+                     terminals.group.eq(seq.group), terminals.terminals.eq(seq.pass_terminals)]
         for i in range(P):
-            dl = Signal(range(P // N_MOVES + 2), name=f"l5_{i}_offset")
-            mv = Signal(M_BITS, name=f"l5_{i}_m")
-            with m.Switch(l5_mv):
-                for b in range(N_MOVES):
-                    with m.Case(b):
-                        m.d.comb += [dl.eq((b + i) // N_MOVES), mv.eq((b + i) % N_MOVES)]
-            cs = Signal.like(l5_base, name=f"l5_{i}_slot")
-            m.d.comb += cs.eq(l5_base + dl)
-            j = Signal(J_BITS, name=f"l5_{i}_j")
-            j_port = M["l5"].c_slot_rd[i]
-            t_port = M["l5"].c_terminal_slot_rd[i]
-            m.d.comb += [j_port.addr.eq(cs[:J_BITS]), t_port.addr.eq(cs[:J_BITS]),
-                         j.eq(j_port.data)]
-            # transmit mask from the start-of-tick state (learning.transmit_mask)
-            tmask = Signal(name=f"l5_{i}_transmit")
-            m.d.comb += tmask.eq(~cut_at[j][mv] & (complete.bit_select(j, 1)
-                                                   | (ep_run & (ep_j == j) & (ep_m == mv))))
-            s1 = dict(valid=Signal(name=f"l5_{i}_s1_valid"), y=Signal(Y_BITS, name=f"l5_{i}_s1_y"),
-                      ase=Signal(ASE_BITS, name=f"l5_{i}_s1_ase"),
-                      m=Signal(M_BITS, name=f"l5_{i}_s1_m"), mask=Signal(name=f"l5_{i}_s1_mask"))
-            # y of the connection's layer-5 terminal (reader 2 i), ASE of item g P + i (bank i)
-            m.d.comb += s1["y"].eq(y_read("l5", i, t_port.data, l5_issue))
-            with m.If(l5_issue):
-                m.d.comb += [M["l5"].ase_rd[i].en.eq(1), M["l5"].ase_rd[i].addr.eq(grp)]
-            m.d.comb += s1["ase"].eq(M["l5"].ase_rd[i].data)
-            m.d.sync += [s1["valid"].eq(l5_issue & (cs < c_tot)), s1["m"].eq(mv),
-                         s1["mask"].eq(tmask)]
-            tags = [dict(m=s1["m"], mask=s1["mask"])]
-            for st in range(Layer5Input.LATENCY):
-                t = dict(m=Signal(M_BITS, name=f"l5_{i}_s{st + 2}_m"),
-                         mask=Signal(name=f"l5_{i}_s{st + 2}_mask"))
-                m.d.sync += [t[k].eq(tags[-1][k]) for k in t]
-                tags.append(t)
-            m.d.comb += [l5in[i].i_valid.eq(s1["valid"]), l5in[i].i_y.eq(s1["y"]),
-                         l5in[i].i_ase.eq(s1["ase"])]
-            last = tags[-1]
-            for k in range(N_MOVES):
-                sums[k].append(Mux(l5in[i].o_valid & last["mask"] & (last["m"] == k),
-                                   l5in[i].o_current, 0))
-        any_l5 = Cat(*[u.o_valid for u in l5in]).any()
-        for k in range(N_MOVES):
-            total = acc[k]
-            for v in sums[k]:
-                total = total + v
-            with m.If(any_l5):
-                m.d.sync += acc[k].eq(total)
-
-        # ---- NEURON pass --------------------------------------------------------------------
-        # lane i, group g: slot g P + i (bank i, address g). s1 slot word; s2 y; s2..s4
-        # GateInput; s3 v/ref/act read; s4..s7 MembraneUnit; s7 write-back, spike, argmax
-        # candidate. The layer-5 neurons are slots 0-2: their input sums are complete L5_DRAIN
-        # cycles after the last L5 group, before the membrane stage of the first neuron group
-        n_cluster = [int(c) if c >= 0 else NO_CLUSTER for c in tb["n_cluster"]]
-        Mn = M["neuron"]
-        for i in range(P):
-            pos = Signal(range(T.N_NEURONS + P), name=f"n_{i}_s0_pos")
-            m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
-            ns = [dict(valid=Signal(name=f"n_{i}_s{st}_valid"),
-                       g=Signal(n_abits, name=f"n_{i}_s{st}_g")) for st in range(5)]
-            m.d.sync += [ns[1]["valid"].eq(n_issue & (pos < n_tot)), ns[1]["g"].eq(grp)]
-            for a, b in zip(ns[1:], ns[2:]):
-                m.d.sync += [b[k].eq(a[k]) for k in a]
-            word = Mn.nw_rd[i].data
-            in0 = Signal(TID, name=f"n_{i}_s1_in0")
-            in1 = Signal(TID, name=f"n_{i}_s1_in1")
-            n1 = Signal(NEURON_BITS, name=f"n_{i}_s1_n")
-            m.d.comb += [in0.eq(word[:TID.width]), in1.eq(word[TID.width:2 * TID.width]),
-                         n1.eq(word[2 * TID.width:])]
-            n_s = [n1]
-            for st in range(2, 5):
-                v = Signal(NEURON_BITS, name=f"n_{i}_s{st}_n")
-                m.d.sync += v.eq(n_s[-1])
-                n_s.append(v)
-            has1 = Signal(name=f"n_{i}_s2_has1")
-            y0 = Signal(Y_BITS, name=f"n_{i}_s2_y0")
-            y1 = Signal(Y_BITS, name=f"n_{i}_s2_y1")
-            # the inputs are terminal slots (-1: none); y of reader 2 i and 2 i + 1
-            m.d.sync += has1.eq(in1 >= 0)
-            m.d.comb += [y0.eq(y_read("neuron", 2 * i, Mux(in0 >= 0, in0, 0), ns[1]["valid"])),
-                         y1.eq(y_read("neuron", 2 * i + 1, Mux(in1 >= 0, in1, 0),
-                                      ns[1]["valid"]))]
-            own3 = Signal(Y_BITS + 5, name=f"n_{i}_s3_own")             # two own-class inputs
-            y0s3 = Signal(Y_BITS + 4, name=f"n_{i}_s3_y0")
-            m.d.sync += [own3.eq(input_from_y(y0) + Mux(has1, input_from_y(y1), 0)),
-                         y0s3.eq(input_from_y(y0))]
-            own4 = Signal.like(own3, name=f"n_{i}_s4_own")
-            y0s4 = Signal.like(y0s3, name=f"n_{i}_s4_y0")
-            m.d.sync += [own4.eq(own3), y0s4.eq(y0s3)]
-            m.d.comb += [gate[i].i_valid.eq(ns[2]["valid"]), gate[i].i_y.eq(y1)]
-            n4 = n_s[3]
-            s4 = ns[4]
-            current = Signal(cur_bits, name=f"n_{i}_s4_current")
-            with m.If(n4 >= T.L5_BASE):
-                m.d.comb += current.eq(Array(acc)[(n4 - T.L5_BASE)[:M_BITS]])
-            with m.Elif(n4 >= T.L4_BASE[0]):
-                m.d.comb += current.eq(y0s4 + gate[i].o_current)
-            with m.Else():
-                m.d.comb += current.eq(own4)
-            with m.If(n_issue):
-                m.d.comb += [Mn.nw_rd[i].en.eq(1), Mn.nw_rd[i].addr.eq(grp)]
-            with m.If(ns[3]["valid"]):
-                for name in ("nv", "nref", "act"):
-                    req = getattr(Mn, f"{name}_rd")[i]
-                    m.d.comb += [req.en.eq(1), req.addr.eq(ns[3]["g"])]
-            m.d.comb += [mem[i].i_valid.eq(s4["valid"]), mem[i].i_v.eq(Mn.nv_rd[i].data),
-                         mem[i].i_ref.eq(Mn.nref_rd[i].data), mem[i].i_current.eq(current),
-                         mem[i].i_cls.eq(rom(m, n4, n_cls, name=f"n_{i}_s4_cls", width=cls_bits)),
-                         mem[i].i_tag.eq(Cat(n4, Mn.act_rd[i].data, s4["g"]))]
-            # write-back, trace (activity.update_trace), raw spike
-            tag = mem[i].o_tag
-            n7 = tag[:NEURON_BITS]
-            a_old = tag[NEURON_BITS:NEURON_BITS + act_bits]
-            g7 = tag[NEURON_BITS + act_bits:]
-            a_dec = Signal(act_bits, name=f"n_{i}_s7_decayed")
-            m.d.comb += a_dec.eq(a_old - ((a_old + (1 << fx.act_shift) - 1) >> fx.act_shift))
-            a_inc = Signal(act_bits + 1, name=f"n_{i}_s7_inc")
-            m.d.comb += a_inc.eq(a_dec + fx.act_inc)
-            a_new = Signal(act_bits, name=f"n_{i}_s7_trace")
-            m.d.comb += a_new.eq(Mux(mem[i].o_fired, Mux(a_inc > fx.act_max, fx.act_max, a_inc),
-                                     a_dec))
-            for name, value in (("nv", mem[i].o_v), ("nref", mem[i].o_ref), ("act", a_new)):
-                req = getattr(Mn, f"{name}_wr")[i]
-                m.d.comb += [req.data.eq(value), req.addr.eq(g7), req.en.eq(mem[i].o_valid)]
-            with m.If(mem[i].o_valid & mem[i].o_fired):
-                m.d.sync += spk.bit_select(n7, 1).eq(1)
-            c7 = rom(m, n7, n_cluster, name=f"n_{i}_s7_cluster", width=CLUSTER_BITS)
-            cand = activity.candidates[i]
-            m.d.comb += [cand.valid.eq(mem[i].o_valid & (c7 != NO_CLUSTER)), cand.cluster.eq(c7),
-                         cand.trace.eq(a_new), cand.neuron.eq(n7)]
-
-        # ---- TERMINAL pass --------------------------------------------------------------------
-        # lane i, group g: slot g P + i (bank i, address g); spike = the receptor spike of this
-        # tick or last tick's gated spike of the source neuron (spk_prev)
-        rec_bits = bits_for(len(T.RECEPTORS) - 1)
-        Mt = M["terminal"]
-        for i in range(P):
-            pos = Signal(range(T.N_TERMINALS + P), name=f"t_{i}_s0_slot")
-            m.d.comb += pos.eq(Cat(Const(i, lg), grp) if lg else grp)
-            ts1 = dict(valid=Signal(name=f"t_{i}_s1_valid"), g=Signal(t_abits, name=f"t_{i}_s1_g"))
-            m.d.sync += [ts1["valid"].eq(t_issue & (pos < t_tot)), ts1["g"].eq(grp)]
-            info = Mt.ti_rd[i].data
-            src = info[1:1 + NEURON_BITS]
-            sp1 = Signal(name=f"t_{i}_s1_spike")
-            m.d.comb += sp1.eq(Mux(info[0], bank.spikes.bit_select(src[:rec_bits], 1),
-                                   spk_prev.bit_select(src, 1)))
-            ts1.update(sp=sp1, cls=info[1 + NEURON_BITS:])
-            m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(Mt.tx_rd[i].data),
-                         syn[i].i_y.eq(Mt.ty_rd[i].data), syn[i].i_u.eq(Mt.tu_rd[i].data),
-                         syn[i].i_sp.eq(ts1["sp"]), syn[i].i_cls.eq(ts1["cls"]),
-                         syn[i].i_tag.eq(ts1["g"])]
-            with m.If(t_issue):
-                for name in ("tx", "ty", "tu", "ti"):
-                    req = getattr(Mt, f"{name}_rd")[i]
-                    m.d.comb += [req.en.eq(1), req.addr.eq(grp)]
-            for req, value in ((Mt.tx_wr[i], syn[i].o_x), (Mt.ty_wr[i], syn[i].o_y),
-                               (Mt.tu_wr[i], syn[i].o_u), (Mt.y_wr[i], syn[i].o_y)):
-                m.d.comb += [req.addr.eq(syn[i].o_tag), req.data.eq(value),
-                             req.en.eq(syn[i].o_valid)]
-
-        # ---- CONTROL ------------------------------------------------------------------------
-        join(m, growth.mem, memories.growth)
-        join(m, tdb.mem, memories.td)
-        join(m, episode.mem, memories.episode)
-        active = activity.active_now
+            connect(m, neurons.candidates[i], activity.candidates[i])
+        spk = neurons.spk
         m.d.comb += [activity.start.eq(start), activity.gate.eq(ctrl[0]), activity.spk.eq(spk)]
+
+        # the control steps
+        active = activity.active_now
         m.d.comb += [regime.d_left.eq(f_d[0]), regime.d_front.eq(f_d[1]),
-                     regime.d_right.eq(f_d[2]), regime.follow.eq(f_follow)]
+                     regime.d_right.eq(f_d[2]), regime.follow.eq(seq.frame_follow)]
         if fx.regime_from_layer1:
             m.d.comb += [regime.l1[i].eq(active[c]) for i, c in enumerate(T.L1_CLUSTERS)]
         if fx.regime_from_start:
             m.d.comb += [regime.ran.eq(episode.ran), regime.latched.eq(episode.hold_regime)]
-        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(f_sonar),
-                     reward.follow.eq(f_follow), reward.regime.eq(regime.used)]
+        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(seq.frame_sonar),
+                     reward.follow.eq(seq.frame_follow), reward.regime.eq(regime.used)]
         if fx.turn_from_start:
             m.d.comb += [reward.ran.eq(episode.ran), reward.start_value.eq(episode.hold_value)]
         m.d.comb += [growth.ctrl.eq(ctrl), growth.active.eq(active),
@@ -810,7 +532,7 @@ class Controller(wiring.Component):
         if fx.forward_stop_mm:
             m.d.comb += episode.d_front.eq(f_d[1])
         if fx.relearn_ticks:
-            m.d.comb += [episode.follow.eq(f_follow), episode.regime.eq(regime.regime)]
+            m.d.comb += [episode.follow.eq(seq.frame_follow), episode.regime.eq(regime.regime)]
         if fx.turn_from_start:
             m.d.comb += episode.value.eq(reward.value)
         m.d.comb += [motor.stop.eq(episode.stop), motor.start.eq(episode.start),
@@ -818,10 +540,10 @@ class Controller(wiring.Component):
                      motor.fired.eq(spk[T.L5_BASE:T.L5_BASE + N_MOVES]),
                      motor.ep_run.eq(ep_run), motor.ep_m.eq(ep_m), self.motor.eq(motor.motor)]
 
-        # ---- readback (read ports while idle) ---------------------------------------------------
+        # the readback port (the memories' while idle)
         hold_fields = tuple(k for k in ("winner", "regime", "ticks", "out", "value")
                             if hasattr(episode, f"hold_{k}"))
-        state = {"phase": bank.phase, "clock": clock, "t_live": growth.t_live,
+        state = {"phase": bank.phase, "clock": seq.clock, "t_live": growth.t_live,
                  "n_live": growth.n_live, "spk_out": activity.spk_out,
                  "active": activity.active, "map2": growth.map2, "map3": growth.map3,
                  "cnt2": growth.cnt2, "cnt3": growth.cnt3, "l5_conn": growth.l5_conn}
@@ -835,7 +557,7 @@ class Controller(wiring.Component):
             hold=hold_fields, ep_fields=len(EP_FIELDS),
             shapes={k: v.shape() for k, v in state.items()})
         join(m, readback.mem, memories.readback)
-        m.d.comb += [readback.rb_addr.eq(self.rb_addr), readback.idle.eq(idle),
+        m.d.comb += [readback.rb_addr.eq(self.rb_addr), readback.idle.eq(seq.idle),
                      self.rb_data.eq(readback.rb_data)]
         m.d.comb += [getattr(readback, k).eq(v) for k, v in state.items()]
         return m

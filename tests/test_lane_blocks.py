@@ -12,7 +12,9 @@ the count must be 0 (as in `cocotb_tests/test_synapse.py`).
 * `TD` on random epochs (j, m, t, r_prev, v_prev, ASE words) against `model.golden.td.epoch`
   and `model.golden.td.start`, through real memories;
 * `Activity` on random trace streams over several ticks against
-  `model.blocks.activity.find_active` (with and without hysteresis) and `gate_layer4`.
+  `model.blocks.activity.find_active` (with and without hysteresis) and `gate_layer4`;
+* `Growth` (with the controller's `Memories`) on random actives and gated spikes against
+  `model.blocks.selforg.grow` and `connect_layer5`, the slot words and maps included.
 
 The whole controller is held to the golden model tick by tick by `cocotb_tests/test_controller.py`.
 """
@@ -33,16 +35,17 @@ from cocotb_tests.stimulus import CONFIGS
 from hdl import controller as ctl
 from hdl.lane import common
 from hdl.lane.activity import Activity
-from hdl.lane.memories import Geometry
+from hdl.lane.growth import Growth
+from hdl.lane.memories import Geometry, Memories, join
 from hdl.lane.motor import Motor
 from hdl.lane.regime import TurnRegime
 from hdl.lane.reward import Reward
 from hdl.lane.td import TD
 from model import golden
 from model import topology as T
-from model.blocks import activity, learning, motor, receptors
-from model.controller import golden_constants
-from model.fixed import derive
+from model.blocks import activity, learning, motor, receptors, selforg
+from model.controller import golden_constants, initial_state
+from model.fixed import ONE, derive
 
 # configurations whose blocks differ: the regime's variants (default: regime latched at the
 # start; variants_boundary: also the layer-1 regime), the turn scored from the start (default)
@@ -483,4 +486,143 @@ def test_activity_random_ticks(name, lanes):
             if got != [int(v) for v in active] or got_out != want_bits:
                 bad.append((tick, got, list(active)))
     run(dut, bench, clocked=True)
+    assert not bad, bad[:5]
+
+
+# ---- Growth -------------------------------------------------------------------------------------
+
+def _memories(fx, td, lanes):
+    """The controller's `Memories` at P = lanes, as `hdl.controller.Controller` fills it."""
+    geo = Geometry.of(fx, lanes, td.r_bits, td.v_bits)
+    t_fixed = list(ctl.FIXED_TERMINALS)
+    tb = T.static_tables()
+
+    def slot(k):
+        return t_fixed.index(int(k)) if k >= 0 else -1
+    none = ctl.slot_word(-1, -1, 0)
+    words = [ctl.slot_word(slot(tb["n_in"][n][0]), slot(tb["n_in"][n][1]), n)
+             for n in ctl.FIXED_NEURONS]
+    words += [none] * (T.N_NEURONS - len(words))
+    return geo, Memories(geometry=geo, ase_init=fx.ase_init,
+                         t_infos=[ctl.term_info(k) for k in t_fixed], slot_words=words,
+                         empty_word=none, t_fixed=t_fixed, n_fixed=ctl.FIXED_NEURONS)
+
+
+def _random_actives(rng, S):
+    """Active neurons as the golden model can have them: none or a live member of each
+    cluster (the layer-4 winners, the layer-2 clusters: a grown neuron)."""
+    active = np.full(T.N_CLUSTERS, -1, np.int64)
+    for c in range(T.N_CLUSTERS):
+        _, base, size = T.CLUSTERS[c]
+        live = [n for n in range(base, base + size) if S.n_live[n]]
+        if live and rng.random() < 0.7:
+            active[c] = live[int(rng.integers(len(live)))]
+    return active
+
+
+@pytest.mark.parametrize("lanes", (1, 4))
+def test_growth_random_ticks(lanes):
+    """Random actives and gated spikes, tick by tick, CTRL0-6: `selforg.grow` and
+    `selforg.connect_layer5` on the golden state; the live bits, maps, counts and connections,
+    and in the memories the slot words (n_in through the slot maps), the terminal info words and
+    the connection slot maps."""
+    fx = fixed("default")
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    dut = Growth(geometry=geo, n_live=np.asarray(ctl._INITIAL.n_live),
+                 t_live=np.asarray(ctl._INITIAL.t_live), t_fixed=ctl.FIXED_TERMINALS,
+                 term_infos=[ctl.term_info(k) for k in range(T.N_TERMINALS)])
+    m = Module()
+    m.submodules.growth, m.submodules.memories = dut, mems
+    join(m, dut.mem, mems.growth)
+    S = initial_state(np.int64, ONE, 0)
+    rng = np.random.default_rng(SEED)
+    P = lanes
+    bad = []
+
+    def bits(v, n, width=1, signed=False):
+        out = [(v >> (width * i)) & ((1 << width) - 1) for i in range(n)]
+        return [x - (1 << width) if signed and x >> (width - 1) else x for x in out]
+
+    async def bench(ctx):
+        words = {}
+
+        def memory(name):
+            mm = mems.elaborated[name]
+            return [ctx.get(mm.data[i]) for i in range(mm.depth)]
+        for tick in range(150):
+            S.active[:] = _random_actives(rng, S)
+            spk = rng.integers(0, 2, T.N_NEURONS)
+            for side in range(2):
+                w = S.active[T.C_L4[side]]
+                for n in range(T.L4_BASE[side], T.L4_BASE[side] + T.N_L3):
+                    spk[n] = spk[n] if n == w else 0
+            S.spk_out[:] = spk
+            before = S.l5_conn.copy()
+            selforg.grow.py_func(S)
+            selforg.connect_layer5.py_func(S, fx.ase_init)
+            for c in range(T.N_CLUSTERS):
+                ctx.set(dut.active[c], int(S.active[c]))
+            ctx.set(dut.spk_out, sum(int(v) << n for n, v in enumerate(spk)))
+            connected = []
+            for k in range(7):
+                ctx.set(dut.ctrl, 1 << k)
+                if k == 6:
+                    connected = [int(ctx.get(c.j)) for c in dut.connect if ctx.get(c.ok)]
+                await ctx.tick()
+            ctx.set(dut.ctrl, 0)
+            await ctx.tick()
+            got = dict(n_live=bits(ctx.get(dut.n_live), T.N_NEURONS),
+                       t_live=bits(ctx.get(dut.t_live), T.N_TERMINALS),
+                       l5_conn=bits(ctx.get(dut.l5_conn), T.N_L4),
+                       map2=[ctx.get(dut.map2[i]) for i in range(2 * T.N_L2)],
+                       map3=[ctx.get(dut.map3[i]) for i in range(2 * T.N_L3)],
+                       cnt2=[ctx.get(dut.cnt2[i]) for i in range(2)],
+                       cnt3=[ctx.get(dut.cnt3[i]) for i in range(2)],
+                       counts=[ctx.get(dut.n_count), ctx.get(dut.t_count), ctx.get(dut.c_count)],
+                       connected=sorted(connected))
+            want = dict(n_live=list(S.n_live), t_live=list(S.t_live), l5_conn=list(S.l5_conn),
+                        map2=list(S.map2.reshape(-1)), map3=list(S.map3.reshape(-1)),
+                        cnt2=list(S.cnt2), cnt3=list(S.cnt3),
+                        counts=[int(S.n_live.sum()), int(S.t_live.sum()), int(S.l5_conn.sum())],
+                        connected=[int(j) for j in np.flatnonzero(S.l5_conn != before)])
+            for k in got:
+                if [int(v) for v in got[k]] != [int(v) for v in want[k]]:
+                    bad.append((tick, k, got[k], want[k]))
+            if tick % 10 and tick != 149:
+                continue
+            # the memories: n_in of every live neuron through its slot word and t_slot
+            for name in ("t_slot", "t_slot_of", "c_slot", "c_terminal_slot",
+                         "connection_slot_of", "n_slot_of"):
+                words[name] = memory(name)
+            banks = {k: [memory(f"{k}_{b}") for b in range(P)] for k in ("nw", "ti")}
+
+            def slot_word(kind, s):
+                return banks[kind][s % P][s // P]
+            n_count, t_count, c_count = got["counts"]
+            w = common.TID.width
+            n_in = np.full((T.N_NEURONS, 2), -1, np.int64)
+            for s in range(n_count):
+                word = slot_word("nw", s)
+                n = word >> 2 * w
+                for i, ts in enumerate(bits(word & ((1 << 2 * w) - 1), 2, w, signed=True)):
+                    n_in[n, i] = words["t_slot"][ts] if ts >= 0 else -1
+                if words["n_slot_of"][n] != s and n not in ctl.FIXED_NEURONS:
+                    bad.append((tick, "n_slot_of", n, s))
+            live = S.n_live != 0
+            if not np.array_equal(n_in[live], S.n_in[live]):
+                bad.append((tick, "n_in", np.flatnonzero((n_in != S.n_in).any(1) & live)))
+            for s in range(t_count):
+                k = words["t_slot"][s]
+                if words["t_slot_of"][k] != s or slot_word("ti", s) != ctl.term_info(k):
+                    bad.append((tick, "terminal slot", s, k))
+            conns = [words["c_slot"][c] for c in range(c_count)]
+            if sorted(conns) != [int(j) for j in np.flatnonzero(S.l5_conn)]:
+                bad.append((tick, "c_slot", conns))
+            for c, j in enumerate(conns):
+                if (words["connection_slot_of"][j] != c or words["c_terminal_slot"][c]
+                        != words["t_slot_of"][T.T_L5 + j]):
+                    bad.append((tick, "connection", c, j))
+        assert S.cnt3.sum() > 4 and S.l5_conn.sum() > 2, (S.cnt3, S.l5_conn.sum())
+    run(m, bench, clocked=True)
     assert not bad, bad[:5]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from amaranth.hdl import Module
+from amaranth.hdl import Array, Module, Signal
 from amaranth.lib import wiring
 from amaranth.lib.memory import Memory
 from amaranth.lib.wiring import In, Out
@@ -34,8 +34,8 @@ from ..schedule import init_cycles
 from ..synapse import U_BITS, X_BITS, Y_BITS
 from .common import J_BITS, N_MOVES, N_SLOTS, NEURON_BITS, TERM_BITS, TID
 
-__all__ = ["ReadRequest", "WriteRequest", "MapRead", "Geometry", "Memories", "join", "BANKED",
-           "READERS", "WRITERS", "MAP_READERS", "MAPS", "CLIENTS"]
+__all__ = ["ReadRequest", "WriteRequest", "MapRead", "Geometry", "Memories", "join", "y_read",
+           "BANKED", "READERS", "WRITERS", "MAP_READERS", "MAPS", "CLIENTS"]
 
 
 class ReadRequest(wiring.Signature):
@@ -292,6 +292,7 @@ class Memories(wiring.Component):
         }
         for name, mm in maps.items():
             m.submodules[name] = mm
+        self.elaborated = {**mems, **maps}        # (what a testbench reads)
         rd = {name: mm.read_port() for name, mm in mems.items()}
         wr = {name: mm.write_port() for name, mm in mems.items()
               if name not in ("r_prev", "v_prev")}
@@ -349,3 +350,17 @@ class Memories(wiring.Component):
                     m.d.comb += [wr[name].addr.eq(self.init_addr), wr[name].data.eq(value),
                                  wr[name].en.eq((1 << len(wr[name].en)) - 1)]
         return m
+
+
+def y_read(m: Module, requests, slot, en, lanes: int, name: str):
+    """One reader of the replicated y (``requests``: its read of each bank): in a cycle where
+    en, address every bank's copy with slot // P; returns the data of the slot's bank (the next
+    cycle)."""
+    lg = lanes.bit_length() - 1
+    bank_q = Signal(max(lg, 1), name=name)
+    with m.If(en):
+        m.d.comb += [requests[b].en.eq(1) for b in range(lanes)]
+        m.d.comb += [requests[b].addr.eq(slot >> lg) for b in range(lanes)]
+        if lg:
+            m.d.sync += bank_q.eq(slot[:lg])
+    return Array(requests[b].data for b in range(lanes))[bank_q]

@@ -17,8 +17,8 @@ from model.fixed import ASE_BITS, ONE
 
 from ..consts import rom
 from ..synapse import U_BITS, X_BITS, Y_BITS
-from .common import J_BITS, N_L1_CLUSTERS, N_MOVES, NEURON_BITS, TERM_BITS, TID, fields, mul_const, \
-    pick
+from .common import (J_BITS, N_L1_CLUSTERS, N_MOVES, NEURON_BITS, TERM_BITS, TID, fields,
+                     mul_const, pick)
 from .memories import Geometry
 
 __all__ = ["Readback"]

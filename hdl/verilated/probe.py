@@ -91,7 +91,7 @@ class Direct:
     MAPS = ("t_slot", "connection_slot_of")
     HOLD = ("hold_winner", "hold_ticks", "hold_regime", "hold_out", "hold_value")
     # the submodule of the controller's core (`hdl.lane`) that holds each register; the
-    # memories are all in MEMORIES; "" the core itself
+    # memories are all in MEMORIES
     MEMORIES = "memories"
     OWNER = {**dict.fromkeys(("spk_out", "active"), "activity"),
              **dict.fromkeys(("n_live", "t_live", "map2", "map3", "cnt2", "cnt3", "l5_conn",
@@ -99,7 +99,7 @@ class Direct:
              **dict.fromkeys(("complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t",
                               "ep_chg", "ep_l1") + HOLD, "episode"),
              **dict.fromkeys(("motor_latch", "motor_win", "motor_fired"), "motor_step"),
-             "clock": ""}
+             "clock": "sequencer"}
 
     @classmethod
     def owner(cls, name: str) -> str:
