@@ -14,7 +14,12 @@ the count must be 0 (as in `cocotb_tests/test_synapse.py`).
 * `Activity` on random trace streams over several ticks against
   `model.blocks.activity.find_active` (with and without hysteresis) and `gate_layer4`;
 * `Growth` (with the controller's `Memories`) on random actives and gated spikes against
-  `model.blocks.selforg.grow` and `connect_layer5`, the slot words and maps included.
+  `model.blocks.selforg.grow` and `connect_layer5`, the slot words and maps included;
+* `Episode` with the other control steps (`TD`, `Reward`, `TurnRegime`, `Growth`, `Motor`, the
+  memories) on random situations against the kernel's `selforg.grow`, `learning.step`,
+  `selforg.connect_layer5` and `motor.step`;
+* `Sequencer` on random live counts against `hdl.schedule` (init_cycles, cycles_per_tick, the
+  groups of each pass, the control steps' cycles).
 
 The whole controller is held to the golden model tick by tick by `cocotb_tests/test_controller.py`.
 """
@@ -27,24 +32,29 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from amaranth.hdl import Module
+from amaranth.hdl import Const, Module, Signal
+from amaranth.lib import data
+from amaranth.lib.wiring import connect
 from amaranth.lib.memory import Memory
 from amaranth.sim import Simulator
 
 from cocotb_tests.stimulus import CONFIGS
 from hdl import controller as ctl
+from hdl import schedule
 from hdl.lane import common
 from hdl.lane.activity import Activity
+from hdl.lane.episode import Episode
 from hdl.lane.growth import Growth
 from hdl.lane.memories import Geometry, Memories, join
 from hdl.lane.motor import Motor
 from hdl.lane.regime import TurnRegime
 from hdl.lane.reward import Reward
+from hdl.lane.sequencer import Sequencer
 from hdl.lane.td import TD
 from model import golden
 from model import topology as T
 from model.blocks import activity, learning, motor, receptors, selforg
-from model.controller import golden_constants, initial_state
+from model.controller import golden_constants, initial_state, new_hold
 from model.fixed import ONE, derive
 
 # configurations whose blocks differ: the regime's variants (default: regime latched at the
@@ -626,3 +636,283 @@ def test_growth_random_ticks(lanes):
         assert S.cnt3.sum() > 4 and S.l5_conn.sum() > 2, (S.cnt3, S.l5_conn.sum())
     run(m, bench, clocked=True)
     assert not bad, bad[:5]
+
+
+# ---- Sequencer ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("lanes", (1, 2, 4, 8))
+def test_sequencer_schedule(lanes):
+    """The INIT sweep takes `schedule.init_cycles(P)` cycles; then for random live counts each
+    tick's ``done`` comes `schedule.cycles_per_tick` cycles after the request, each pass issues
+    ceil(items / P) groups (0, 1, 2, ... in order), CTRL0-6 come one a cycle, CONTROL_START
+    cycles after the last neuron group; a request while busy sets ``overrun``; the frame is
+    latched clamped; ``clock`` counts the ticks."""
+    fx = fixed("default")
+    P = lanes
+    dut = Sequencer(fixed=fx, lanes=P, clock_bits=8)
+    rng = random.Random(SEED)
+    bad = []
+
+    async def bench(ctx):
+        n = 0
+        while ctx.get(dut.init):
+            n += 1
+            await ctx.tick()
+        if n != schedule.init_cycles(P) or not ctx.get(dut.idle):
+            bad.append(("init", n))
+        for tick in range(40):
+            counts = (rng.randrange(1, T.N_NEURONS + 1), rng.randrange(1, T.N_TERMINALS + 1),
+                      rng.choice((0, 0, rng.randrange(T.N_L4 + 1))))
+            for port, v in zip((dut.n_count, dut.t_count, dut.c_count), counts):
+                ctx.set(port, v)
+            frame = [rng.randrange(2048) for _ in range(3)]
+            for port, v in zip((dut.d_left, dut.d_front, dut.d_right), frame):
+                ctx.set(port, v)
+            ctx.set(dut.tick, 1)
+            await ctx.tick()
+            ctx.set(dut.tick, 0)
+            cycles, issued, ctrl_at = 1, {"l5": [], "n": [], "t": []}, []
+            last_n = None
+            while not ctx.get(dut.done):
+                if tick == 7 and cycles == 3:
+                    ctx.set(dut.tick, 1)            # a request while busy
+                for k, port in (("l5", dut.l5_issue), ("n", dut.n_issue), ("t", dut.t_issue)):
+                    if ctx.get(port):
+                        issued[k].append(ctx.get(dut.group))
+                        if k == "n":
+                            last_n = cycles
+                if ctx.get(dut.ctrl):
+                    ctrl_at.append((cycles, ctx.get(dut.ctrl)))
+                await ctx.tick()
+                ctx.set(dut.tick, 0)
+                cycles += 1
+            n_n, n_t, n_l5 = counts
+            want = schedule.cycles_per_tick(n_n, n_t, n_l5, lanes=P)
+            groups = {"l5": -(-3 * n_l5 // P), "n": -(-n_n // P), "t": -(-n_t // P)}
+            got_frame = [ctx.get(p) for p in (dut.frame_d_left, dut.frame_d_front,
+                                              dut.frame_d_right)]
+            if (cycles != want or any(issued[k] != list(range(groups[k])) for k in groups)
+                    or ctrl_at != [(last_n + schedule.CONTROL_START + k, 1 << k)
+                                   for k in range(schedule.CONTROL_CYCLES)]
+                    or got_frame != [min(d, fx.d_max_mm) for d in frame]
+                    or ctx.get(dut.clock) != tick + 1
+                    or ctx.get(dut.overrun) != (tick >= 7)):
+                bad.append((tick, counts, cycles, want, {k: len(v) for k, v in issued.items()},
+                            groups, ctrl_at[:1], got_frame))
+    run(dut, bench, clocked=True)
+    assert not bad, bad[:5]
+
+
+# ---- Episode, with the other control steps ------------------------------------------------------
+
+# short epochs (and hold, relearning) so that episodes start, end, are interrupted, complete and
+# are relearned within a few thousand ticks; every variant the RTL implements on, or none
+CONTROL_CONFIGS = {
+    "variants": replace(CONFIGS["variants_boundary"], learning=replace(
+        CONFIGS["variants_boundary"].learning, epoch_ms=40, start_hold_ms=8,
+        relearn_after_ms=30)),
+    "paper": CONFIGS["learning_stress"],
+}
+
+
+class _ControlHarness:
+    """The control steps as the controller wires them: `Episode` with `TD`, `Reward`,
+    `TurnRegime`, `Growth`, `Motor` and the `Memories`; the frame, the active neurons and the
+    spikes are inputs."""
+
+    def __init__(self, fx, lanes, orders):
+        td = ctl.td_ranges(fx)
+        geo, mems = _memories(fx, td, lanes)
+        self.mems = mems
+        m = self.m = Module()
+        d_bits = len(Const(fx.d_max_mm))
+        self.frame = [Signal(d_bits, name=f"d{i}") for i in range(3)]
+        self.sonar, self.follow = Signal(4), Signal()
+        self.active = Signal(data.ArrayLayout(common.NID, T.N_CLUSTERS))
+        self.spk, self.spk_out = Signal(T.N_NEURONS), Signal(T.N_NEURONS)
+        self.ctrl, self.start = Signal(schedule.CONTROL_CYCLES), Signal()
+        hold = ctl.has_hold(fx)
+        m.submodules.memories = mems
+        self.regime = regime = TurnRegime(fixed=fx)
+        self.reward = reward = Reward(fixed=fx, td=td)
+        self.growth = growth = Growth(
+            geometry=geo, n_live=np.asarray(ctl._INITIAL.n_live),
+            t_live=np.asarray(ctl._INITIAL.t_live), t_fixed=ctl.FIXED_TERMINALS,
+            term_infos=[ctl.term_info(k) for k in range(T.N_TERMINALS)])
+        self.td = tdb = TD(fixed=fx, td=td, geometry=geo)
+        self.episode = episode = Episode(fixed=fx, orders=orders, hold=hold, geometry=geo)
+        self.motor = motor = Motor(fixed=fx)
+        for name, b in (("regime", regime), ("reward", reward), ("growth", growth), ("td", tdb),
+                        ("episode", episode), ("motor", motor)):
+            m.submodules[name] = b
+        for name, client in (("growth", growth), ("td", tdb), ("episode", episode)):
+            join(m, client.mem, getattr(mems, name))
+        ctrl, active, spk, f_d = self.ctrl, self.active, self.spk, self.frame
+        m.d.comb += [regime.d_left.eq(f_d[0]), regime.d_front.eq(f_d[1]),
+                     regime.d_right.eq(f_d[2]), regime.follow.eq(self.follow)]
+        if fx.regime_from_layer1:
+            m.d.comb += [regime.l1[i].eq(active[c]) for i, c in enumerate(T.L1_CLUSTERS)]
+        if fx.regime_from_start:
+            m.d.comb += [regime.ran.eq(episode.ran), regime.latched.eq(episode.hold_regime)]
+        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(self.sonar),
+                     reward.follow.eq(self.follow), reward.regime.eq(regime.used)]
+        if fx.turn_from_start:
+            m.d.comb += [reward.ran.eq(episode.ran), reward.start_value.eq(episode.hold_value)]
+        m.d.comb += [growth.ctrl.eq(ctrl), growth.active.eq(active),
+                     growth.spk_out.eq(self.spk_out)]
+        m.d.comb += [tdb.ctrl.eq(ctrl), tdb.j.eq(episode.ep_j), tdb.m.eq(episode.ep_m),
+                     tdb.l.eq(episode.ep_connection_slot), tdb.t.eq(episode.t),
+                     tdb.forward.eq(reward.forward), tdb.turn.eq(reward.turn),
+                     tdb.turn_start.eq(reward.turn_start), tdb.commit.eq(episode.commit),
+                     tdb.start.eq(episode.start & episode.first_start),
+                     tdb.start_j.eq(episode.start_j), tdb.start_m.eq(episode.start_m)]
+        m.d.comb += [episode.ctrl.eq(ctrl), episode.start_tick.eq(self.start),
+                     episode.active.eq(active), episode.spk.eq(spk),
+                     episode.l5_conn.eq(growth.l5_conn), episode.regime_now.eq(regime.regime_now),
+                     episode.ase_new.eq(tdb.ase_new)]
+        m.d.comb += [episode.ase[k].eq(tdb.ase[k]) for k in range(3)]
+        for side in range(2):
+            connect(m, growth.connect[side], episode.connect[side])
+        if fx.forward_stop_mm:
+            m.d.comb += episode.d_front.eq(f_d[1])
+        if fx.relearn_ticks:
+            m.d.comb += [episode.follow.eq(self.follow), episode.regime.eq(regime.regime)]
+        if fx.turn_from_start:
+            m.d.comb += episode.value.eq(reward.value)
+        m.d.comb += [motor.stop.eq(episode.stop), motor.start.eq(episode.start),
+                     motor.start_m.eq(episode.start_m), motor.step.eq(ctrl[6]),
+                     motor.fired.eq(spk[T.L5_BASE:T.L5_BASE + 3]),
+                     motor.ep_run.eq(episode.ep_run), motor.ep_m.eq(episode.ep_m)]
+
+
+@pytest.mark.parametrize("name,lanes", [("variants", 1), ("paper", 4), ("variants", 2)])
+def test_control_steps_random_ticks(name, lanes, TICKS=3000):
+    """Situations (active neurons, frame) held for random stretches, random spikes; per tick
+    CTRL0-6, against the kernel's order of `selforg.grow`, `learning.step` (with the golden TD
+    arithmetic), `selforg.connect_layer5` and `motor.step`: S.ep, epoch, cut, complete, H and
+    S.motor after every tick, ASE, r_prev and v_prev in the memories every 100 ticks. The stream
+    must have started, ended, interrupted and completed episodes (and relearned one, with the
+    variants)."""
+    fx = derive(CONTROL_CONFIGS[name])
+    C = golden_constants(fx)
+    S = initial_state(np.int64, ONE, 0)
+    H = new_hold(fx)
+    h = _ControlHarness(fx, lanes, list(S.order))
+    ep, mot = h.episode, h.motor
+    rng = np.random.default_rng(SEED)
+    P = lanes
+    bad = []
+    seen = dict(starts=0, ends=0, interrupts=0, completes=0, relearns=0)
+    td_fns = (golden.td.epoch, golden.td.start, golden.td.forward_cut, golden.td.turn_cut)
+
+    epoch_bits = len(Const(fx.epochs))
+
+    def fields(v, n, width):
+        return [(v >> (width * i)) & ((1 << width) - 1) for i in range(n)]
+
+    def bits(v, n):
+        return fields(v, n, 1)
+
+    async def bench(ctx):
+        left = 0
+        for tick in range(TICKS):
+            if left == 0:            # a new situation
+                left = int(rng.integers(20, 500))
+                actives = _random_actives(rng, S)
+                frame = np.array([int(rng.integers(fx.d_max_mm + 1)) for _ in range(3)]
+                                 + [int(rng.integers(16)), int(rng.integers(2))], np.int64)
+                if rng.random() < 0.3:
+                    frame[1] = int(rng.integers(fx.forward_stop_mm + 1))
+                done = np.flatnonzero(S.complete)
+                if done.size and rng.random() < 0.5:
+                    # a completed neuron the follow side's winner, to be relearned
+                    j = int(done[rng.integers(done.size)])
+                    actives[T.C_L4[j // T.N_L3]] = T.L4_BASE[0] + j
+                    actives[T.C_L4[1 - j // T.N_L3]] = -1
+                    frame[4] = j // T.N_L3
+            left -= 1
+            if rng.random() < 0.005:        # a change of the active neurons alone
+                actives = _random_actives(rng, S)
+            S.active[:] = actives
+            spk = (rng.random(T.N_NEURONS) < 0.15).astype(np.int64) * S.n_live
+            spk_out = spk.copy()
+            activity.gate_layer4.py_func(spk_out, S.active, spk)
+            S.spk_out[:] = spk_out
+            was = (int(S.ep[0]), S.complete.copy(), S.epoch.copy())
+            selforg.grow.py_func(S)
+            regime = receptors.turn_regime(frame, C)
+            learning.step.py_func(S, H, C, frame, int(frame[3]), int(frame[4]), regime,
+                                  *td_fns)
+            selforg.connect_layer5.py_func(S, fx.ase_init)
+            cmd = motor.step.py_func(S, H, spk, C)
+            seen["starts"] += int(not was[0] and S.ep[0])
+            seen["ends"] += int(was[0] and not S.ep[0])
+            seen["completes"] += int((S.complete > was[1]).sum())
+            seen["relearns"] += int((S.complete < was[1]).sum())
+            seen["interrupts"] += int(was[0] and not S.ep[0]
+                                      and (S.epoch < fx.epochs).all(axis=1)[was[0] and
+                                                                             int(S.ep[1])])
+            # the RTL tick
+            for i, port in enumerate(h.frame):
+                ctx.set(port, int(frame[i]))
+            ctx.set(h.sonar, int(frame[3]))
+            ctx.set(h.follow, int(frame[4]))
+            for c in range(T.N_CLUSTERS):
+                ctx.set(h.active[c], int(S.active[c]))
+            ctx.set(h.spk, sum(int(v) << n for n, v in enumerate(spk)))
+            ctx.set(h.spk_out, sum(int(v) << n for n, v in enumerate(spk_out)))
+            ctx.set(h.start, 1)
+            await ctx.tick()
+            ctx.set(h.start, 0)
+            for k in range(schedule.CONTROL_CYCLES):
+                ctx.set(h.ctrl, 1 << k)
+                await ctx.tick()
+            ctx.set(h.ctrl, 0)
+            got = dict(
+                ep=[ctx.get(ep.ep_run), ctx.get(ep.ep_j), ctx.get(ep.ep_m), ctx.get(ep.ep_t),
+                    ctx.get(ep.ep_chg)] + [ctx.get(ep.ep_l1[i]) for i in range(4)],
+                epoch=fields(ctx.get(ep.epoch.as_value()), 3 * T.N_L4, epoch_bits),
+                cut=bits(ctx.get(ep.cut.as_value()), 3 * T.N_L4),
+                complete=bits(ctx.get(ep.complete), T.N_L4),
+                motor=[ctx.get(mot.motor_latch), ctx.get(mot.motor_win),
+                       ctx.get(mot.motor_fired), ctx.get(mot.motor)])
+            want = dict(ep=list(S.ep), epoch=list(S.epoch.reshape(-1)),
+                        cut=list(S.cut.reshape(-1)), complete=list(S.complete),
+                        motor=list(S.motor) + [int(cmd)])
+            if ctl.has_hold(fx):
+                got["hold"] = [ctx.get(ep.hold_winner[0]), ctx.get(ep.hold_winner[1])] + [
+                    ctx.get(ep.hold_ticks[i]) if fx.start_hold_ticks else 0
+                    for i in range(2)] + [ctx.get(ep.hold_regime) - 1] + [
+                    ctx.get(ep.hold_out) if fx.relearn_ticks else 0,
+                    ctx.get(ep.hold_value) if fx.turn_from_start else 0]
+                want["hold"] = list(H[:7])
+            for k in got:
+                if [int(v) for v in got[k]] != [int(v) for v in want[k]]:
+                    bad.append((tick, k, got[k], want[k]))
+            if bad:
+                break
+            if tick % 100 == 99:
+                mm = h.mems.elaborated
+                words = [[ctx.get(mm[f"ase_{b}"].data[a]) for a in range(mm["ase_0"].depth)]
+                         for b in range(P)]
+                slot_of = [ctx.get(mm["connection_slot_of"].data[j]) for j in range(T.N_L4)]
+                for j in np.flatnonzero(S.l5_conn):
+                    items = [3 * slot_of[j] + k for k in range(3)]
+                    got_ase = [words[i % P][i // P] for i in items]
+                    if got_ase != [int(v) for v in S.ase[j]]:
+                        bad.append((tick, "ase", int(j), got_ase, list(S.ase[j])))
+                for name, arr, bits_ in (("r_prev", S.r_prev, ctl.td_ranges(fx).r_bits),
+                                         ("v_prev", S.v_prev, ctl.td_ranges(fx).v_bits)):
+                    for j in range(T.N_L4):
+                        word = ctx.get(mm[name].data[j])
+                        vals = [(word >> (bits_ * k)) & ((1 << bits_) - 1) for k in range(3)]
+                        vals = [v - (1 << bits_) if name == "v_prev" and v >> (bits_ - 1) else v
+                                for v in vals]
+                        started = S.epoch[j] > 0
+                        if [v for v, s in zip(vals, started) if s] != [
+                                int(v) for v, s in zip(arr[j], started) if s]:
+                            bad.append((tick, name, j, vals, list(arr[j])))
+    run(h.m, bench, clocked=True)
+    assert not bad, bad[:5]
+    need = ["starts", "ends", "completes"] + (["relearns"] if fx.relearn_ticks else [])
+    assert all(seen[k] for k in need), seen
