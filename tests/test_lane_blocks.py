@@ -18,6 +18,10 @@ the count must be 0 (as in `cocotb_tests/test_synapse.py`).
 * `Episode` with the other control steps (`TD`, `Reward`, `TurnRegime`, `Growth`, `Motor`, the
   memories) on random situations against the kernel's `selforg.grow`, `learning.step`,
   `selforg.connect_layer5` and `motor.step`;
+* the passes on random states of random grown networks, through the memories: `TerminalPass`
+  against `golden.synapse.step`, `NeuronPass` against the kernel's input currents,
+  `golden.neuron.step` and `update_trace`, `L5Pass` against the sum of `input_l5` over
+  `transmit_mask`;
 * `Sequencer` on random live counts against `hdl.schedule` (init_cycles, cycles_per_tick, the
   groups of each pass, the control steps' cycles).
 
@@ -45,16 +49,19 @@ from hdl.lane import common
 from hdl.lane.activity import Activity
 from hdl.lane.episode import Episode
 from hdl.lane.growth import Growth
+from hdl.lane.l5_pass import L5Pass
 from hdl.lane.memories import Geometry, Memories, join
 from hdl.lane.motor import Motor
+from hdl.lane.neuron_pass import NeuronPass
 from hdl.lane.regime import TurnRegime
 from hdl.lane.reward import Reward
-from hdl.lane.sequencer import Sequencer
+from hdl.lane.sequencer import Sequencer, base_shape, group_shape
 from hdl.lane.td import TD
+from hdl.lane.terminal_pass import TerminalPass
 from model import golden
 from model import topology as T
 from model.blocks import activity, learning, motor, receptors, selforg
-from model.controller import golden_constants, initial_state, new_hold
+from model.controller import GoldenController, golden_constants, initial_state, new_hold
 from model.fixed import ONE, derive
 
 # configurations whose blocks differ: the regime's variants (default: regime latched at the
@@ -916,3 +923,261 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
     assert not bad, bad[:5]
     need = ["starts", "ends", "completes"] + (["relearns"] if fx.relearn_ticks else [])
     assert all(seen[k] for k in need), seen
+
+
+# ---- the passes ---------------------------------------------------------------------------------
+
+def _issue(ctx, dut, items, lanes, drain):
+    """Issue the groups of a pass over ``items`` slots (as the sequencer does), then drain."""
+    async def go():
+        for g in range(-(-items // lanes)):
+            ctx.set(dut.issue, 1)
+            ctx.set(dut.group, g)
+            await ctx.tick()
+        ctx.set(dut.issue, 0)
+        for _ in range(drain):
+            await ctx.tick()
+    return go()
+
+
+def _grown(rng, S):
+    """A random grown network's live neurons and terminals: each grown item live with
+    probability 1/2 (the neuron inputs and slots need not be reachable by growth here)."""
+    n_live = np.asarray(ctl._INITIAL.n_live).copy()
+    t_live = np.asarray(ctl._INITIAL.t_live).copy()
+    n_live[rng.random(T.N_NEURONS) < 0.5] = 1
+    t_live[rng.random(T.N_TERMINALS) < 0.5] = 1
+    return n_live, t_live
+
+
+def _slots(fixed_items, live):
+    """Slot order: the fixed items, then the other live ones in index order."""
+    return list(fixed_items) + [k for k in range(len(live)) if live[k] and k not in fixed_items]
+
+
+def _put(ctx, mems, kind, slot, value, lanes):
+    """Write slot ``slot`` of banked memory ``kind`` (bank slot % P, address slot // P)."""
+    ctx.set(mems.elaborated[f"{kind}_{slot % lanes}"].data[slot // lanes], int(value))
+
+
+def _get(ctx, mems, kind, slot, lanes):
+    return ctx.get(mems.elaborated[f"{kind}_{slot % lanes}"].data[slot // lanes])
+
+
+@pytest.mark.parametrize("lanes", (1, 4))
+def test_terminal_pass_random_states(lanes):
+    """Random terminal states (x, y, U1 within their invariant) in the slots of a random grown
+    network, random receptor and last-tick gated spikes: one pass against
+    `golden.synapse.step` of every live terminal; every y copy written with its bank."""
+    fx = fixed("default")
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    dut = TerminalPass(fixed=fx, geometry=geo, group_shape=group_shape(lanes))
+    m = Module()
+    m.submodules.memories, m.submodules.terminals = mems, dut
+    join(m, dut.mem, mems.terminal)
+    K = GoldenController().class_table
+    tb = T.static_tables()
+    rng = np.random.default_rng(SEED)
+    bad = []
+
+    async def bench(ctx):
+        for trial in range(4):
+            _, t_live = _grown(rng, None)
+            slots = _slots(ctl.FIXED_TERMINALS, t_live)
+            state = {}
+            for s, k in enumerate(slots):
+                x = int(rng.integers(ONE + 1))
+                y = int(rng.integers(min(ONE - x, ONE - 1) + 1))
+                u = int(rng.integers(ONE))
+                state[k] = (x, y, u)
+                for kind, v in (("tx", x), ("ty", y), ("tu", u), ("ti", ctl.term_info(k))):
+                    _put(ctx, mems, kind, s, v, lanes)
+            rsp = rng.integers(0, 2, len(T.RECEPTORS))
+            spk_out = rng.integers(0, 2, T.N_NEURONS)
+            ctx.set(dut.spk_out, sum(int(v) << n for n, v in enumerate(spk_out)))
+            ctx.set(dut.receptor_spikes, sum(int(v) << r for r, v in enumerate(rsp)))
+            ctx.set(dut.terminals, len(slots))
+            ctx.set(dut.start, 1)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            ctx.set(dut.spk_out, 0)              # the pass reads the copy latched at the start
+            await _issue(ctx, dut, len(slots), lanes, schedule.TERMINAL_DRAIN + 1)
+            for s, k in enumerate(slots):
+                src = int(tb["t_src"][k])
+                sp = int(rsp[-1 - src]) if src < 0 else int(spk_out[src])
+                want = tuple(int(v) for v in golden.synapse.step(*state[k], sp,
+                                                                 int(tb["t_cls"][k]), K))
+                got = tuple(_get(ctx, mems, kind, s, lanes) for kind in ("tx", "ty", "tu"))
+                if got != want:
+                    bad.append((trial, s, k, got, want))
+                copies = {_get(ctx, mems, f"y{r}", s, lanes) for r in range(2 * lanes)}
+                if copies != {want[1]}:
+                    bad.append((trial, s, "y copies", copies))
+    run(m, bench, clocked=True)
+    assert not bad, bad[:5]
+
+
+@pytest.mark.parametrize("name,lanes", [("default", 1), ("default", 4), ("variants", 2)])
+def test_neuron_pass_random_states(name, lanes):
+    """Random membranes, refractory counts, traces and y of a random grown network (the slot
+    words' inputs random live terminals of the right kind), random layer-5 sums: one pass
+    against the kernel's input currents, `golden.neuron.step` and `activity.update_trace`; the
+    raw spikes and the activity candidates (in slot order) too."""
+    fx = fixed(name)
+    C = golden_constants(fx)
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    dut = NeuronPass(fixed=fx, geometry=geo, group_shape=group_shape(lanes),
+                     tables=T.static_tables())
+    m = Module()
+    m.submodules.memories, m.submodules.neurons = mems, dut
+    join(m, dut.mem, mems.neuron)
+    gc = GoldenController(params=CONFIGS[name])
+    K = gc.class_table
+    tb = T.static_tables()
+    rng = np.random.default_rng(SEED)
+    bad = []
+    cands = []
+
+    async def bench(ctx):
+        for trial in range(4):
+            n_live, t_live = _grown(rng, None)
+            slots = _slots(ctl.FIXED_NEURONS, n_live)
+            t_slots = _slots(ctl.FIXED_TERMINALS, t_live)
+            # y mostly small (a large one fires any neuron, whatever else its input)
+            ty = {k: int(rng.integers(ONE >> int(rng.choice((0, 8, 12, 14))))) for k in t_slots}
+            for s, k in enumerate(t_slots):
+                for r in range(2 * lanes):
+                    _put(ctx, mems, f"y{r}", s, ty[k], lanes)
+            current = [int(rng.integers(1 << 20)) for _ in range(3)]
+            for k in range(3):
+                ctx.set(dut.current[k], current[k])
+            want, nv, nref, act = {}, {}, np.zeros(T.N_NEURONS, np.int64), {}
+            for s, n in enumerate(slots):
+                ins = [int(v) for v in tb["n_in"][n]]
+                if n not in ctl.FIXED_NEURONS:  # random live terminals (the second none for some)
+                    ins = [int(t_slots[0] if rng.random() < 0.2 else rng.choice(t_slots))
+                           for _ in range(2)]           # (slot 0 often: a slot, not none)
+                    if n < T.L4_BASE[0] and rng.random() < 0.3:
+                        ins[1] = -1
+                slot_of = {k: i for i, k in enumerate(t_slots)}
+                word = ctl.slot_word(slot_of[ins[0]] if ins[0] >= 0 else -1,
+                                     slot_of[ins[1]] if ins[1] >= 0 else -1, n)
+                # mostly below the threshold (1.0: UQ7.30) and not refractory: the input decides
+                nv[n] = int(rng.integers(1 << int(rng.choice((36, 30, 27, 20)))))
+                nref[n] = int(rng.integers(fx.refractory + 1)) if rng.random() < 0.3 else 0
+                act[n] = int(rng.integers(fx.act_max + 1))
+                for kind, v in (("nw", word), ("nv", nv[n]), ("nref", nref[n]),
+                                ("act", act[n])):
+                    _put(ctx, mems, kind, s, v, lanes)
+                c = int(tb["n_cls"][n])
+                if n >= T.L5_BASE:
+                    current_in = current[n - T.L5_BASE]
+                elif n >= T.L4_BASE[0]:
+                    current_in = (golden.neuron.input_from_y(ty[ins[0]], c, K, C)
+                                  + golden.neuron.input_from_gate(ty[ins[1]], C))
+                else:
+                    current_in = golden.neuron.input_from_y(ty[ins[0]], c, K, C)
+                    if ins[1] >= 0:
+                        current_in += golden.neuron.input_from_y(ty[ins[1]], c, K, C)
+                v, fired = golden.neuron.step(nv[n], nref, n, current_in, c, K, C)
+                a = np.array([act[n]], np.int64)
+                activity.update_trace.py_func(a, 0, fired, C)
+                want[n] = (int(v), int(nref[n]), int(a[0]), int(fired))
+            ctx.set(dut.neurons, len(slots))
+            ctx.set(dut.start, 1)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            cands.clear()
+            for g in range(-(-len(slots) // lanes) + schedule.NEURON_DRAIN + 1):
+                ctx.set(dut.issue, g < -(-len(slots) // lanes))
+                ctx.set(dut.group, g)
+                await ctx.tick()
+                for c in dut.candidates:
+                    if ctx.get(c.valid):
+                        cands.append((ctx.get(c.neuron), ctx.get(c.trace), ctx.get(c.cluster)))
+            spk = ctx.get(dut.spk)
+            for s, n in enumerate(slots):
+                got = (_get(ctx, mems, "nv", s, lanes), _get(ctx, mems, "nref", s, lanes),
+                       _get(ctx, mems, "act", s, lanes), (spk >> n) & 1)
+                if got != want[n]:
+                    bad.append((trial, s, n, got, want[n]))
+            in_cluster = [n for n in slots if tb["n_cluster"][n] >= 0]
+            if cands != [(n, want[n][2], int(tb["n_cluster"][n])) for n in in_cluster]:
+                bad.append((trial, "candidates", cands[:4]))
+            if spk >> T.N_NEURONS or any((spk >> n) & 1 for n in range(T.N_NEURONS)
+                                         if not n_live[n]):
+                bad.append((trial, "spk", spk))
+    run(m, bench, clocked=True)
+    assert not bad, bad[:5]
+
+
+@pytest.mark.parametrize("lanes", (1, 2, 4))
+def test_l5_pass_random_connections(lanes):
+    """Random layer-5 connections (in a random connection-slot order), ASE words, y of their
+    terminals and episode states: one pass against the kernel's sum of `input_l5` over the
+    connections `learning.transmit_mask` lets through."""
+    fx = fixed("default")
+    C = golden_constants(fx)
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    dut = L5Pass(fixed=fx, geometry=geo, group_shape=group_shape(lanes),
+                 base_shape=base_shape(lanes))
+    m = Module()
+    m.submodules.memories, m.submodules.l5 = mems, dut
+    join(m, dut.mem, mems.l5)
+    rng = np.random.default_rng(SEED)
+    bad = []
+
+    async def bench(ctx):
+        for trial in range(8):
+            S = initial_state(np.int64, ONE, 0)
+            conn = [int(j) for j in rng.permutation(T.N_L4)[:int(rng.integers(1, T.N_L4 + 1))]]
+            S.l5_conn[conn] = 1
+            S.cut[:] = rng.random((T.N_L4, 3)) < 0.3
+            S.complete[:] = rng.random(T.N_L4) < 0.4
+            S.ep[0], S.ep[1], S.ep[2] = rng.random() < 0.7, rng.choice(conn), rng.integers(3)
+            # connection slot c: j, and its terminal's slot (all different)
+            t_slot = dict(zip(conn, (int(s) for s in rng.permutation(T.N_TERMINALS))))
+            for c, j in enumerate(conn):
+                ctx.set(mems.elaborated["c_slot"].data[c], j)
+                ctx.set(mems.elaborated["c_terminal_slot"].data[c], t_slot[j])
+            ty = {j: int(rng.integers(ONE)) for j in conn}
+            for j in conn:
+                for r in range(2 * lanes):
+                    _put(ctx, mems, f"y{r}", t_slot[j], ty[j], lanes)
+            for c, j in enumerate(conn):
+                for k in range(3):
+                    S.ase[j, k] = int(rng.integers(fx.ase_max + 1))
+                    _put(ctx, mems, "ase", 3 * c + k, S.ase[j, k], lanes)
+            mask = np.zeros((T.N_L4, 3), np.bool_)
+            learning.transmit_mask.py_func(S, mask)
+            want = [sum(int(golden.neuron.input_l5(ty[j], int(S.ase[j, k]), C))
+                        for j in conn if mask[j, k]) for k in range(3)]
+            for port, v in ((dut.cut, S.cut), (dut.complete, S.complete)):
+                ctx.set(port.as_value() if hasattr(port, "as_value") else port,
+                        sum(int(b) << i for i, b in enumerate(np.asarray(v).reshape(-1))))
+            ctx.set(dut.ep_run, int(S.ep[0]))
+            ctx.set(dut.ep_j, int(S.ep[1]))
+            ctx.set(dut.ep_m, int(S.ep[2]))
+            ctx.set(dut.connections, len(conn))
+            ctx.set(dut.start, 1)
+            await ctx.tick()
+            ctx.set(dut.start, 0)
+            base, move = 0, 0
+            for g in range(-(-3 * len(conn) // lanes)):    # the sequencer's item stepping
+                ctx.set(dut.issue, 1)
+                ctx.set(dut.group, g)
+                ctx.set(dut.base, base)
+                ctx.set(dut.move, move)
+                await ctx.tick()
+                base, move = base + (move + lanes) // 3, (move + lanes) % 3
+            ctx.set(dut.issue, 0)
+            for _ in range(schedule.L5_DRAIN + 1):
+                await ctx.tick()
+            got = [ctx.get(dut.current[k]) for k in range(3)]
+            if got != want:
+                bad.append((trial, len(conn), got, want))
+    run(m, bench, clocked=True)
+    assert not bad, bad[:5]

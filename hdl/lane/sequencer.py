@@ -24,7 +24,18 @@ from .. import schedule
 from ..consts import bits_for, check_fixed
 from .common import M_BITS, N_MOVES, N_SLOTS, SONAR_BITS
 
-__all__ = ["Sequencer"]
+__all__ = ["Sequencer", "group_shape", "base_shape"]
+
+
+def group_shape(lanes: int):
+    """The shape of a group number at P = lanes (the longest pass's groups)."""
+    P = lanes
+    return range(max(-(-T.N_TERMINALS // P), -(-N_SLOTS // P), -(-N_MOVES * T.N_L4 // P)) + 1)
+
+
+def base_shape(lanes: int):
+    """The shape of the layer-5 pass's connection slot (item g P = 3 base + move)."""
+    return range(T.N_L4 + lanes)
 
 
 class Sequencer(wiring.Component):
@@ -69,9 +80,8 @@ class Sequencer(wiring.Component):
         self._fixed = fx = check_fixed(fixed)
         self._lanes = P = lanes
         d_bits = bits_for(fx.d_max_mm)
-        t_depth, n_depth = -(-T.N_TERMINALS // P), -(-N_SLOTS // P)
-        self.group_shape = range(max(t_depth, n_depth, -(-N_MOVES * T.N_L4 // P)) + 1)
-        self.base_shape = range(T.N_L4 + P)        # item g P = 3 L + M
+        self.group_shape = group_shape(P)
+        self.base_shape = base_shape(P)
         n_range, t_range, c_range = (range(T.N_NEURONS + 1), range(T.N_TERMINALS + 1),
                                      range(T.N_L4 + 1))
         super().__init__({
