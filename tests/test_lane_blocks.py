@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """The lane controller's blocks (`hdl.lane`) against their golden functions, one at a time, in
 Amaranth's simulator: every output of every vector is compared, the mismatches are counted and
 the count must be 0 (as in `cocotb_tests/test_synapse.py`).
@@ -22,6 +23,9 @@ the count must be 0 (as in `cocotb_tests/test_synapse.py`).
   against `golden.synapse.step`, `NeuronPass` against the kernel's input currents,
   `golden.neuron.step` and `update_trace`, `L5Pass` against the sum of `input_l5` over
   `transmit_mask`;
+* `Memories`: the INIT sweep, and which client a port serves;
+* `Readback`: every address of every region of a grown golden state put into its inputs and the
+  memories, against `hdl.verilated.probe.golden_state`;
 * `Sequencer` on random live counts against `hdl.schedule` (init_cycles, cycles_per_tick, the
   groups of each pass, the control steps' cycles).
 
@@ -36,10 +40,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from amaranth.hdl import Const, Module, Signal
+from amaranth.hdl import Const, Module, Shape, Signal
 from amaranth.lib import data
-from amaranth.lib.wiring import connect
 from amaranth.lib.memory import Memory
+from amaranth.lib.wiring import connect, flipped
 from amaranth.sim import Simulator
 
 from cocotb_tests.stimulus import CONFIGS
@@ -53,16 +57,19 @@ from hdl.lane.l5_pass import L5Pass
 from hdl.lane.memories import Geometry, Memories, join
 from hdl.lane.motor import Motor
 from hdl.lane.neuron_pass import NeuronPass
+from hdl.lane.readback import Readback
 from hdl.lane.regime import TurnRegime
 from hdl.lane.reward import Reward
 from hdl.lane.sequencer import Sequencer, base_shape, group_shape
 from hdl.lane.td import TD
 from hdl.lane.terminal_pass import TerminalPass
+from hdl.receptors import ReceptorBank
 from model import golden
 from model import topology as T
 from model.blocks import activity, learning, motor, receptors, selforg
 from model.controller import GoldenController, golden_constants, initial_state, new_hold
 from model.fixed import ONE, derive
+from model.frame import SensorFrame
 
 # configurations whose blocks differ: the regime's variants (default: regime latched at the
 # start; variants_boundary: also the layer-1 regime), the turn scored from the start (default)
@@ -1181,3 +1188,192 @@ def test_l5_pass_random_connections(lanes):
                 bad.append((trial, len(conn), got, want))
     run(m, bench, clocked=True)
     assert not bad, bad[:5]
+
+
+# ---- Memories -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("lanes", (1, 4))
+def test_memories_init_and_order(lanes):
+    """After the INIT sweep (`schedule.init_cycles(P)` cycles of ``init``) every memory but the
+    slot maps holds its initial contents, whatever was in it; of two clients addressing one
+    port in a cycle the later of `READERS` / `WRITERS` is served, and the sweep over all."""
+    fx = fixed("default")
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    rng = np.random.default_rng(SEED)
+    bad = []
+    ase = flipped(mems.td), flipped(mems.episode), flipped(mems.readback), flipped(mems.l5)
+
+    async def bench(ctx):
+        mm = mems.elaborated
+        init = {name: [int(v) for v in mem.init] + [0] * (mem.depth - len(mem.init))
+                for name, mem in mm.items()}
+        for name, mem in mm.items():           # garbage everywhere
+            for a in range(mem.depth):
+                ctx.set(mem.data[a], int(rng.integers(1 << min(Shape.cast(mem.shape).width, 62))))
+        maps = {name: [ctx.get(mm[name].data[a]) for a in range(mm[name].depth)]
+                for name in ("t_slot", "c_slot")}
+        for a in range(schedule.init_cycles(lanes)):
+            ctx.set(mems.init, 1)
+            ctx.set(mems.init_addr, a)
+            await ctx.tick()
+        ctx.set(mems.init, 0)
+        for name, mem in mm.items():
+            got = [ctx.get(mem.data[a]) for a in range(mem.depth)]
+            want = maps[name] if name in maps else (
+                None if name in ("t_slot_of", "n_slot_of", "c_terminal_slot",
+                                 "connection_slot_of") else init[name])
+            if want is not None and got != want:
+                bad.append((name, got[:4], want[:4]))
+        # two writers of ase bank 0 in one cycle (TD, relearning): relearning's; the sweep's
+        td_w, ep_w = ase[0].ase_wr[0], ase[1].ase_wr[0]
+        for req, addr, value in ((td_w, 1, 111), (ep_w, 2, 222)):
+            ctx.set(req.en, 1)
+            ctx.set(req.addr, addr)
+            ctx.set(req.data, value)
+        await ctx.tick()
+        words = [ctx.get(mm["ase_0"].data[a]) for a in (1, 2)]
+        if words != [init["ase_0"][1], 222]:
+            bad.append(("ase write order", words))
+        ctx.set(mems.init, 1)
+        ctx.set(mems.init_addr, 1)
+        await ctx.tick()
+        ctx.set(mems.init, 0)
+        for req in (td_w, ep_w):
+            ctx.set(req.en, 0)
+        if ctx.get(mm["ase_0"].data[1]) != init["ase_0"][1]:
+            bad.append(("init write order",))
+        # three readers of ase bank 0 (l5, td, readback): the readback's address is served
+        ctx.set(mm["ase_0"].data[3], 333)
+        ctx.set(mm["ase_0"].data[4], 444)
+        ctx.set(mm["ase_0"].data[5], 555)
+        for req, addr in ((ase[3].ase_rd[0], 3), (ase[0].ase_rd[0], 4), (ase[2].ase_rd[0], 5)):
+            ctx.set(req.en, 1)
+            ctx.set(req.addr, addr)
+        await ctx.tick()
+        got = [ctx.get(r.ase_rd[0].data) for r in (ase[3], ase[0], ase[2])]
+        if got != [555] * 3:
+            bad.append(("ase read order", got))
+    run(mems, bench, clocked=True)
+    assert not bad, bad[:5]
+
+
+# ---- Readback -----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("name,lanes", [("default", 1), ("variants", 4)])
+def test_readback_every_region(name, lanes):
+    """A partly grown golden state after a random run, put into the registers (the block's
+    inputs) and the memories in the controller's slot layout (`hdl.bench.grown_layout`): every
+    address of every region reads what `hdl.verilated.probe.golden_state` has there, two cycles
+    after its address."""
+    from hdl.bench import grown_layout
+    from hdl.verilated.probe import FIELDS, STATIC, golden_state
+    fx = fixed(name)
+    td = ctl.td_ranges(fx)
+    geo, mems = _memories(fx, td, lanes)
+    g = GoldenController(params=CONFIGS[name], seed=0)
+    rng = random.Random(SEED)
+    for _ in range(40):                     # grown and learned a little
+        mm = [rng.randrange(300, 2000) for _ in range(3)]
+        g.run(SensorFrame(*(d / 1000 for d in mm), rng.randrange(16), rng.randrange(2)), 250)
+    S, H = g.state, g.hold
+    want = golden_state(g)
+    hold = ctl.has_hold(fx)
+    hold_fields = ("winner", "regime") + (("ticks",) if fx.start_hold_ticks else ()) + (
+        ("out",) if fx.relearn_ticks else ()) + (("value",) if fx.turn_from_start else ())
+    probe_ctl = ctl.Controller(fixed=fx, seed=0, lanes=lanes)
+    # the registers' shapes, from the blocks that hold them (as the controller wires them)
+    growth = Growth(geometry=geo, n_live=np.asarray(ctl._INITIAL.n_live),
+                    t_live=np.asarray(ctl._INITIAL.t_live), t_fixed=ctl.FIXED_TERMINALS,
+                    term_infos=[0] * T.N_TERMINALS)
+    episode = Episode(fixed=fx, orders=probe_ctl.orders, hold=hold, geometry=geo)
+    owners = {"phase": ReceptorBank(fixed=fx), "clock": Sequencer(fixed=fx, lanes=lanes,
+                                                                  clock_bits=32),
+              "spk_out": Activity(fixed=fx, lanes=lanes, fixed_neurons=ctl.FIXED_NEURONS),
+              "active": None, "motor_latch": Motor(fixed=fx)}
+    owners["active"] = owners["spk_out"]
+    shapes = {k: getattr(owners[k], k).shape() for k in ("phase", "clock", "spk_out", "active")}
+    shapes.update({k: getattr(growth, k).shape() for k in (
+        "t_live", "n_live", "map2", "map3", "cnt2", "cnt3", "l5_conn")})
+    shapes.update({k: getattr(episode, k).shape() for k in (
+        "complete", "epoch", "cut", "ep_run", "ep_j", "ep_m", "ep_t", "ep_chg", "ep_l1")})
+    shapes.update({k: getattr(owners["motor_latch"], k).shape() for k in (
+        "motor_latch", "motor_win", "motor_fired")})
+    shapes.update({f"hold_{k}": getattr(episode, f"hold_{k}").shape() for k in hold_fields
+                   if hold})
+    dut = Readback(fixed=fx, geometry=geo, regions=ctl.REGION, index_bits=ctl.INDEX_BITS,
+                   region_bits=ctl.REGION_BITS, width=probe_ctl.rb_width, td=td,
+                   tables=T.static_tables(), orders=probe_ctl.orders,
+                   hold=hold_fields if hold else (), ep_fields=len(ctl.EP_FIELDS), shapes=shapes)
+    m = Module()
+    m.submodules.memories, m.submodules.readback = mems, dut
+    join(m, dut.mem, mems.readback)
+    lay = grown_layout(S, lanes)
+    P = lanes
+    bad = []
+
+    def flat(v):
+        return [int(x) for x in np.asarray(v).reshape(-1)]
+
+    async def bench(ctx):
+        mm = mems.elaborated
+        # the memories in the slot layout
+        for s, k in enumerate(lay["t_slots"]):
+            for kind, v in (("tx", S.tx[k]), ("ty", S.ty[k]), ("tu", S.tu[k])):
+                _put(ctx, mems, kind, s, v, P)
+            ctx.set(mm["t_slot"].data[s], k)
+            ctx.set(mm["t_slot_of"].data[k], s)
+        for s, n in enumerate(lay["n_slots"]):
+            for kind, v in (("nv", S.nv[n]), ("nref", S.nref[n]), ("act", S.act[n]),
+                            ("nw", lay["words"][s])):
+                _put(ctx, mems, kind, s, v, P)
+            ctx.set(mm["n_slot_of"].data[n], s)
+        for c, j in enumerate(lay["c_slots"]):
+            ctx.set(mm["connection_slot_of"].data[j], c)
+            for k in range(3):
+                _put(ctx, mems, "ase", 3 * c + k, S.ase[j, k], P)
+        for name, arr, bits_ in (("r_prev", S.r_prev, td.r_bits), ("v_prev", S.v_prev, td.v_bits)):
+            for j in range(T.N_L4):
+                ctx.set(mm[name].data[j], sum((int(v) & ((1 << bits_) - 1)) << (bits_ * k)
+                                              for k, v in enumerate(arr[j])))
+        # the registers
+        regs = {"phase": S.rec_phase, "clock": S.clock, "t_live": S.t_live,
+                "n_live": S.n_live, "spk_out": S.spk_out, "active": S.active, "map2": S.map2,
+                "map3": S.map3, "cnt2": S.cnt2, "cnt3": S.cnt3, "l5_conn": S.l5_conn,
+                "complete": S.complete, "epoch": S.epoch, "cut": S.cut, "ep_run": S.ep[0],
+                "ep_j": S.ep[1], "ep_m": S.ep[2], "ep_t": S.ep[3], "ep_chg": S.ep[4],
+                "ep_l1": S.ep[5:9], "motor_latch": S.motor[0], "motor_win": S.motor[1],
+                "motor_fired": S.motor[2]}
+        if hold:
+            regs.update(hold_winner=H[0:2], hold_regime=H[4] + 1, hold_ticks=H[2:4],
+                        hold_out=H[5], hold_value=H[6])
+        for k, v in regs.items():
+            if k not in shapes:
+                continue
+            port = getattr(dut, k)
+            port = port.as_value() if isinstance(port, data.View) else port
+            values = flat(v)
+            width = len(port) // len(values)
+            ctx.set(port, sum((x & ((1 << width) - 1)) << (width * i)
+                              for i, x in enumerate(values)))
+        ctx.set(dut.idle, 1)
+        names = FIELDS + STATIC + (("hold",) if hold else ())
+        addrs = [(r, (r.number << ctl.INDEX_BITS) | (row * r.stride + col))
+                 for r in ctl.REGIONS if r.name in names
+                 for row in range(r.depth // r.stride) for col in range(r.columns)]
+        got = {r.name: [] for r, _ in addrs}
+        w = probe_ctl.rb_width
+        for i in range(len(addrs) + ctl.RB_LATENCY):
+            if i < len(addrs):
+                ctx.set(dut.rb_addr, addrs[i][1])
+            await ctx.tick()
+            if i >= ctl.RB_LATENCY - 1 and i - ctl.RB_LATENCY + 1 < len(addrs):
+                r = addrs[i - ctl.RB_LATENCY + 1][0]
+                v = ctx.get(dut.rb_data)
+                got[r.name].append(v - (1 << w) if r.signed and v >> (w - 1) else v)
+        for k, v in got.items():
+            if v != flat(want[k]):
+                where = [i for i, (a, b) in enumerate(zip(v, flat(want[k]))) if a != b][:4]
+                bad.append((k, where, [v[i] for i in where], [flat(want[k])[i] for i in where]))
+    run(m, bench, clocked=True)
+    assert not bad, bad[:6]
