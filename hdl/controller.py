@@ -300,6 +300,10 @@ class Controller(wiring.Component):
     """The SNN controller: receptors, 110 terminals, 100 LIF neurons, growth, TD learning and the
     motor latch, one kernel tick (`model.kernel`) per ``tick`` request, bit-exact, on P lanes.
 
+    The circuit is the blocks of `hdl.lane` and their wiring (`_core`; docs/hardware.md,
+    "Blocks"): the sequencer, the memories, the three passes, the activity detector, the turn
+    regime and rewards, growth, the TD arithmetic, the episode, the motor latch, the readback.
+
     Parameters
     ----------
     fixed : FixedParams
