@@ -62,6 +62,7 @@ from model.frame import N_SONARS
 from . import schedule
 from .consts import bits_for, check_fixed, mulc_const
 from .lane.activity import Activity
+from .lane.control import wire_control_steps
 from .lane.episode import Episode
 from .lane.growth import Growth
 from .lane.l5_pass import L5Pass
@@ -507,42 +508,11 @@ class Controller(wiring.Component):
         m.d.comb += [activity.start.eq(start), activity.gate.eq(ctrl[0]), activity.spk.eq(spk)]
 
         # the control steps
-        active = activity.active_now
-        m.d.comb += [regime.d_left.eq(f_d[0]), regime.d_front.eq(f_d[1]),
-                     regime.d_right.eq(f_d[2]), regime.follow.eq(seq.frame_follow)]
-        if fx.regime_from_layer1:
-            m.d.comb += [regime.l1[i].eq(active[c]) for i, c in enumerate(T.L1_CLUSTERS)]
-        if fx.regime_from_start:
-            m.d.comb += [regime.ran.eq(episode.ran), regime.latched.eq(episode.hold_regime)]
-        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(seq.frame_sonar),
-                     reward.follow.eq(seq.frame_follow), reward.regime.eq(regime.used)]
-        if fx.turn_from_start:
-            m.d.comb += [reward.ran.eq(episode.ran), reward.start_value.eq(episode.hold_value)]
-        m.d.comb += [growth.ctrl.eq(ctrl), growth.active.eq(active),
-                     growth.spk_out.eq(activity.spk_out)]
-        m.d.comb += [tdb.ctrl.eq(ctrl), tdb.j.eq(ep_j), tdb.m.eq(ep_m),
-                     tdb.l.eq(episode.ep_connection_slot), tdb.t.eq(episode.t),
-                     tdb.forward.eq(reward.forward), tdb.turn.eq(reward.turn),
-                     tdb.turn_start.eq(reward.turn_start), tdb.commit.eq(episode.commit),
-                     tdb.start.eq(episode.start & episode.first_start),
-                     tdb.start_j.eq(episode.start_j), tdb.start_m.eq(episode.start_m)]
-        m.d.comb += [episode.ctrl.eq(ctrl), episode.start_tick.eq(start),
-                     episode.active.eq(active), episode.spk.eq(spk),
-                     episode.l5_conn.eq(growth.l5_conn), episode.regime_now.eq(regime.regime_now),
-                     episode.ase_new.eq(tdb.ase_new)]
-        m.d.comb += [episode.ase[k].eq(tdb.ase[k]) for k in range(N_MOVES)]
-        for side in range(2):
-            connect(m, growth.connect[side], episode.connect[side])
-        if fx.forward_stop_mm:
-            m.d.comb += episode.d_front.eq(f_d[1])
-        if fx.relearn_ticks:
-            m.d.comb += [episode.follow.eq(seq.frame_follow), episode.regime.eq(regime.regime)]
-        if fx.turn_from_start:
-            m.d.comb += episode.value.eq(reward.value)
-        m.d.comb += [motor.stop.eq(episode.stop), motor.start.eq(episode.start),
-                     motor.start_m.eq(episode.start_m), motor.step.eq(ctrl[6]),
-                     motor.fired.eq(spk[T.L5_BASE:T.L5_BASE + N_MOVES]),
-                     motor.ep_run.eq(ep_run), motor.ep_m.eq(ep_m), self.motor.eq(motor.motor)]
+        wire_control_steps(m, fx, regime=regime, reward=reward, growth=growth, td=tdb,
+                           episode=episode, motor=motor, frame=f_d, sonar=seq.frame_sonar,
+                           follow=seq.frame_follow, active=activity.active_now, spk=spk,
+                           spk_out=activity.spk_out, ctrl=ctrl, start=start)
+        m.d.comb += self.motor.eq(motor.motor)
 
         # the readback port (the memories' while idle)
         hold_fields = tuple(k for k in ("winner", "regime", "ticks", "out", "value")

@@ -43,7 +43,7 @@ import pytest
 from amaranth.hdl import Const, Module, Shape, Signal
 from amaranth.lib import data
 from amaranth.lib.memory import Memory
-from amaranth.lib.wiring import connect, flipped
+from amaranth.lib.wiring import flipped
 from amaranth.sim import Simulator
 
 from cocotb_tests.stimulus import CONFIGS
@@ -51,6 +51,7 @@ from hdl import controller as ctl
 from hdl import schedule
 from hdl.lane import common
 from hdl.lane.activity import Activity
+from hdl.lane.control import wire_control_steps
 from hdl.lane.episode import Episode
 from hdl.lane.growth import Growth
 from hdl.lane.l5_pass import L5Pass
@@ -761,42 +762,10 @@ class _ControlHarness:
             m.submodules[name] = b
         for name, client in (("growth", growth), ("td", tdb), ("episode", episode)):
             join(m, client.mem, getattr(mems, name))
-        ctrl, active, spk, f_d = self.ctrl, self.active, self.spk, self.frame
-        m.d.comb += [regime.d_left.eq(f_d[0]), regime.d_front.eq(f_d[1]),
-                     regime.d_right.eq(f_d[2]), regime.follow.eq(self.follow)]
-        if fx.regime_from_layer1:
-            m.d.comb += [regime.l1[i].eq(active[c]) for i, c in enumerate(T.L1_CLUSTERS)]
-        if fx.regime_from_start:
-            m.d.comb += [regime.ran.eq(episode.ran), regime.latched.eq(episode.hold_regime)]
-        m.d.comb += [reward.d_front.eq(f_d[1]), reward.sonar.eq(self.sonar),
-                     reward.follow.eq(self.follow), reward.regime.eq(regime.used)]
-        if fx.turn_from_start:
-            m.d.comb += [reward.ran.eq(episode.ran), reward.start_value.eq(episode.hold_value)]
-        m.d.comb += [growth.ctrl.eq(ctrl), growth.active.eq(active),
-                     growth.spk_out.eq(self.spk_out)]
-        m.d.comb += [tdb.ctrl.eq(ctrl), tdb.j.eq(episode.ep_j), tdb.m.eq(episode.ep_m),
-                     tdb.l.eq(episode.ep_connection_slot), tdb.t.eq(episode.t),
-                     tdb.forward.eq(reward.forward), tdb.turn.eq(reward.turn),
-                     tdb.turn_start.eq(reward.turn_start), tdb.commit.eq(episode.commit),
-                     tdb.start.eq(episode.start & episode.first_start),
-                     tdb.start_j.eq(episode.start_j), tdb.start_m.eq(episode.start_m)]
-        m.d.comb += [episode.ctrl.eq(ctrl), episode.start_tick.eq(self.start),
-                     episode.active.eq(active), episode.spk.eq(spk),
-                     episode.l5_conn.eq(growth.l5_conn), episode.regime_now.eq(regime.regime_now),
-                     episode.ase_new.eq(tdb.ase_new)]
-        m.d.comb += [episode.ase[k].eq(tdb.ase[k]) for k in range(3)]
-        for side in range(2):
-            connect(m, growth.connect[side], episode.connect[side])
-        if fx.forward_stop_mm:
-            m.d.comb += episode.d_front.eq(f_d[1])
-        if fx.relearn_ticks:
-            m.d.comb += [episode.follow.eq(self.follow), episode.regime.eq(regime.regime)]
-        if fx.turn_from_start:
-            m.d.comb += episode.value.eq(reward.value)
-        m.d.comb += [motor.stop.eq(episode.stop), motor.start.eq(episode.start),
-                     motor.start_m.eq(episode.start_m), motor.step.eq(ctrl[6]),
-                     motor.fired.eq(spk[T.L5_BASE:T.L5_BASE + 3]),
-                     motor.ep_run.eq(episode.ep_run), motor.ep_m.eq(episode.ep_m)]
+        wire_control_steps(m, fx, regime=regime, reward=reward, growth=growth, td=tdb,
+                           episode=episode, motor=motor, frame=self.frame, sonar=self.sonar,
+                           follow=self.follow, active=self.active, spk=self.spk,
+                           spk_out=self.spk_out, ctrl=self.ctrl, start=self.start)
 
 
 @pytest.mark.parametrize("name,lanes", [("variants", 1), ("paper", 4), ("variants", 2)])
