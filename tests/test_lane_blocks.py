@@ -1232,10 +1232,10 @@ def test_memories_init_and_order(lanes):
 @pytest.mark.parametrize("name,lanes", [("default", 1), ("variants", 4)])
 def test_readback_every_region(name, lanes):
     """A partly grown golden state after a random run, put into the registers (the block's
-    inputs) and the memories in the controller's slot layout (`hdl.bench.grown_layout`): every
+    inputs) and the memories in the controller's slot layout (`hdl.lane_efficiency.grown_layout`): every
     address of every region reads what `hdl.verilated.probe.golden_state` has there, two cycles
     after its address."""
-    from hdl.bench import grown_layout
+    from hdl.lane_efficiency import grown_layout
     from hdl.verilated.probe import FIELDS, STATIC, golden_state
     fx = fixed(name)
     td = ctl.td_ranges(fx)
