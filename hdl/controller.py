@@ -58,7 +58,7 @@ from model.blocks.selforg import movement_orders
 from model.controller import golden_constants
 from model.fixed import ASE_BITS, MEM_BITS, ONE, FixedParams, mulc
 from model.frame import N_SONARS
-from model.state import initial, readback_regions
+from model.state import EP_FIELDS, initial, readback_regions
 
 from . import contract, schedule
 from .consts import bits_for, check_fixed, mulc_const
