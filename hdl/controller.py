@@ -45,8 +45,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from amaranth.hdl import (Array, ClockDomain, ClockSignal, Const, DomainRenamer, Module,
-                          ResetSignal, Signal, signed)
+from amaranth.hdl import (ClockDomain, ClockSignal, DomainRenamer, Module, ResetSignal, Signal,
+                          signed)
 from amaranth.lib import wiring
 from amaranth.lib.wiring import connect
 
@@ -61,8 +61,9 @@ from model.frame import N_SONARS
 from model.state import EP_FIELDS, initial, readback_regions
 
 from . import contract, schedule
-from .consts import bits_for, check_fixed, mulc_const
+from .consts import bits_for, check_fixed
 from .lane.activity import Activity
+from .lane.common import NEURON_BITS, NID, N_MOVES, N_SLOTS, SONAR_BITS, TID, signed_bits
 from .lane.control import wire_control_steps
 from .lane.episode import Episode
 from .lane.growth import Growth
@@ -82,19 +83,7 @@ from .synapse import X_BITS
 __all__ = ["Controller", "Region", "REGIONS", "REGION", "RB_LATENCY", "td_ranges", "signed_bits",
            "has_hold"]
 
-N_MOVES = len(T.L5_NAMES)                       # forward, left, right
-NEURON_BITS = bits_for(T.N_NEURONS - 1)
-TERM_BITS = bits_for(T.N_TERMINALS - 1)
-NID = signed(NEURON_BITS + 1)                   # a neuron index or -1 (none)
-TID = signed(TERM_BITS + 1)                     # a terminal index or -1
-J_BITS = bits_for(T.N_L4 - 1)
-M_BITS = bits_for(N_MOVES - 1)
-N_SLOTS = T.N_NEURONS                           # neuron slots
 assert T.L5_BASE + N_MOVES == T.N_NEURONS
-NO_CLUSTER = T.N_CLUSTERS                       # cluster ROM value of the layer-5 neurons
-CLUSTER_BITS = bits_for(NO_CLUSTER)
-N_L1_CLUSTERS = len(T.L1_CLUSTERS)
-SONAR_BITS = bits_for(N_SONARS - 1)
 
 
 
@@ -138,12 +127,6 @@ def has_hold(fixed: FixedParams) -> bool:
                 or fixed.turn_from_start)
 
 
-def signed_bits(lo: int, hi: int) -> int:
-    """Width of a two's-complement value holding lo..hi."""
-    b = 1
-    while not (-(1 << (b - 1)) <= lo and hi < (1 << (b - 1))):
-        b += 1
-    return b
 
 
 @dataclass(frozen=True)
@@ -243,40 +226,6 @@ REGION = {r.name: r for r in REGIONS}
 INDEX_BITS = bits_for(max(r.depth for r in REGIONS) - 1)
 REGION_BITS = bits_for(len(REGIONS) - 1)
 RB_LATENCY = contract.RB_LATENCY
-
-
-def _pick(items, index):
-    """items[index] for a Value index, as a multiplexer. (A variable ``word_select`` with a
-    stride that is not a power of two is a multiplication by the stride, which synthesis maps to
-    a DSP block.)"""
-    return Array(items)[index]
-
-
-def _fields(word, width: int, n: int) -> list:
-    return [word.word_select(k, width) for k in range(n)]
-
-
-def _mul_const(v, c: int):
-    """v * c for a small integer constant, as shifts and adds of c's binary digits."""
-    if c == 0:
-        return Const(0)
-    terms = [v << i for i in range(abs(c).bit_length()) if (abs(c) >> i) & 1]
-    acc = terms[0]
-    for t in terms[1:]:
-        acc = acc + t
-    return -acc if c < 0 else acc
-
-
-def _mulc(v, k: int, s: int, max_adds: int = 3):
-    """`model.fixed.mulc(v, k, s)`; with shifts and adds when k has few one bits."""
-    if bin(k).count("1") <= max_adds + 1:
-        return (_mul_const(v, k) + (1 << (s - 1))) >> s
-    return mulc_const(v, k, s)
-
-
-def _bits(values) -> int:
-    """A bit vector constant, bit i = values[i]."""
-    return sum(1 << i for i, v in enumerate(values) if v)
 
 
 class Controller(wiring.Component):

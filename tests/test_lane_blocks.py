@@ -91,13 +91,6 @@ def run(dut, bench, clocked=False):
     sim.run()
 
 
-def test_widths_are_the_controllers():
-    """`hdl.lane.common` repeats the index widths `hdl.controller` defines."""
-    for name in ("N_MOVES", "NEURON_BITS", "TERM_BITS", "NID", "TID", "J_BITS", "M_BITS",
-                 "N_SLOTS", "NO_CLUSTER", "CLUSTER_BITS", "N_L1_CLUSTERS", "SONAR_BITS"):
-        assert getattr(common, name) == getattr(ctl, name), name
-
-
 # ---- TurnRegime ---------------------------------------------------------------------------------
 
 def _regime_bench(fx, vectors):
@@ -1232,9 +1225,9 @@ def test_memories_init_and_order(lanes):
 @pytest.mark.parametrize("name,lanes", [("default", 1), ("variants", 4)])
 def test_readback_every_region(name, lanes):
     """A partly grown golden state after a random run, put into the registers (the block's
-    inputs) and the memories in the controller's slot layout (`hdl.lane_efficiency.grown_layout`): every
-    address of every region reads what `hdl.verilated.probe.golden_state` has there, two cycles
-    after its address."""
+    inputs) and the memories in the controller's slot layout
+    (`hdl.lane_efficiency.grown_layout`): every address of every region reads what
+    `hdl.verilated.probe.golden_state` has there, two cycles after its address."""
     from hdl.lane_efficiency import grown_layout
     from hdl.verilated.probe import FIELDS, STATIC, golden_state
     fx = fixed(name)

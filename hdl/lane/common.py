@@ -1,9 +1,5 @@
-"""What the lane controller's blocks share: the index widths of the network (`model.topology`)
-and a few small circuit helpers.
-
-The widths are those `hdl.controller` defines at module level (the blocks cannot import
-`hdl.controller`, which imports them; `tests/test_lane_blocks.py` holds the two to each
-other)."""
+"""What the lane controller's blocks and its top (`hdl.controller`) share: the index widths of
+the network (`model.topology`) and a few small circuit helpers."""
 
 from __future__ import annotations
 
