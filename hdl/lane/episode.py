@@ -140,8 +140,7 @@ class Episode(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx, mem = self._fixed, self.mem
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         ctrl = self.ctrl
         ep_run, ep_j, ep_m, ep_t, ep_chg, ep_l1 = (self.ep_run, self.ep_j, self.ep_m, self.ep_t,
                                                     self.ep_chg, self.ep_l1)

@@ -80,8 +80,7 @@ class Growth(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         mem, ctrl = self.mem, self.ctrl
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         active = self.active
         map2, map3, cnt2, cnt3 = self.map2, self.map3, self.cnt2, self.cnt3
         n_live, t_live, l5_conn = self.n_live, self.t_live, self.l5_conn

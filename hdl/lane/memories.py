@@ -132,6 +132,11 @@ class Geometry:
                   "c_slot": T.N_L4, "c_terminal_slot": T.N_L4, "connection_slot_of": T.N_L4}
         return cls(lanes=P, widths=widths, depths=depths, relearn=bool(fixed.relearn_ticks))
 
+    @property
+    def lane_bits(self) -> int:
+        """log2 P: slot s lies in bank s mod P at address s >> lane_bits."""
+        return self.lanes.bit_length() - 1
+
     def addr_bits(self, kind: str) -> int:
         return ceil_log2(self.depths[kind])
 

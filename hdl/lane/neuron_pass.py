@@ -73,8 +73,7 @@ class NeuronPass(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx, mem, tb = self._fixed, self.mem, self._tables
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         act_bits = self.act_bits
         cur_bits = bits_for(input_bound(fx))
         cls_bits = bits_for(len(class_column(fx, "theta")) - 1)

@@ -83,8 +83,7 @@ class Readback(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         mem, R = self.mem, self._regions
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         w = self._width
         tb = self._tables
         rb_addr_q = Signal.like(self.rb_addr, name="rb_addr_q")

@@ -85,8 +85,7 @@ class TD(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx, td, mem = self._fixed, self._td, self.mem
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         r_bits, v_bits = td.r_bits, td.v_bits
         ctrl, ep_j, ep_m = self.ctrl, self.j, self.m
         q_r, q_v, q_a, q_ase = self.r, self.v, self.ase_new, self.ase

@@ -58,8 +58,7 @@ class TerminalPass(wiring.Component):
     def elaborate(self, platform):
         m = Module()
         fx, mem = self._fixed, self.mem
-        P = self._geo.lanes
-        lg = P.bit_length() - 1
+        P, lg = self._geo.lanes, self._geo.lane_bits
         t_abits = bits_for(self._geo.depths["tx"] - 1)
         grp = self.group
         spk_prev = Signal(T.N_NEURONS, name="spk_prev")     # spk_out at the start of the tick
