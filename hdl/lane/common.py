@@ -3,7 +3,7 @@ the network (`model.topology`) and a few small circuit helpers."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Array, Const, signed
+from amaranth.hdl import Array, Const, Signal, signed
 
 from model import topology as T
 from model.frame import N_SONARS
@@ -12,7 +12,7 @@ from ..consts import bits_for, mulc_const
 
 __all__ = ["N_MOVES", "NEURON_BITS", "TERM_BITS", "NID", "TID", "J_BITS", "M_BITS", "N_SLOTS",
            "NO_CLUSTER", "CLUSTER_BITS", "N_L1_CLUSTERS", "SONAR_BITS", "pick", "fields",
-           "mul_const", "mulc_small", "bit_vector", "signed_bits"]
+           "mul_const", "mulc_small", "bit_vector", "signed_bits", "layer4_offset", "fires"]
 
 N_MOVES = len(T.L5_NAMES)                       # forward, left, right
 NEURON_BITS = bits_for(T.N_NEURONS - 1)
@@ -69,3 +69,15 @@ def signed_bits(lo: int, hi: int) -> int:
     while not (-(1 << (b - 1)) <= lo and hi < (1 << (b - 1))):
         b += 1
     return b
+
+
+def layer4_offset(m, n, name: str) -> Signal:
+    """A layer-4 neuron index ``n`` as its offset j from the layer's base (combinational)."""
+    j = Signal(J_BITS, name=name)
+    m.d.comb += j.eq(n - T.L4_BASE[0])
+    return j
+
+
+def fires(n, spikes):
+    """Neuron ``n`` (an index, or -1: none) has a spike in the vector ``spikes``."""
+    return (n >= 0) & spikes.bit_select(n[:NEURON_BITS], 1)

@@ -29,7 +29,7 @@ from model.fixed import ASE_BITS, FixedParams
 
 from ..consts import bits_for, check_fixed, rom
 from ..schedule import CONTROL_CYCLES
-from .common import J_BITS, M_BITS, N_L1_CLUSTERS, N_MOVES, NEURON_BITS, NID, mul_const
+from .common import J_BITS, M_BITS, N_L1_CLUSTERS, N_MOVES, NID, fires, layer4_offset, mul_const
 from .memories import Geometry
 from .reward import VALUE_BITS
 
@@ -270,11 +270,10 @@ class Episode(wiring.Component):
         cand = []
         for side in range(2):
             n = winner[side]
-            j = Signal(J_BITS, name=f"start_j_{side}")
-            m.d.comb += j.eq(n - T.L4_BASE[0])
+            j = layer4_offset(m, n, f"start_j_{side}")
             ok = Signal(name=f"start_ok_{side}")
-            start = ((n >= 0) & self.spk.bit_select(n[:NEURON_BITS], 1)
-                     & self.l5_conn.bit_select(j, 1) & ~complete.bit_select(j, 1))
+            start = (fires(n, self.spk) & self.l5_conn.bit_select(j, 1)
+                     & ~complete.bit_select(j, 1))
             if fx.start_hold_ticks:       # the winner has held start_hold_ticks
                 start = start & (self.hold_ticks[side] >= fx.start_hold_ticks)
             m.d.comb += ok.eq(start)

@@ -17,7 +17,8 @@ from model import topology as T
 
 from .. import schedule
 from ..consts import bits_for, rom
-from .common import J_BITS, N_SLOTS, NEURON_BITS, NID, TERM_BITS, TID, bit_vector, mul_const, pick
+from .common import (J_BITS, N_SLOTS, NEURON_BITS, NID, TERM_BITS, TID, bit_vector, fires,
+                     layer4_offset, mul_const, pick)
 from .episode import Connection
 from .memories import Geometry
 
@@ -216,11 +217,9 @@ class Growth(wiring.Component):
         conn = []
         for side in range(2):
             n = winner[side]
-            j = Signal(J_BITS, name=f"connect_j_{side}")
-            m.d.comb += j.eq(n - T.L4_BASE[0])
+            j = layer4_offset(m, n, f"connect_j_{side}")
             ok = Signal(name=f"connect_ok_{side}")
-            m.d.comb += ok.eq((n >= 0) & self.spk_out.bit_select(n[:NEURON_BITS], 1)
-                              & ~l5_conn.bit_select(j, 1))
+            m.d.comb += ok.eq(fires(n, self.spk_out) & ~l5_conn.bit_select(j, 1))
             conn.append((ok, j))
             m.d.comb += [self.connect[side].ok.eq(ok), self.connect[side].j.eq(j)]
         # the new connections (both sides at once) take the next connection and terminal slots
