@@ -301,14 +301,19 @@ class Memories(wiring.Component):
         # the clients' side of each interface (a flipped interface does not index its arrays)
         clients = {c: wiring.flipped(getattr(self, c)) for c in CLIENTS}
 
+        # the first client's request drives a port while no later one asks (its address and
+        # data are 0 outside its requests, or always driven: the passes' write-backs)
         def serve_read(port, requests):
-            for req in requests:
+            m.d.comb += port.addr.eq(requests[0].addr)
+            for req in requests[1:]:
                 with m.If(req.en):
                     m.d.comb += port.addr.eq(req.addr)
             m.d.comb += [req.data.eq(port.data) for req in requests]
 
         def serve_write(port, requests):
-            for req in requests:
+            first = requests[0]
+            m.d.comb += [port.addr.eq(first.addr), port.data.eq(first.data), port.en.eq(first.en)]
+            for req in requests[1:]:
                 with m.If(req.en.any()):
                     m.d.comb += [port.addr.eq(req.addr), port.data.eq(req.data),
                                  port.en.eq(req.en)]
