@@ -386,7 +386,8 @@ def test_td_random_epochs(name, lanes):
                           int(rng.integers(3))))
 
         async def bench(ctx):
-            S = SimpleNamespace(ase=ase.copy(), r_prev=r_prev.copy(), v_prev=v_prev.copy())
+            S = initial_state(np.int64, ONE, SEED)    # a State: the TD steps are compiled
+            S.ase[...], S.r_prev[...], S.v_prev[...] = ase, r_prev, v_prev
             for j, mv, t, frame, value, j2, m2 in cases:
                 before = S.ase[j].copy()
                 r, _ = golden.td.epoch.py_func(S, j, mv, t, frame, value, C)
