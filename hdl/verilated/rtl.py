@@ -29,6 +29,7 @@ from hdl import schedule
 from hdl.controller import REGION, REGIONS, has_hold
 from hdl.designs import LaneDesign
 from model import controller as golden_controller
+from model.blocks.learning import FORWARD
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
 from model.fixed import F_ASE, ONE
 from model.frame import Move, SensorFrame
@@ -122,10 +123,11 @@ class RtlController:
         n = check_run(frame, n_ticks)
         # an epoch's ASE is read once per call: two epoch ends of one (j, m) in a call need
         # shorter calls
-        step = n if self.fixed.epoch_ticks > n else 1
+        enc = [int(v) for v in self.encode(frame)]
+        # and an epoch the forward stop ends is numbered by the epoch count before its tick
+        step = n if self.fixed.epoch_ticks > n and not self._stops(enc) else 1
         motors = np.zeros(n, np.uint8)
         cycles = np.zeros(n, np.uint32)
-        enc = [int(v) for v in self.encode(frame)]
         for k0 in range(0, n, step):
             m = min(step, n - k0)
             self._run(enc, m)
@@ -147,10 +149,20 @@ class RtlController:
                           _ptr(self._ep_addrs, _P_U32), len(_EP_WATCH),
                           _ptr(self._ep_rows[1:], _P_U64), self._max_cycles)
 
+    def _stops(self, enc: list[int]) -> bool:
+        """Whether the frame ends a learning forward (`LearningParams.forward_stop_m`)."""
+        return 0 < self.fixed.forward_stop_mm and enc[1] <= self.fixed.forward_stop_mm
+
     def _run(self, enc: list[int], n: int) -> None:
         """n ticks with the encoded frame: motors and cycle counts into the buffers, the ASE
-        log of every epoch that ended."""
+        log of every epoch that ended (a frame that stops a forward: one tick a call)."""
         self._buffers(n)
+        stopped = None         # (j, m, epoch count before) of a forward this tick stops
+        if self._stops(enc):
+            assert n == 1, n
+            run, j, m = (int(v) for v in self._ep_rows[0][:3])
+            if run and m == FORWARD:
+                stopped = (j, m, int(self.readback([("epoch", j << 2 | m)])[0]))
         t0 = time.perf_counter()
         rc = self._lib.snn_run(self._h, *enc, n, *self._ptrs)
         self.harness_seconds += time.perf_counter() - t0
@@ -161,6 +173,8 @@ class RtlController:
         rows = self._ep_rows
         before = rows[:n]                       # the fields before each tick of this call
         ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self._epoch_ticks))
+        if stopped is not None:
+            ended = np.array([0])
         if ended.size:
             jm = [(int(before[k, 1]), int(before[k, 2])) for k in ended]
             q = len(jm)
@@ -168,9 +182,10 @@ class RtlController:
                                  + [("epoch", j << 2 | m) for j, m in jm]
                                  + [("r_prev", j << 2 | m) for j, m in jm])
             for i, (k, (j, m)) in enumerate(zip(ended, jm)):
+                epoch = int(vals[q + i]) if stopped is None else stopped[2] + 1
                 if len(self._log) < LOG_CAPACITY:
-                    self._log.append((self._ticks + int(k), j, m, int(vals[q + i]),
-                                      int(vals[i]), int(vals[2 * q + i])))
+                    self._log.append((self._ticks + int(k), j, m, epoch, int(vals[i]),
+                                      int(vals[2 * q + i])))
         rows[0] = rows[n]
         self._ticks += n
         self._cached = None
@@ -178,9 +193,10 @@ class RtlController:
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         """The motor command after the last of n_ticks ticks with the same frame."""
         n = check_run(frame, n_ticks)
-        if self.fixed.epoch_ticks <= n:
+        enc = [int(v) for v in self.encode(frame)]
+        if self.fixed.epoch_ticks <= n or (n > 1 and self._stops(enc)):
             return Move(int(self.run_trace(frame, n)[-1]))
-        self._run([int(v) for v in self.encode(frame)], n)
+        self._run(enc, n)
         self.last_cycles = self._cycles[:n].copy()
         return Move(int(self._motors[n - 1]))
     tick = golden_controller.Controller.tick
