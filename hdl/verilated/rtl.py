@@ -9,9 +9,10 @@ Python. Everything else is read through the controller's readback port (``rb_add
 * ``state``: every field of `model.controller.State` read back (shapes and dtypes as the golden
   model's), and the ASE log, which the hardware does not keep: after every tick the harness reads
   the episode fields (running, L4 neuron, movement, tick in epoch); a tick that ends an epoch
-  (running, tick + 1 = epoch_ticks at its start) is followed by reading ASE, epoch and r_prev
-  (the reward of (12)/(13) that epoch used) of that (j, m), giving the golden log's tick, neuron,
-  movement, epoch, ASE and r (its delta is not observable: NaN);
+  (running, tick + 1 = epoch_ticks at its start, or a running forward and a frame at or below
+  the forward stop, whose epoch count is read before the tick) is followed by reading ASE,
+  epoch and r_prev (the reward of (12)/(13) that epoch used) of that (j, m), giving the golden
+  log's tick, neuron, movement, epoch, ASE and r (its delta is not observable: NaN);
 * ``stats()``: `model.controller.Controller.stats` itself, on that state.
 
 The design is a lane controller (`hdl.designs.LaneDesign`: parameters, seed, lanes); the seed
