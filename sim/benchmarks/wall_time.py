@@ -2,8 +2,9 @@
 
 Part 1 times the simulator's own per-step work on poses along a circle in the arena: the
 compiled sensing (`sim.world.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
-minima, closest sonar) and the limiter's compiled decision (`sim.world.limiter._decide`) as the
-compiled step (`sim.step`) calls them, the same through their Python interfaces
+minima, closest sonar) and the limiter's compiled decision (`sim.world.limiter._decide`) called
+from compiled code as the compiled step (`sim.step`) calls them (the fastest of five passes over
+the poses), the noise drawn as the loop draws it (`Scanner.next_row`), the same through their Python interfaces
 (`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.world.sensors.Sensors.read`), the
 exact body clearance and one pymunk step, and projects them to a run of ``--duration`` model
 seconds. Part 2 runs that experiment with each controller backend asked for (by default golden, then
@@ -15,19 +16,21 @@ probe, bookkeeping).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
 import numpy as np
 
 from model.frame import Move
+from model.jit import cached_njit
 from sim.world import pioneer
 from sim.world.arena import load_arena
 from sim.world.clearance import box_clearance
 from sim.world.limiter import Limiter, _decide
 from sim.loop import controller_for, run_experiment, sensor_rng
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
-from sim.world.scan import Scanner, _scan
+from sim.world.scan import NOISE_BLOCK_STEPS, Scanner, _scan
 from sim.world.sensors import Sensors
 from sim.world.physics import World
 
@@ -44,35 +47,66 @@ def _per_call_us(fn, poses) -> float:
     return (time.perf_counter() - start) / len(poses) * 1e6
 
 
+@cached_njit("bench-scan")
+def _scan_all(poses, rows, scan):
+    """`_scan` at every pose, from compiled code as `sim.step` calls it."""
+    for i in range(poses.shape[0]):
+        _scan(poses[i, 0], poses[i, 1], poses[i, 2], rows[i], *scan)
+
+
+@cached_njit("bench-decide")
+def _decide_all(laser, sonar, move, limit):
+    """`_decide` on every recorded reading, from compiled code as `sim.step` calls it."""
+    for i in range(laser.shape[0]):
+        _decide(move, laser[i], sonar[i], *limit)
+
+
+def _best_us(fn, n: int, repeats: int = 5) -> float:
+    """Microseconds per item of ``fn()`` doing ``n`` items: the fastest of ``repeats`` timed
+    calls after an untimed one (compiling, or loading from build/numba)."""
+    fn()
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best / n * 1e6
+
+
 def sim_steps(arena_name: str, n: int) -> dict[str, float]:
     """Microseconds per step of each part of the simulator's work, over ``n`` poses."""
     arena = load_arena(arena_name)
     x_min, y_min, x_max, y_max = arena.bounds()
     phase = np.linspace(0, 2 * np.pi, n, endpoint=False)
-    poses = [(float(x), float(y), float(th)) for x, y, th in zip(
+    pose_rows = np.column_stack([
         (x_min + x_max) / 2 + 0.3 * (x_max - x_min) * np.cos(phase),
-        (y_min + y_max) / 2 + 0.3 * (y_max - y_min) * np.sin(phase), phase + np.pi / 2)]
+        (y_min + y_max) / 2 + 0.3 * (y_max - y_min) * np.sin(phase), phase + np.pi / 2])
+    poses = [tuple(map(float, p)) for p in pose_rows]
     sensors, walls = Sensors(), arena.walls
     scanner, rng = Scanner(sensors, walls, sensor_rng(0)), sensor_rng(0)
     readings = [scanner.read(p) for p in poses]
     limiter = Limiter(forward_speed=FORWARD_SPEED_M_S, turn_rate=TURN_RATE_RAD_S)
     decide_args, turn = limiter.compiled(), int(Move.FORWARD | Move.LEFT)
-
-    def scan(pose):
-        _scan(*pose, scanner.next_row(), *scanner.arguments)
+    rows = np.arange(n) % NOISE_BLOCK_STEPS
+    laser = np.array([r.laser for r in readings])
+    sonar = np.array([r.sonar for r in readings])
     world = World(arena)
 
     def physics(pose):
         world.robot.drive(Move.LEFT)
         world.step(0.01)
 
+    def noise():
+        for _ in range(n):
+            scanner.next_row()
+
     rays = pioneer.LASER_BEAMS + pioneer.SONAR_POSES.shape[0] * sensors.sonar.rays_per_cone
     return {"rays": rays, "walls": len(walls),
-            "sensing_us": _per_call_us(scan, poses),
+            "scan_us": _best_us(lambda: _scan_all(pose_rows, rows, scanner.arguments), n),
+            "noise_us": _best_us(noise, n),
             "read_us": _per_call_us(scanner.read, poses),
             "reference_us": _per_call_us(lambda p: sensors.read(walls, p, rng), poses),
-            "limiter_us": _per_call_us(
-                lambda r: _decide(turn, r.laser, r.sonar, *decide_args), readings),
+            "limiter_us": _best_us(lambda: _decide_all(laser, sonar, turn, decide_args), n),
             "apply_us": _per_call_us(
                 lambda r: limiter.apply(Move.FORWARD | Move.LEFT, r.laser, r.sonar), readings),
             "clearance_us": _per_call_us(lambda p: box_clearance(walls, p), poses),
@@ -94,17 +128,19 @@ def main(argv: list[str] | None = None) -> int:
     steps = int(round(args.duration * 100))
     print(f"simulator, {args.arena} ({t['walls']} wall segments, {t['rays']} rays per step), "
           f"per 10 ms step:")
-    print(f"  sensing    {t['sensing_us']:7.1f} us   (compiled; through Scanner.read "
-          f"{t['read_us']:.1f} us, the numpy reference {t['reference_us']:.1f} us)")
+    sensing = t["scan_us"] + t["noise_us"]
+    print(f"  sensing    {sensing:7.1f} us   (the compiled cast {t['scan_us']:.1f} us + drawing "
+          f"the noise {t['noise_us']:.1f} us; through Scanner.read {t['read_us']:.1f} us, the "
+          f"numpy reference {t['reference_us']:.1f} us)")
     print(f"  limiter    {t['limiter_us']:7.1f} us   (compiled; through Limiter.apply "
           f"{t['apply_us']:.1f} us)")
-    both = t["sensing_us"] + t["limiter_us"]
+    both = sensing + t["limiter_us"]
     print(f"  => sensing + limiter {both:.1f} us, "
           f"{'within' if both <= SENSING_TARGET_US else 'OVER'} the {SENSING_TARGET_US:.0f} us "
           f"target")
     print(f"  clearance  {t['clearance_us']:7.1f} us   (exact; the loop skips most steps)")
     print(f"  physics    {t['physics_us']:7.1f} us   (drive + pymunk step)")
-    sim_us = t["sensing_us"] + t["limiter_us"] + t["physics_us"]
+    sim_us = sensing + t["limiter_us"] + t["physics_us"]
     print(f"  => {1e6 / sim_us:,.0f} steps/s without controller; {steps} steps "
           f"({args.duration:.0f} model s) ~ {steps * sim_us * 1e-6:.1f} s")
 

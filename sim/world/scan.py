@@ -31,6 +31,7 @@ from sim.world.sensors import Reading
 __all__ = ["Scanner"]
 
 NOISE_BLOCK_STEPS = 1024     # steps of noise drawn per call of the generator
+TIE_M = 1e-9                 # rounding margin of the nearest-wall-first culling (m)
 
 
 @cached_njit("scan")
@@ -53,13 +54,26 @@ def _hit(seg, w, ox, oy, dx, dy):
 
 
 @cached_njit("scan")
-def _cast(seg, ox, oy, dx, dy, max_range):
-    """Distance along the ray (ox, oy) + t (dx, dy) to the first wall of ``seg``, capped at
-    max_range."""
-    best = max_range
+def _distance(seg, w, px, py):
+    """Distance from the point (px, py) to wall ``w`` of ``seg``: no ray from that point meets
+    the wall nearer."""
+    ax, ay, ex, ey = seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3]
+    length2 = ex * ex + ey * ey
+    f = 0.0 if length2 == 0.0 else min(max(((px - ax) * ex + (py - ay) * ey) / length2, 0.0), 1.0)
+    return math.hypot(ax + f * ex - px, ay + f * ey - py)
+
+
+@cached_njit("scan")
+def _nearest_first(seg, px, py, dist, order):
+    """The walls' distances from (px, py) into ``dist`` and their indices, nearest first, into
+    ``order`` (insertion sort: a dozen walls)."""
     for w in range(seg.shape[0]):
-        best = min(best, _hit(seg, w, ox, oy, dx, dy))
-    return best
+        d = _distance(seg, w, px, py)
+        j = w
+        while j > 0 and dist[j - 1] > d:
+            dist[j], order[j] = dist[j - 1], order[j - 1]
+            j -= 1
+        dist[j], order[j] = d, w
 
 
 @cached_njit("scan")
@@ -81,7 +95,7 @@ def _bearing_interval(seg, w, ox, oy, th, margin):
 
 @cached_njit("scan")
 def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_noise,
-          range_noise, laser_max, sonar_mount, sonar_dir, rays_per_cone, sonar_noise,
+          range_noise, laser_max, sonar_mount, sonar_reach, sonar_dir, rays_per_cone, sonar_noise,
           sonar_min, sonar_max, regions, front_offset, d_max, laser_out, sonar_out):
     """Laser ranges (noise added, kept in [0, laser_max]) into laser_out, sonar readings (cone
     minimum, noise, kept in [sonar_min, sonar_max]) into sonar_out, the noise from row ``row``
@@ -103,26 +117,40 @@ def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_no
         by = beam_dir[k, 1] * cn + beam_dir[k, 0] * sn
         dxs[k], dys[k] = c * bx - s * by, s * bx + c * by
         laser_out[k] = laser_max
-    for w in range(seg.shape[0]):
+    n_walls = seg.shape[0]
+    dist, order = np.empty(n_walls), np.empty(n_walls, np.int64)
+    _nearest_first(seg, ox, oy, dist, order)
+    for i in range(n_walls):
+        # nearest wall first: a beam that has already met a wall nearer than this one's
+        # distance (less a rounding margin) cannot meet this one first, and is not cast at it
+        w, near = order[i], dist[i] - TIE_M
         lo, hi, every = _bearing_interval(seg, w, ox, oy, th, margin)
         if every:
             for k in range(n_beams):
-                laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+                if laser_out[k] > near:
+                    laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
             continue
         for shift in (-2.0 * math.pi, 0.0, 2.0 * math.pi):   # beam k's bearing: first + k step
             k0 = max(0, int(math.ceil((lo + shift - first) / step)))
             k1 = min(n_beams, int(math.floor((hi + shift - first) / step)) + 1)
             for k in range(k0, k1):
-                laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
+                if laser_out[k] > near:
+                    laser_out[k] = min(laser_out[k], _hit(seg, w, ox, oy, dxs[k], dys[k]))
     for k in range(n_beams):
         laser_out[k] = min(max(laser_out[k] + range_noise[k], 0.0), laser_max)
+    # the sonars sit within sonar_reach of the body's centre: a wall farther from the centre
+    # than a ray's nearest echo so far plus that reach cannot give a nearer one
+    _nearest_first(seg, x, y, dist, order)
     for i in range(sonar_out.shape[0]):
         nearest = sonar_max
         for r in range(i * rays_per_cone, (i + 1) * rays_per_cone):
             mx, my = sonar_mount[r, 0], sonar_mount[r, 1]
-            nearest = min(nearest, _cast(seg, x + c * mx - s * my, y + s * mx + c * my,
-                                         c * sonar_dir[r, 0] - s * sonar_dir[r, 1],
-                                         s * sonar_dir[r, 0] + c * sonar_dir[r, 1], sonar_max))
+            px, py = x + c * mx - s * my, y + s * mx + c * my
+            dx, dy = c * sonar_dir[r, 0] - s * sonar_dir[r, 1], s * sonar_dir[r, 0] + c * sonar_dir[r, 1]
+            for j in range(n_walls):
+                if dist[j] - sonar_reach - TIE_M >= nearest:
+                    break
+                nearest = min(nearest, _hit(seg, order[j], px, py, dx, dy))
         sonar_out[i] = min(max(nearest + sonar_noise[i], sonar_min), sonar_max)
     i, j = regions
     front = max(laser_out[i:j].min() - front_offset, 0.0)
@@ -148,6 +176,7 @@ class Scanner:
         self._noise = [(laser.angle_noise_rad, beams), (laser.range_noise_m, beams),
                        (sonar.noise_m, sonars)]
         self._blocks = [np.zeros((NOISE_BLOCK_STEPS, n)) for _, n in self._noise]
+        self._uniform = np.empty((NOISE_BLOCK_STEPS, sum(n for half, n in self._noise if half)))
         self._row = NOISE_BLOCK_STEPS
         self.laser, self.sonar = np.empty(beams), np.empty(sonars)    # the last ranges read
         first, step = laser._bearings[0], (laser._bearings[-1] - laser._bearings[0]) / (beams - 1)
@@ -157,6 +186,7 @@ class Scanner:
             np.ascontiguousarray(np.column_stack([walls.a, walls.e])), pioneer.LASER_X_M,
             np.column_stack([np.cos(laser._bearings), np.sin(laser._bearings)]), first, step,
             laser.angle_noise_rad + 1e-6, *self._blocks[:2], pioneer.LASER_RANGE_M, np.ascontiguousarray(sonar._mount),
+            float(np.hypot(sonar._mount[:, 0], sonar._mount[:, 1]).max()),
             np.column_stack([np.cos(sonar._bearings), np.sin(sonar._bearings)]),
             sonar.rays_per_cone, self._blocks[2], pioneer.SONAR_MIN_RANGE_M,
             pioneer.SONAR_MAX_RANGE_M, (laser._right.stop, laser._front.stop),
@@ -167,8 +197,8 @@ class Scanner:
         """The row of the noise blocks for the next step, drawing a new block when one is used
         up (the sources without noise keep their zeros and draw nothing)."""
         if self._row == NOISE_BLOCK_STEPS:
-            width = sum(n for half, n in self._noise if half)
-            u = self._rng.random((NOISE_BLOCK_STEPS, width))
+            u = self._uniform
+            self._rng.random(out=u)      # into a buffer drawn once: no new pages a block
             at = 0
             for block, (half, n) in zip(self._blocks, self._noise):
                 if half:     # -half + (half - -half) * u, in place (addition commutes)
