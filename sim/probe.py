@@ -3,8 +3,8 @@ active layer-4 neuron and whether a learning movement (a TD episode, Sec. III-F)
 
 `learning_probe` returns a reader for the backends that can tell: the float and golden models
 from their ``state`` (``active``, ``ep[0]``); the RTL through its readback port (the same two
-state words, three cycles), also when it runs in lock step with the golden model (the
-``rtl`` of ``sim.verification.cosim.Lockstep``). Other backends (the board, the rule-based
+state words, which `hdl.verilated.rtl.RtlController` reads after every harness call), also when
+it runs in lock step with the golden model (the ``rtl`` of ``sim.verification.cosim.Lockstep``). Other backends (the board, the rule-based
 references) get None, and their trajectory leaves the two columns empty.
 """
 
@@ -31,11 +31,11 @@ def learning_probe(controller, follow: Side) -> Callable[[], tuple[int, int]] | 
             return (active - base if active >= 0 else -1), int(S.ep[0] != 0)
         return from_state
     rtl = getattr(controller, "rtl", controller)
-    if getattr(rtl, "backend", None) == "rtl" and hasattr(rtl, "reader"):
-        read = rtl.reader([("active", cluster), ("ep", 0)])   # ep word 0: the episode runs
+    if getattr(rtl, "backend", None) == "rtl" and hasattr(rtl, "l4_watch"):
+        side = int(follow)
 
         def from_readback() -> tuple[int, int]:
-            active, running = (int(v) for v in read())
+            active, running = rtl.l4_watch(side)
             return (active - base if active >= 0 else -1), int(running != 0)
         return from_readback
     return None

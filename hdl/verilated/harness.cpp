@@ -4,8 +4,8 @@
 //   snn_new / snn_free        one model instance (its own VerilatedContext)
 //   snn_reset                 rst for two cycles, then clock through the INIT sweep
 //   snn_run                   n ticks with one frame: per tick the request, the clock until
-//                             `done`, the motor command and the cycle count; optionally the
-//                             episode fields through the readback port after every tick
+//                             `done`, the motor command and the cycle count; optionally a
+//                             list of addresses through the readback port after the last tick
 //   snn_read                  readback of a list of addresses (pipelined, one per cycle)
 //
 // A cycle is inputs applied (clk low) -> clk 1 -> eval -> clk 0 (inputs change while clk is low,
@@ -96,8 +96,8 @@ void snn_read(void* hp, const uint32_t* addrs, int64_t n, uint64_t* out) {
 }
 
 // n ticks with the frame (d_left, d_front, d_right mm, sonar, follow). Per tick k: motor[k],
-// cycles[k] (request cycle to the `done` cycle, both counted), and if ep_addrs is not null the
-// n_ep readback addresses ep_addrs read after the tick into ep[k * n_ep + i].
+// cycles[k] (request cycle to the `done` cycle, both counted); then, if ep_addrs is not null,
+// the n_ep readback addresses ep_addrs read after the last tick into ep[i].
 // Returns 0, -1 if `done` did not come within max_cycles, -2 if `overrun` is set.
 int64_t snn_run(void* hp, int32_t d_left, int32_t d_front, int32_t d_right, int32_t sonar,
                 int32_t follow, int64_t n, uint8_t* motor, uint32_t* cycles,
@@ -121,8 +121,8 @@ int64_t snn_run(void* hp, int32_t d_left, int32_t d_front, int32_t d_right, int3
         motor[k] = t->motor;
         cycles[k] = c;
         if (t->overrun) return -2;
-        if (ep_addrs) snn_read(hp, ep_addrs, n_ep, ep + k * n_ep);
     }
+    if (ep_addrs) snn_read(hp, ep_addrs, n_ep, ep);
     return 0;
 }
 

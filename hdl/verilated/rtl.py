@@ -1,18 +1,19 @@
 """The Verilated controller behind the simulator's controller interface (backend "rtl").
 
 `RtlController(design=)` loads the library of `hdl.verilated.build` (built or reused) and
-drives the controller's ports through `harness.cpp`: one C call per ``run(frame, n_ticks)``, which
-clocks the model through all n ticks (request, clock until ``done``, motor) without waking
-Python. Everything else is read through the controller's readback port (``rb_addr`` /
+drives the controller's ports through `harness.cpp`: one C call per ``run(frame, n_ticks)`` as a
+rule, which clocks the model through the ticks (request, clock until ``done``, motor) without
+waking Python. Everything else is read through the controller's readback port (``rb_addr`` /
 ``rb_data``), never from simulator internals:
 
 * ``state``: every field of `model.controller.State` read back (shapes and dtypes as the golden
-  model's), and the ASE log, which the hardware does not keep: after every tick the harness reads
-  the episode fields (running, L4 neuron, movement, tick in epoch); a tick that ends an epoch
-  (running, tick + 1 = epoch_ticks at its start, or a running forward and a frame at or below
-  the forward stop, whose epoch count is read before the tick) is followed by reading ASE,
-  epoch and r_prev (the reward of (12)/(13) that epoch used) of that (j, m), giving the golden
-  log's tick, neuron, movement, epoch, ASE and r (its delta is not observable: NaN);
+  model's), and the ASE log, which the hardware does not keep: after each harness call the
+  episode fields (running, L4 neuron, movement, tick in epoch) are read, and a call stops before
+  a tick that can end an epoch (running, tick + 1 = epoch_ticks, or a running forward and a
+  frame at or below the forward stop, whose epoch count is read before the tick). That tick
+  runs alone and is followed by reading ASE, epoch and r_prev (the reward of (12)/(13) that
+  epoch used) of that (j, m), giving the golden log's tick, neuron, movement, epoch, ASE and r
+  (its delta is not observable: NaN);
 * ``stats()``: `model.controller.Controller.stats` itself, on that state.
 
 The design is a lane controller (`hdl.designs.LaneDesign`: parameters, seed, lanes); the seed
@@ -30,6 +31,7 @@ from hdl import schedule
 from hdl.controller import REGION, REGIONS, has_hold
 from hdl.designs import LaneDesign
 from model import controller as golden_controller
+from model import topology as T
 from model.blocks.learning import FORWARD
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
 from model.fixed import F_ASE, ONE
@@ -41,8 +43,7 @@ from .build import DEFAULT_DESIGN, build_library
 
 __all__ = ["RtlController"]
 
-_EP_WATCH = ("running", "l4", "movement", "tick")   # episode fields read after every tick
-_P_U8 = ctypes.POINTER(ctypes.c_uint8)
+_EP_WATCH = ("running", "l4", "movement", "tick")   # episode fields read after every call
 _P_U32 = ctypes.POINTER(ctypes.c_uint32)
 _P_U64 = ctypes.POINTER(ctypes.c_uint64)
 
@@ -63,8 +64,10 @@ def _load(path) -> ctypes.CDLL:
     lib.snn_read.restype = None
     lib.snn_read.argtypes = [ctypes.c_void_p, _P_U32, ctypes.c_int64, _P_U64]
     lib.snn_run.restype = ctypes.c_int64
+    # the motor and cycle buffers by address (a call writes into them at an offset)
     lib.snn_run.argtypes = [ctypes.c_void_p] + [ctypes.c_int32] * 5 + [
-        ctypes.c_int64, _P_U8, _P_U32, _P_U32, ctypes.c_int64, _P_U64, ctypes.c_int64]
+        ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p, _P_U32, ctypes.c_int64, _P_U64,
+        ctypes.c_int64]
     return lib
 
 
@@ -86,9 +89,17 @@ class RtlController:
         self._lib = _load(self.library.path)
         self._h = ctypes.c_void_p(self._lib.snn_new())
         self._template = initial_state(np.int64, ONE, self.seed)   # shapes of the golden state
-        self._ep_addrs = np.array([design.rb_address("ep", EP_FIELDS.index(f))
-                                   for f in _EP_WATCH], np.uint32)
+        # read after every harness call: the episode fields, and for `sim.probe` the active
+        # neuron of both layer-4 clusters
+        self._watch_addrs = np.array([design.rb_address("ep", EP_FIELDS.index(f))
+                                      for f in _EP_WATCH]
+                                     + [design.rb_address("active", c) for c in T.C_L4],
+                                     np.uint32)
+        self._watch = np.zeros(self._watch_addrs.size, np.uint64)   # after the last tick run
+        self._ep = self._watch[:len(_EP_WATCH)]
         self._max_cycles = 4 * design.max_cycles_per_tick + 64
+        self._ep_args = (_ptr(self._watch_addrs, _P_U32), self._watch_addrs.size,
+                         _ptr(self._watch, _P_U64), self._max_cycles)
         self._epoch_ticks = self.fixed.epoch_ticks
         self.harness_seconds = 0.0      # wall time inside the C harness (the Verilated model)
         self.reset()
@@ -109,7 +120,7 @@ class RtlController:
                                f"init_cycles({self.lanes}) + 1 = {init + 1}")
         self._ticks = 0
         self._motors = np.zeros(0, np.uint8)
-        self._ep_rows = np.zeros((0, len(_EP_WATCH)), np.uint64)   # see _buffers
+        self._watch[:] = 0              # reset: no episode running (no tick run to probe)
         self._buffers(64)
         self._log: list[tuple] = []
         self._cached: tuple[int, State] | None = None
@@ -122,84 +133,75 @@ class RtlController:
         """Advance n_ticks with the same frame; the motor command after every tick. The cycle
         count of every tick (request to ``done``) is left in ``last_cycles``."""
         n = check_run(frame, n_ticks)
-        # an epoch's ASE is read once per call: two epoch ends of one (j, m) in a call need
-        # shorter calls
-        enc = [int(v) for v in self.encode(frame)]
-        # and an epoch the forward stop ends is numbered by the epoch count before its tick
-        step = n if self.fixed.epoch_ticks > n and not self._stops(enc) else 1
-        motors = np.zeros(n, np.uint8)
-        cycles = np.zeros(n, np.uint32)
-        for k0 in range(0, n, step):
-            m = min(step, n - k0)
-            self._run(enc, m)
-            motors[k0:k0 + m] = self._motors[:m]
-            cycles[k0:k0 + m] = self._cycles[:m]
-        self.last_cycles = cycles
-        return motors.astype(np.int64)
+        self._run([int(v) for v in self.encode(frame)], n)
+        self.last_cycles = self._cycles[:n].copy()
+        return self._motors[:n].astype(np.int64)
+
+    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
+        """The motor command after the last of n_ticks ticks with the same frame."""
+        n = check_run(frame, n_ticks)
+        self._run([int(v) for v in self.encode(frame)], n)
+        self.last_cycles = self._cycles[:n].copy()
+        return Move(int(self._motors[n - 1]))
 
     def _buffers(self, n: int) -> None:
-        """The harness's output buffers for calls of up to n ticks, and their pointers (made
-        once: ctypes' data_as costs more than a short call). Row 0 of the episode buffer holds
-        the fields after the previous call's last tick."""
+        """The harness's output buffers for calls of up to n ticks, and their addresses (taken
+        once: ctypes' data_as costs more than a short call)."""
         if self._motors.size < n:
-            last = self._ep_rows[0].copy() if self._ep_rows.size else np.zeros(len(_EP_WATCH))
             self._motors, self._cycles = np.zeros(n, np.uint8), np.zeros(n, np.uint32)
-            self._ep_rows = np.zeros((n + 1, len(_EP_WATCH)), np.uint64)
-            self._ep_rows[0] = last
-            self._ptrs = (_ptr(self._motors, _P_U8), _ptr(self._cycles, _P_U32),
-                          _ptr(self._ep_addrs, _P_U32), len(_EP_WATCH),
-                          _ptr(self._ep_rows[1:], _P_U64), self._max_cycles)
+            self._at = (self._motors.ctypes.data, self._cycles.ctypes.data)
 
     def _stops(self, enc: list[int]) -> bool:
         """Whether the frame ends a learning forward (`LearningParams.forward_stop_m`)."""
         return 0 < self.fixed.forward_stop_mm and enc[1] <= self.fixed.forward_stop_mm
 
     def _run(self, enc: list[int], n: int) -> None:
-        """n ticks with the encoded frame: motors and cycle counts into the buffers, the ASE
-        log of every epoch that ended (a frame that stops a forward: one tick a call)."""
+        """n ticks with the encoded frame: motors and cycle counts into the buffers, and the ASE
+        log of every epoch that ended.
+
+        The episode fields are read after each harness call, and a call runs no further than
+        the next tick that can end an epoch: the running epoch's last (its tick in epoch + 1 =
+        epoch_ticks; an epoch that starts inside a call needs epoch_ticks more ticks), or with a
+        frame at or below the forward stop, where a forward started in one tick ends in the
+        next, every tick. A tick that ends an epoch runs alone, and its epoch's ASE, epoch count
+        and r_prev are read after it; an epoch the forward stop ends is numbered by its count
+        before the tick (the stop sets the count to its end)."""
         self._buffers(n)
-        stopped = None         # (j, m, epoch count before) of a forward this tick stops
-        if self._stops(enc):
-            assert n == 1, n
-            run, j, m = (int(v) for v in self._ep_rows[0][:3])
-            if run and m == FORWARD:
-                stopped = (j, m, int(self.readback([("epoch", j << 2 | m)])[0]))
-        t0 = time.perf_counter()
-        rc = self._lib.snn_run(self._h, *enc, n, *self._ptrs)
-        self.harness_seconds += time.perf_counter() - t0
-        if rc == -1:
-            raise RuntimeError(f"RTL tick {self._ticks}: no done within {self._max_cycles} cycles")
-        if rc == -2:
-            raise RuntimeError(f"RTL tick {self._ticks}: overrun set")
-        rows = self._ep_rows
-        before = rows[:n]                       # the fields before each tick of this call
-        ended = np.flatnonzero((before[:, 0] != 0) & (before[:, 3] + 1 == self._epoch_ticks))
-        if stopped is not None:
-            ended = np.array([0])
-        if ended.size:
-            jm = [(int(before[k, 1]), int(before[k, 2])) for k in ended]
-            q = len(jm)
-            vals = self.readback([("ase", j << 2 | m) for j, m in jm]
-                                 + [("epoch", j << 2 | m) for j, m in jm]
-                                 + [("r_prev", j << 2 | m) for j, m in jm])
-            for i, (k, (j, m)) in enumerate(zip(ended, jm)):
-                epoch = int(vals[q + i]) if stopped is None else stopped[2] + 1
+        stops = self._stops(enc)
+        done = 0
+        while done < n:
+            running, j, m, t = (int(v) for v in self._ep)
+            stop = stops and running and m == FORWARD
+            if running and (stop or t + 1 == self._epoch_ticks):
+                before = int(self.readback([("epoch", j << 2 | m)])[0]) if stop else 0
+                self._call(enc, done, 1)
+                ase, epoch, r = (int(v) for v in self.readback(
+                    [("ase", j << 2 | m), ("epoch", j << 2 | m), ("r_prev", j << 2 | m)]))
                 if len(self._log) < LOG_CAPACITY:
-                    self._log.append((self._ticks + int(k), j, m, epoch, int(vals[i]),
-                                      int(vals[2 * q + i])))
-        rows[0] = rows[n]
+                    self._log.append((self._ticks + done, j, m, before + 1 if stop else epoch,
+                                      ase, r))
+                done += 1
+                continue
+            free = 1 if stops else self._epoch_ticks - 1 - t if running else self._epoch_ticks
+            k = min(n - done, free)
+            self._call(enc, done, k)
+            done += k
         self._ticks += n
         self._cached = None
 
-    def run(self, frame: SensorFrame, n_ticks: int) -> Move:
-        """The motor command after the last of n_ticks ticks with the same frame."""
-        n = check_run(frame, n_ticks)
-        enc = [int(v) for v in self.encode(frame)]
-        if self.fixed.epoch_ticks <= n or (n > 1 and self._stops(enc)):
-            return Move(int(self.run_trace(frame, n)[-1]))
-        self._run(enc, n)
-        self.last_cycles = self._cycles[:n].copy()
-        return Move(int(self._motors[n - 1]))
+    def _call(self, enc: list[int], at: int, k: int) -> None:
+        """Ticks at..at+k-1 of the buffers with the encoded frame, one harness call; the
+        episode fields read after the last."""
+        t0 = time.perf_counter()
+        rc = self._lib.snn_run(self._h, *enc, k, self._at[0] + at, self._at[1] + 4 * at,
+                               *self._ep_args)
+        self.harness_seconds += time.perf_counter() - t0
+        if rc == -1:
+            raise RuntimeError(f"RTL tick {self._ticks + at}: no done within {self._max_cycles} "
+                               f"cycles")
+        if rc == -2:
+            raise RuntimeError(f"RTL tick {self._ticks + at}: overrun set")
+
     tick = golden_controller.Controller.tick
 
     # -- reading ---------------------------------------------------------------------------------
@@ -211,6 +213,14 @@ class RtlController:
     def cycles(self) -> int:
         """Clock cycles since construction (ticks, readbacks, resets)."""
         return int(self._lib.snn_cycles(self._h))
+
+    def l4_watch(self, side: int) -> tuple[int, int]:
+        """``(active, running)`` after the last tick run, as read after it: the active neuron
+        of the layer-4 cluster of ``side`` (-1: none) and the episode's running flag."""
+        active = int(self._watch[len(_EP_WATCH) + side])
+        if active >> (self.library.rb_width - 1) & 1:       # the signed region, sign-extended
+            active -= 1 << self.library.rb_width
+        return active, int(self._ep[0])
 
     def readback(self, items) -> np.ndarray:
         """rb_data of (region name, index) pairs, signed regions sign-extended, as int64."""

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(BUILD_ROOT / lib.digest)
     lib = build_library(design=design)
     print(f"library {lib.path}: {'built' if lib.built else 'cached'} in {lib.build_seconds:.1f} s "
-          f"(Verilog generation {'+ verilate, compile, link' if lib.built else 'and hash only'})")
+          f"({'verilate, compile, link' if lib.built else 'the Verilog and the library found'})")
     ctl = RtlController(design=design)
     cpu0 = time.process_time()
     r = run_experiment(args.arena, ctl, duration_s=args.duration, seed=args.seed,
