@@ -134,3 +134,34 @@ def test_lockstep_compares_the_variants_state(rtl_library):
     lock.golden.hold[2] += 1          # the left cluster's hold counter
     lock.compare_state()
     assert lock.tally.state_mismatches == 1 and "hold" in lock.tally.errors[-1]
+
+
+def test_host_log_with_calls_of_any_length(rtl_library):
+    """The RTL's host ASE log is read after each harness call, a call stopping before a tick
+    that can end an epoch. Given the frames of an 80-s golden exp1 run replayed open loop in
+    calls of 1-37 ticks (each step's 10 ticks cut at random points, every seventh frame held
+    for 37) and, now and then while a forward runs, a frame at the forward stop, the log, the
+    state and every motor command equal the golden model's."""
+    from model.blocks.learning import FORWARD
+    from model.state import EP_MOVEMENT, EP_RUNNING
+    from sim.loop import run_experiment
+    from sim.verification.cosim import Lockstep
+    r = run_experiment("exp1", "golden", duration_s=80.0, seed=0)
+    lock = Lockstep(seed=0, state_every=100, lanes=4)
+    rng = np.random.default_rng(3)
+    stop_mm, follow, stops = lock.golden.fixed.forward_stop_mm, int(r.arena.follow), 0
+    for k in range(r.x.size):
+        frame = SensorFrame(r.d_left[k], r.d_front[k], r.d_right[k], int(r.closest_sonar[k]),
+                            follow)
+        ep = lock.golden.state.ep
+        if ep[EP_RUNNING] and ep[EP_MOVEMENT] == FORWARD and rng.random() < 0.01:
+            frame = replace(frame, d_front=stop_mm / 1000.0 - 0.05)
+        stops += bool(ep[EP_RUNNING] and ep[EP_MOVEMENT] == FORWARD
+                      and lock.golden.encode(frame)[1] <= stop_mm)
+        ticks = 37 if k % 7 == 6 else 10
+        cuts = sorted(set(rng.integers(1, ticks, size=rng.integers(0, 3)).tolist()))
+        for n in np.diff([0, *cuts, ticks]):
+            lock.run(frame, int(n))
+    lock.compare_state()
+    assert lock.tally.mismatches == 0, lock.tally.errors
+    assert stops >= 3 and lock.golden.state.log_n[0] >= 20, (stops, lock.golden.state.log_n)
