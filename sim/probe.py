@@ -3,9 +3,10 @@ active layer-4 neuron and whether a learning movement (a TD episode, Sec. III-F)
 
 `learning_probe` returns a reader for the backends that can tell: the float and golden models
 from their ``state`` (``active``, ``ep[0]``); the RTL through its readback port (the same two
-state words, which `hdl.verilated.rtl.RtlController` reads after every harness call), also when
-it runs in lock step with the golden model (the ``rtl`` of ``sim.verification.cosim.Lockstep``). Other backends (the board, the rule-based
-references) get None, and their trajectory leaves the two columns empty.
+state words, which `hdl.verilated.rtl.RtlController` reads after every harness call), also
+when it runs in lock step with the golden model (the ``rtl`` of
+``sim.verification.cosim.Lockstep``). Other backends (the board, the rule-based references) get
+None, and their trajectory leaves the two columns empty.
 """
 
 from __future__ import annotations

@@ -31,25 +31,30 @@ from hdl import schedule
 from hdl.controller import REGION, REGIONS, has_hold
 from hdl.designs import LaneDesign
 from model import controller as golden_controller
-from model import topology as T
 from model.blocks.learning import FORWARD
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
 from model.fixed import F_ASE, ONE
 from model.frame import Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
-from model.state import EP_FIELDS
 
-from .build import DEFAULT_DESIGN, build_library
+from .build import DEFAULT_DESIGN, EP_WATCH, WATCH, build_library
 
 __all__ = ["RtlController"]
 
-_EP_WATCH = ("running", "l4", "movement", "tick")   # episode fields read after every call
 _P_U32 = ctypes.POINTER(ctypes.c_uint32)
 _P_U64 = ctypes.POINTER(ctypes.c_uint64)
 
 
 def _ptr(a: np.ndarray, kind):
     return a.ctypes.data_as(kind)
+
+
+def _from_words(words: np.ndarray, signed: np.ndarray, width: int) -> np.ndarray:
+    """Readback words as int64, those of signed regions (``signed``) sign-extended from the
+    readback width."""
+    vals = words.astype(np.int64)
+    vals[signed & (vals >> (width - 1) & 1).astype(bool)] -= 1 << width
+    return vals
 
 
 def _load(path) -> ctypes.CDLL:
@@ -89,14 +94,13 @@ class RtlController:
         self._lib = _load(self.library.path)
         self._h = ctypes.c_void_p(self._lib.snn_new())
         self._template = initial_state(np.int64, ONE, self.seed)   # shapes of the golden state
-        # read after every harness call: the episode fields, and for `sim.probe` the active
-        # neuron of both layer-4 clusters
-        self._watch_addrs = np.array([design.rb_address("ep", EP_FIELDS.index(f))
-                                      for f in _EP_WATCH]
-                                     + [design.rb_address("active", c) for c in T.C_L4],
+        # read after every harness call (`build.WATCH`): the episode fields, and for
+        # `sim.probe` the active neuron of both layer-4 clusters
+        self._watch_addrs = np.array([design.rb_address(name, i) for name, i in WATCH],
                                      np.uint32)
-        self._watch = np.zeros(self._watch_addrs.size, np.uint64)   # after the last tick run
-        self._ep = self._watch[:len(_EP_WATCH)]
+        self._watch_signed = np.array([REGION[name].signed for name, _ in WATCH], bool)
+        self._watch = np.zeros(len(WATCH), np.uint64)   # after the last tick run
+        self._ep = self._watch[:len(EP_WATCH)]
         self._max_cycles = 4 * design.max_cycles_per_tick + 64
         self._ep_args = (_ptr(self._watch_addrs, _P_U32), self._watch_addrs.size,
                          _ptr(self._watch, _P_U64), self._max_cycles)
@@ -217,10 +221,8 @@ class RtlController:
     def l4_watch(self, side: int) -> tuple[int, int]:
         """``(active, running)`` after the last tick run, as read after it: the active neuron
         of the layer-4 cluster of ``side`` (-1: none) and the episode's running flag."""
-        active = int(self._watch[len(_EP_WATCH) + side])
-        if active >> (self.library.rb_width - 1) & 1:       # the signed region, sign-extended
-            active -= 1 << self.library.rb_width
-        return active, int(self._ep[0])
+        words = _from_words(self._watch, self._watch_signed, self.library.rb_width)
+        return int(words[len(EP_WATCH) + side]), int(words[0])
 
     def readback(self, items) -> np.ndarray:
         """rb_data of (region name, index) pairs, signed regions sign-extended, as int64."""
@@ -238,9 +240,7 @@ class RtlController:
 
         def read() -> np.ndarray:
             self._lib.snn_read(*args)
-            vals = out.astype(np.int64)
-            vals[signed & (vals >> (w - 1) & 1).astype(bool)] -= 1 << w
-            return vals
+            return _from_words(out, signed, w)
         return read
 
     def read_region(self, name: str) -> np.ndarray:

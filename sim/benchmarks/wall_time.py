@@ -4,10 +4,10 @@ Part 1 times the simulator's own per-step work on poses along a circle in the ar
 compiled sensing (`sim.world.scan._scan`: laser 361 beams, 16 sonars x 5 cone rays, noise, region
 minima, closest sonar) and the limiter's compiled decision (`sim.world.limiter._decide`) called
 from compiled code as the compiled step (`sim.step`) calls them (the fastest of five passes over
-the poses), the noise drawn as the loop draws it (`Scanner.next_row`), the same through their Python interfaces
-(`Scanner.read`, `Limiter.apply`) and the numpy reference (`sim.world.sensors.Sensors.read`), the
-exact body clearance and one pymunk step, and projects them to a run of ``--duration`` model
-seconds. Part 2 runs that experiment with each controller backend asked for (by default golden, then
+the poses), the noise drawn as the loop draws it (`Scanner.next_row`), the same through their
+Python interfaces (`Scanner.read`, `Limiter.apply`) and the numpy reference
+(`sim.world.sensors.Sensors.read`), the exact body clearance and one pymunk step, and projects
+them to a run of ``--duration`` model seconds. Part 2 runs that experiment with each controller backend asked for (by default golden, then
 float) and splits its wall time into the compiled step (sensing, controller and limiter in one
 call; for a backend outside `sim.step` the three apart), physics and the rest (clearance, the
 probe, bookkeeping).

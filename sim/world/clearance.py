@@ -14,7 +14,7 @@ import numpy as np
 
 from model.jit import cached_njit
 from sim.world import pioneer
-from sim.world.geometry import Walls
+from sim.world.geometry import Walls, segment_distance
 
 __all__ = ["box_clearance", "MinClearance"]
 
@@ -36,8 +36,7 @@ def _box_clearance(a, e, x, y, th):
         side_min, side_max = math.inf, -math.inf                   # corners against the wall line
         for k in range(4):
             cx, cy = _CORNERS[k, 0], _CORNERS[k, 1]
-            u = min(max(((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
-            dist = min(dist, np.hypot(ax + u * ex - cx, ay + u * ey - cy))
+            dist = min(dist, segment_distance(ax, ay, ex, ey, cx, cy))
             side = (cx - ax) * ey - (cy - ay) * ex
             side_min, side_max = min(side_min, side), max(side_max, side)
         overlap = (min(ax, bx) <= _FRONT and max(ax, bx) >= -_REAR and min(ay, by) <= _HALF

@@ -7,9 +7,21 @@ query per beam. Walls are line segments of zero thickness; a thick wall is writt
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["Walls", "cast_rays"]
+from model.jit import cached_njit
+
+__all__ = ["Walls", "cast_rays", "segment_distance"]
+
+
+@cached_njit("geometry")
+def segment_distance(ax, ay, ex, ey, px, py):
+    """Distance from the point (px, py) to the segment from (ax, ay) along (ex, ey) (of positive
+    length, as `Walls` holds them), compiled."""
+    u = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+    return math.hypot(ax + u * ex - px, ay + u * ey - py)
 
 
 class Walls:

@@ -25,7 +25,7 @@ import numpy as np
 from model.frame import D_MAX_M
 from model.jit import cached_njit
 from sim.world import pioneer
-from sim.world.geometry import Walls
+from sim.world.geometry import Walls, segment_distance
 from sim.world.sensors import Reading
 
 __all__ = ["Scanner"]
@@ -54,21 +54,11 @@ def _hit(seg, w, ox, oy, dx, dy):
 
 
 @cached_njit("scan")
-def _distance(seg, w, px, py):
-    """Distance from the point (px, py) to wall ``w`` of ``seg``: no ray from that point meets
-    the wall nearer."""
-    ax, ay, ex, ey = seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3]
-    length2 = ex * ex + ey * ey
-    f = 0.0 if length2 == 0.0 else min(max(((px - ax) * ex + (py - ay) * ey) / length2, 0.0), 1.0)
-    return math.hypot(ax + f * ex - px, ay + f * ey - py)
-
-
-@cached_njit("scan")
 def _nearest_first(seg, px, py, dist, order):
     """The walls' distances from (px, py) into ``dist`` and their indices, nearest first, into
     ``order`` (insertion sort: a dozen walls)."""
     for w in range(seg.shape[0]):
-        d = _distance(seg, w, px, py)
+        d = segment_distance(seg[w, 0], seg[w, 1], seg[w, 2], seg[w, 3], px, py)
         j = w
         while j > 0 and dist[j - 1] > d:
             dist[j], order[j] = dist[j - 1], order[j - 1]
@@ -146,7 +136,8 @@ def _scan(x, y, th, row, seg, laser_x, beam_dir, first, step, margin, bearing_no
         for r in range(i * rays_per_cone, (i + 1) * rays_per_cone):
             mx, my = sonar_mount[r, 0], sonar_mount[r, 1]
             px, py = x + c * mx - s * my, y + s * mx + c * my
-            dx, dy = c * sonar_dir[r, 0] - s * sonar_dir[r, 1], s * sonar_dir[r, 0] + c * sonar_dir[r, 1]
+            dx = c * sonar_dir[r, 0] - s * sonar_dir[r, 1]
+            dy = s * sonar_dir[r, 0] + c * sonar_dir[r, 1]
             for j in range(n_walls):
                 if dist[j] - sonar_reach - TIE_M >= nearest:
                     break
@@ -185,7 +176,8 @@ class Scanner:
         self.arguments = (
             np.ascontiguousarray(np.column_stack([walls.a, walls.e])), pioneer.LASER_X_M,
             np.column_stack([np.cos(laser._bearings), np.sin(laser._bearings)]), first, step,
-            laser.angle_noise_rad + 1e-6, *self._blocks[:2], pioneer.LASER_RANGE_M, np.ascontiguousarray(sonar._mount),
+            laser.angle_noise_rad + 1e-6, *self._blocks[:2], pioneer.LASER_RANGE_M,
+            np.ascontiguousarray(sonar._mount),
             float(np.hypot(sonar._mount[:, 0], sonar._mount[:, 1]).max()),
             np.column_stack([np.cos(sonar._bearings), np.sin(sonar._bearings)]),
             sonar.rays_per_cone, self._blocks[2], pioneer.SONAR_MIN_RANGE_M,
