@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
 ARENA ?= exp1
-# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden
+# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden then float
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
@@ -100,7 +100,7 @@ search: $(STAMP)
 	$(PY) -m sim.research.search --trials $(TRIALS) --duration $(DURATION) $(if $(JOBS),--jobs $(JOBS))
 
 bench-sim: $(STAMP)
-	$(PY) -m sim.benchmarks.wall_time --arena $(ARENA) --backend $(or $(BACKEND),golden) --duration $(DURATION) --seed $(SEED)
+	$(PY) -m sim.benchmarks.wall_time --arena $(ARENA) $(if $(BACKEND),--backend $(BACKEND)) --duration $(DURATION) --seed $(SEED)
 
 # The Verilated RTL in the loop against the golden model, tick by tick (zero mismatches, exit 1
 # otherwise); the RTL library is built into build/rtl/ on first use. STATE_EVERY: ticks between

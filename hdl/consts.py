@@ -29,7 +29,7 @@ from model.fixed import FixedParams
 from model.golden import CLASS_COLUMNS
 
 __all__ = ["bits_for", "check_fixed", "class_column", "ShiftColumn", "ClassedUnit", "rom",
-           "round_shift", "mulc_const", "DSP_WIDTH", "dsp_mul"]
+           "round_shift", "mulc_const", "DSP_WIDTH", "dsp_mul", "shift_add_mul"]
 
 DSP_WIDTH = 18      # operand width of an ECP5 MULT18X18D (unsigned or signed)
 
@@ -179,12 +179,21 @@ def dsp_mul(m: Module, a: Value, b: Value | int, *, name: str, width: int = DSP_
     if low:
         total = total + _tree_sum(m, low, f"{name}_b")
     if len(a_hi):
-        high = [Mux(a_hi[j], b_hi << j, 0) for j in range(len(a_hi))]
-        if shape.signed:
-            high[-1] = -high[-1]
-        total = total + (_tree_sum(m, high, f"{name}_a") << (a_bits + r))
+        a_hi = a_hi.as_signed() if shape.signed else a_hi
+        total = total + (shift_add_mul(m, a_hi, b_hi, name=f"{name}_a") << (a_bits + r))
     total = total.as_unsigned()[:shape.width]     # the exact product fits its shape
     return total.as_signed() if shape.signed else total
+
+
+def shift_add_mul(m: Module, a: Value, b: Value, *, name: str) -> Value:
+    """a * b for an unsigned b without DSP blocks: one copy of ``b << j`` per bit j of a (a's
+    sign bit with weight -2^j if a is signed), summed as `dsp_mul`'s balanced tree."""
+    if b.shape().signed:
+        raise ValueError(f"shift_add_mul {name!r}: b must be unsigned, not {b.shape()!r}")
+    terms = [Mux(a[j], b << j, 0) for j in range(len(a))]
+    if a.shape().signed:
+        terms[-1] = -terms[-1]
+    return _tree_sum(m, terms, name)
 
 
 def _tree_sum(m: Module, terms: list[Value], name: str) -> Value:

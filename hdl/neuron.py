@@ -8,7 +8,7 @@ largest sum the topology can form and sizes the ``i_current`` port.
 
 from __future__ import annotations
 
-from amaranth.hdl import Module, Mux, Signal, Value, signed
+from amaranth.hdl import Const, Module, Mux, Signal, Value, signed
 from amaranth.lib import wiring
 from amaranth.lib.wiring import In, Out
 
@@ -17,7 +17,7 @@ from model.fixed import (ASE_BITS, F_SYN, L5_PRODUCT_SHIFT, MEM_BITS, MEM_MAX, O
                          FixedParams, mulc)
 
 from .consts import (DSP_WIDTH, ClassedUnit, bits_for, check_fixed, class_column, dsp_mul,
-                     mulc_const, rom)
+                     mulc_const, rom, shift_add_mul)
 
 __all__ = ["MembraneUnit", "GateInput", "Layer5Input", "input_from_y", "input_bound",
            "gate_input_max", "l5_input_max"]
@@ -54,8 +54,13 @@ class MembraneUnit(ClassedUnit, wiring.Component):
     otherwise:            u' = min(u + mulc(I - u, k_leak, s_leak), MEM_MAX)        (1)
                           u' >= theta[c]: spike, u' = reset[c], r' = refractory     (2), (3)
 
-    I - u is signed; its product with k_leak is exact (no truncation; two DSP blocks for the low
-    36 bits of I - u, its top bits and k_leak's low bits as shift-adds: `hdl.consts.dsp_mul`). Since
+    I - u is signed; its product with k_leak is exact, in two parts: d_lo k_leak (d_lo the low
+    LO = 36 bits of I - u, unsigned, on two DSP blocks: `hdl.consts.dsp_mul`) and d_hi k_leak
+    (the signed top bits, as shift-adds: `hdl.consts.shift_add_mul`). As 2^LO is a multiple of
+    2^s_leak, mulc(I - u) = ((d_lo k + 2^(s-1)) >> s) + (d_hi k << (LO - s)) exactly, and no
+    value of the unit is wider than 64 bits: the Verilated model evaluates it in machine words,
+    where the one 65-bit product was multi-word arithmetic repeated for every bit of its sign
+    extension. Since
     k_leak < 2^s_leak, u' >= 0 for every u >= 0 and I >= 0, so only the upper bound saturates
     (as in the golden model).
 
@@ -108,6 +113,10 @@ class MembraneUnit(ClassedUnit, wiring.Component):
         if not 0 < fixed.k_leak < (1 << fixed.s_leak):
             raise ValueError(f"MembraneUnit needs 0 < k_leak / 2^s_leak < 1 (tau_mem > 1 tick), "
                              f"not k_leak={fixed.k_leak}, s_leak={fixed.s_leak}")
+        # I - u splits at bit LO: its low LO bits on two DSP blocks, the rest as shift-adds
+        self._lo_bits = min(2 * DSP_WIDTH, max(current_width, MEM_BITS))
+        if fixed.s_leak > self._lo_bits:
+            raise ValueError(f"MembraneUnit needs s_leak <= {self._lo_bits}, not {fixed.s_leak}")
         self._fixed = fixed
         self._current_width = current_width
         self._tag_width = tag_width
@@ -160,24 +169,29 @@ class MembraneUnit(ClassedUnit, wiring.Component):
         if n_tag:
             m.d.sync += s1_tag.eq(self.i_tag)
 
-        # -- stage 2: (I - u) k_leak -----------------------------------------------------------
-        prod = dsp_mul(m, s1_d, fx.k_leak, name="leak", a_bits=2 * DSP_WIDTH)
+        # -- stage 2: (I - u) k_leak as d_lo k + d_hi k 2^LO, d_lo the low LO bits of I - u ----
+        lo = self._lo_bits
+        p_lo = dsp_mul(m, s1_d.as_unsigned()[:lo], fx.k_leak, name="leak")
+        p_hi = shift_add_mul(m, s1_d[lo:].as_signed(), Const(fx.k_leak), name="leak_a")
         s2_valid = Signal(name="s2_valid")
         s2_v = Signal(MEM_BITS, name="s2_v")
-        s2_p = Signal(signed(len(prod)), name="s2_p")
+        s2_lo = Signal(len(p_lo), name="s2_lo")
+        s2_hi = Signal(signed(len(p_hi)), name="s2_hi")
         s2_refr = Signal(name="s2_refr")
         s2_ref = Signal(self.ref_bits, name="s2_ref")
         s2_theta = Signal(len(theta), name="s2_theta")
         s2_reset = Signal(MEM_BITS, name="s2_reset")
         s2_tag = Signal(n_tag, name="s2_tag")
-        m.d.sync += [s2_valid.eq(s1_valid), s2_v.eq(s1_v), s2_p.eq(prod), s2_refr.eq(s1_refr),
+        m.d.sync += [s2_valid.eq(s1_valid), s2_v.eq(s1_v), s2_lo.eq(p_lo), s2_hi.eq(p_hi),
+                     s2_refr.eq(s1_refr),
                      s2_ref.eq(s1_ref), s2_theta.eq(s1_theta), s2_reset.eq(s1_reset)]
         if n_tag:
             m.d.sync += s2_tag.eq(s1_tag)
 
         # -- stage 3: round, saturate, threshold, refractory -----------------------------------
-        leak = (s2_p + (1 << (fx.s_leak - 1))) >> fx.s_leak         # mulc(I - u, k, s)   (1)
-        v_new = Signal(signed(len(s2_p) + 2), name="v_new")
+        # mulc(I - u, k, s) (1): 2^LO is a multiple of 2^s, so the high part needs no rounding
+        leak = (s2_hi << (lo - fx.s_leak)) + ((s2_lo + (1 << (fx.s_leak - 1))) >> fx.s_leak)
+        v_new = Signal(signed(len(leak) + 2), name="v_new")
         m.d.comb += v_new.eq(s2_v + leak)
         v_sat = Signal(MEM_BITS, name="v_sat")                       # >= 0 (see docstring)
         m.d.comb += v_sat.eq(Mux(v_new > MEM_MAX, MEM_MAX, v_new))

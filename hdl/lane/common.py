@@ -3,7 +3,7 @@ the network (`model.topology`) and a few small circuit helpers."""
 
 from __future__ import annotations
 
-from amaranth.hdl import Array, Const, Signal, signed
+from amaranth.hdl import Array, Const, Signal, Value, signed
 
 from model import topology as T
 from model.frame import N_SONARS
@@ -12,7 +12,8 @@ from ..consts import bits_for, mulc_const
 
 __all__ = ["N_MOVES", "NEURON_BITS", "TERM_BITS", "NID", "TID", "J_BITS", "M_BITS", "N_SLOTS",
            "NO_CLUSTER", "CLUSTER_BITS", "N_L1_CLUSTERS", "SONAR_BITS", "pick", "fields",
-           "mul_const", "mulc_small", "bit_vector", "signed_bits", "layer4_offset", "fires"]
+           "mul_const", "mulc_small", "bit_vector", "signed_bits", "layer4_offset", "fires",
+           "bit_at"]
 
 N_MOVES = len(T.L5_NAMES)                       # forward, left, right
 NEURON_BITS = bits_for(T.N_NEURONS - 1)
@@ -80,4 +81,26 @@ def layer4_offset(m, n, name: str) -> Signal:
 
 def fires(n, spikes):
     """Neuron ``n`` (an index, or -1: none) has a spike in the vector ``spikes``."""
-    return (n >= 0) & spikes.bit_select(n[:NEURON_BITS], 1)
+    return (n >= 0) & bit_at(spikes, n[:NEURON_BITS])
+
+
+WORD = 64                   # the Verilated model's machine word
+WORD_BITS = 6               # log2(WORD)
+
+
+def bit_at(vector, index):
+    """Bit ``index`` of ``vector`` (an unsigned Value index; 0 past the end), as
+    ``vector.bit_select(index, 1)``, but for a vector wider than a machine word read as a
+    64-bit word picked by the index's high bits (an `Array`, 0 past its end), then a bit of it:
+    about the same logic for synthesis, and no variable shift of the whole vector, which the
+    Verilated model evaluates word by word every cycle."""
+    index = Value.cast(index)
+    if index.shape().signed:
+        raise TypeError(f"bit_at: the index must be unsigned, not {index.shape()!r}")
+    if len(vector) <= WORD:
+        return vector.bit_select(index, 1)
+    lo, hi = index[:WORD_BITS], index[WORD_BITS:]
+    if not len(hi):
+        return vector[:WORD].bit_select(lo, 1)
+    words = [vector[k:k + WORD] for k in range(0, len(vector), WORD)]
+    return Array(words)[hi].bit_select(lo, 1)

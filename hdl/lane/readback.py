@@ -17,8 +17,8 @@ from model.fixed import ASE_BITS, ONE
 
 from ..consts import rom
 from ..synapse import U_BITS, X_BITS, Y_BITS
-from .common import (J_BITS, N_L1_CLUSTERS, N_MOVES, NEURON_BITS, TERM_BITS, TID, fields,
-                     mul_const, pick)
+from .common import (J_BITS, N_L1_CLUSTERS, N_MOVES, NEURON_BITS, TERM_BITS, TID, bit_at,
+                     fields, mul_const, pick)
 from .memories import Geometry
 
 __all__ = ["Readback"]
@@ -128,8 +128,8 @@ class Readback(wiring.Component):
                     m.d.comb += [req.en.eq(1), req.addr.eq(slot >> lg)]
         for req in (mem.r_prev_rd, mem.v_prev_rd):
             m.d.comb += [req.en.eq(1), req.addr.eq(rb_index >> 2)]
-        t_live_k = self.t_live.bit_select(k, 1)
-        n_mem = self.n_live.bit_select(n, 1)
+        t_live_k = bit_at(self.t_live, k)
+        n_mem = bit_at(self.n_live, n)
 
         reg_sources = {
             "rec_phase": pick([self.phase[i] for i in range(len(T.RECEPTORS))], rb_index),
@@ -141,9 +141,9 @@ class Readback(wiring.Component):
             "t_cls": rom(m, rb_index, [int(v) for v in tb["t_cls"]], name="rb_t_cls"),
             "nv": Const(0), "nref": Const(0), "act": Const(0),
             "n_in": Const(-1, TID),
-            "n_live": self.n_live.bit_select(rb_index, 1),
+            "n_live": bit_at(self.n_live, rb_index),
             "n_cls": rom(m, rb_index, [int(v) for v in tb["n_cls"]], name="rb_n_cls"),
-            "spk_out": self.spk_out.bit_select(rb_index, 1),
+            "spk_out": bit_at(self.spk_out, rb_index),
             "active": pick([self.active[i] for i in range(T.N_CLUSTERS)], rb_index),
             "map2": pick([self.map2[i] for i in range(2 * T.N_L2)], rb_index),
             "cnt2": pick([self.cnt2[i] for i in range(2)], rb_index),

@@ -16,7 +16,7 @@ from model.fixed import FixedParams
 
 from ..consts import bits_for, check_fixed
 from ..synapse import SynapseUnit
-from .common import NEURON_BITS
+from .common import NEURON_BITS, bit_at
 from .memories import Geometry
 
 __all__ = ["TerminalPass"]
@@ -77,7 +77,7 @@ class TerminalPass(wiring.Component):
             src = info[1:1 + NEURON_BITS]
             sp1 = Signal(name=f"t_{i}_s1_spike")
             m.d.comb += sp1.eq(Mux(info[0], self.receptor_spikes.bit_select(src[:rec_bits], 1),
-                                   spk_prev.bit_select(src, 1)))
+                                   bit_at(spk_prev, src)))
             ts1.update(sp=sp1, cls=info[1 + NEURON_BITS:])
             m.d.comb += [syn[i].i_valid.eq(ts1["valid"]), syn[i].i_x.eq(mem.tx_rd[i].data),
                          syn[i].i_y.eq(mem.ty_rd[i].data), syn[i].i_u.eq(mem.tu_rd[i].data),
