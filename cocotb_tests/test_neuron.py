@@ -269,5 +269,7 @@ def test_neuron_parameters():
         MembraneUnit(fixed=fx, current_width=0)
     with pytest.raises(ValueError, match="k_leak"):
         MembraneUnit(fixed=dataclasses.replace(fx, k_leak=1 << fx.s_leak))
+    with pytest.raises(ValueError, match="s_leak <= 36, not 37"):
+        MembraneUnit(fixed=dataclasses.replace(fx, s_leak=37))
     # the default current port holds the largest current the topology can form
     assert len(MembraneUnit(fixed=fx).i_current) == bits_for(input_bound(fx))

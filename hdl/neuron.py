@@ -58,11 +58,10 @@ class MembraneUnit(ClassedUnit, wiring.Component):
     LO = 36 bits of I - u, unsigned, on two DSP blocks: `hdl.consts.dsp_mul`) and d_hi k_leak
     (the signed top bits, as shift-adds: `hdl.consts.shift_add_mul`). As 2^LO is a multiple of
     2^s_leak, mulc(I - u) = ((d_lo k + 2^(s-1)) >> s) + (d_hi k << (LO - s)) exactly, and no
-    value of the unit is wider than 64 bits: the Verilated model evaluates it in machine words,
-    where the one 65-bit product was multi-word arithmetic repeated for every bit of its sign
-    extension. Since
-    k_leak < 2^s_leak, u' >= 0 for every u >= 0 and I >= 0, so only the upper bound saturates
-    (as in the golden model).
+    value of the unit is wider than 64 bits, so the Verilated model evaluates it in machine
+    words (a single 65-bit product would be multi-word arithmetic, repeated for every bit of its
+    sign extension). Since k_leak < 2^s_leak, u' >= 0 for every u >= 0 and I >= 0, so only the
+    upper bound saturates (as in the golden model).
 
     Pipeline (`LATENCY` = 3): 1 class look-up (theta, reset), I - u, r > 0; 2 the product;
     3 rounding, saturation, threshold and refractory select. ``i_valid`` in cycle t gives

@@ -1,3 +1,4 @@
+# amaranth: UnusedElaboratable=no
 """`hdl.consts.dsp_mul` and `shift_add_mul` against Python's integer product, and
 `hdl.lane.common.bit_at` against Python's bit of an integer (Amaranth simulator,
 combinational)."""
