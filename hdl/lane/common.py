@@ -85,7 +85,7 @@ def fires(n, spikes):
 
 
 WORD = 64                   # the Verilated model's machine word
-WORD_BITS = 6               # log2(WORD)
+WORD_BITS = WORD.bit_length() - 1     # log2(WORD)
 
 
 def bit_at(vector, index):
