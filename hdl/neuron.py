@@ -112,8 +112,9 @@ class MembraneUnit(ClassedUnit, wiring.Component):
         if not 0 < fixed.k_leak < (1 << fixed.s_leak):
             raise ValueError(f"MembraneUnit needs 0 < k_leak / 2^s_leak < 1 (tau_mem > 1 tick), "
                              f"not k_leak={fixed.k_leak}, s_leak={fixed.s_leak}")
+        self._d_width = max(current_width, MEM_BITS) + 1                      # I - u, signed
         # I - u splits at bit LO: its low LO bits on two DSP blocks, the rest as shift-adds
-        self._lo_bits = min(2 * DSP_WIDTH, max(current_width, MEM_BITS))
+        self._lo_bits = min(2 * DSP_WIDTH, self._d_width - 1)
         if fixed.s_leak > self._lo_bits:
             raise ValueError(f"MembraneUnit needs s_leak <= {self._lo_bits}, not {fixed.s_leak}")
         self._fixed = fixed
@@ -146,14 +147,13 @@ class MembraneUnit(ClassedUnit, wiring.Component):
         m = Module()
         fx = self._fixed
         n_tag = self._tag_width
-        d_width = max(self._current_width, MEM_BITS) + 1
 
         # -- stage 1: class constants, I - u, refractory ---------------------------------------
         theta = rom(m, self.i_cls, self._theta, name="theta")
         reset = rom(m, self.i_cls, self._reset, name="reset", width=MEM_BITS)
         s1_valid = Signal(name="s1_valid")
         s1_v = Signal(MEM_BITS, name="s1_v")
-        s1_d = Signal(signed(d_width), name="s1_d")
+        s1_d = Signal(signed(self._d_width), name="s1_d")
         s1_refr = Signal(name="s1_refr")
         s1_ref = Signal(self.ref_bits, name="s1_ref")
         s1_theta = Signal(len(theta), name="s1_theta")
