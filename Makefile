@@ -5,7 +5,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
 ARENA ?= exp1
-# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden then float
+# BACKEND unset: make sim runs rtl (the Verilated controller), make bench-sim golden then float,
+# make evaluate golden
 BACKEND ?=
 DURATION ?= 1500
 SEED ?= 0
@@ -81,7 +82,7 @@ evaluate: $(STAMP)
 		--duration $(DURATION) \
 		$(if $(FRONT_OFFSET),--front-offset $(FRONT_OFFSET)) $(if $(filter 0,$(LIMITER)),--no-limiter) \
 		$(if $(PROTOCOL),--protocol $(PROTOCOL)) $(foreach r,$(RESTORE),--restore $(r)) \
-		$(if $(NOISE),--noise $(NOISE)) $(if $(JOBS),--jobs $(JOBS))
+		$(if $(NOISE),--noise $(NOISE)) $(if $(JOBS),--jobs $(JOBS)) $(if $(BACKEND),--backend $(BACKEND))
 
 # each departure from the paper restored alone (sim/research/ablate.py): the validation seeds, no
 # limiter; out/ablate/departures.md, the table of docs/model.md (finished seeds are reused)

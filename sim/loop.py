@@ -66,8 +66,8 @@ def controller_for(backend: str, *, seed: int) -> Controller:
     if backend == "board":
         from sim.backends.board import BoardController
         return BoardController.from_env()
-    if backend in ("oracle", "oracle-snn", "oracle-l4"):
-        from sim.backends.oracle import make_oracle
+    from sim.backends.oracle import REFERENCES, make_oracle
+    if backend in REFERENCES:
         return make_oracle(backend, seed=seed)
     raise ValueError(f"unknown controller backend {backend!r}; known: {', '.join(BACKENDS)}")
 

@@ -6,6 +6,7 @@ import pytest
 
 from model.controller import make_controller
 from model.params import DEFAULT, paper_protocol
+from sim.backends.oracle import make_oracle
 from sim.loop import run_experiment
 from sim.research.evaluate import evaluate, main, override
 
@@ -85,3 +86,29 @@ def test_cli_refuses_a_bad_assignment_naming_it(capsys):
     with pytest.raises(SystemExit):
         main(["--set", "activity.nope=1", "--no-progress"])
     assert "has no field 'nope'" in capsys.readouterr().err
+
+
+def test_evaluate_runs_a_reference_as_the_loop_alone_runs_it(tmp_path):
+    """A rule-based reference (`sim.backends.oracle`) goes through the same sequence; exp1's
+    figures are those of the reference run on its own, and each run's files are named after it."""
+    results = evaluate(DEFAULT, seeds=[3], duration_s=6.0, jobs=1, out=tmp_path, progress=False,
+                       backend="oracle-l4", limiter=False)
+    alone = run_experiment("exp1", make_oracle("oracle-l4", seed=3), duration_s=6.0, seed=3,
+                           limiter=False).summary()
+    for key in ("in_band_fraction", "path_length_m", "collisions", "layer_counts"):
+        assert results[3]["exp1"][key] == alone[key]
+    assert (tmp_path / "seed3" / "exp2-oracle-l4" / "summary.json").exists()
+    assert not (tmp_path / "seed3" / "exp2-golden").exists()
+    with pytest.raises(ValueError, match="backend must be one of .*not 'rtl'"):
+        evaluate(DEFAULT, seeds=[3], out=tmp_path, backend="rtl")
+
+
+def test_cli_backend_names_the_folder_and_the_report(tmp_path, capsys):
+    assert main(["--backend", "oracle", "--no-limiter", "--seeds", "4", "--duration", "3",
+                 "--jobs", "1", "--out", str(tmp_path), "--no-progress"]) == 0
+    assert "oracle_nolimiter: oracle, 3 s per run" in capsys.readouterr().out
+    fig = json.loads((tmp_path / "oracle_nolimiter" / "evaluate.json").read_text())
+    assert fig["backend"] == "oracle" and len(fig["runs"]) == 3
+    with pytest.raises(SystemExit):
+        main(["--backend", "board", "--no-progress"])
+    assert "invalid choice: 'board'" in capsys.readouterr().err

@@ -8,8 +8,8 @@ from model import topology as T
 from model.controller import make_controller
 from model.frame import Side
 from model.params import DEFAULT
-from sim.research.step_response import (GROW, SIDE_M, STEPS, _frame, _settled, main, steady_spikes,
-                                        step_responses)
+from sim.research.step_response import (GROW, RAMPS, SIDE_M, STEPS, _frame, _settled, main,
+                                        ramp_crossings, steady_spikes, step_responses)
 
 
 def test_settled_is_the_first_tick_of_the_final_agreeing_run():
@@ -56,6 +56,20 @@ def test_steady_spikes_count_each_side_neuron_of_a_held_distance():
     assert counts[0.6][2] == 0 and counts[1.4][0] == 0     # the far end's neuron stays silent
 
 
+def test_a_ramp_names_no_class_before_its_full_rate_boundary():
+    # model.md's calibration: the target neurons fire on every receptor spike at 178-182 ms, so
+    # a class beyond them is named no sooner than the distance (15) gives those ISIs; the ramp
+    # ends inside the next class, where it must be named
+    r = DEFAULT.receptors
+    at = lambda isi_ms: (isi_ms - r.isi_at_zero_ms) / r.isi_per_m   # noqa: E731
+    far, back_from_far, near, back_from_near = ramp_crossings(0.02, grow_s=4.0, hold_s=4.0)
+    assert [w for _, _, w in RAMPS] == ["far", "target", "near", "target"]
+    assert at(182) <= far <= 1.45 and 1.0 <= back_from_far <= at(183)
+    assert 0.6 <= near <= at(178) and at(177) <= back_from_near <= 1.0
+    with pytest.raises(ValueError, match="rate_m_s must be positive, not 0"):
+        ramp_crossings(0)
+
+
 def test_hold_and_grow_are_validated():
     with pytest.raises(ValueError, match="hold_s.*0.5"):
         step_responses(hold_s=0.5)
@@ -67,4 +81,5 @@ def test_cli_prints_one_row_per_step(capsys):
     assert main(["--hold", "1.5", "--follow", "left"]) == 0
     out = capsys.readouterr().out
     assert out.count(" -> ") == len(STEPS) - 1 and "old / new neuron" in out
+    assert out.count(" cm/s ") == 3 and "first names the next class" in out
     assert main(["--hold", "0"]) == 2

@@ -25,7 +25,9 @@ from sim.perceived import PerceivedSituations
 from sim.wanted import (FRONT_FAR, FRONT_NEAR, SIDE_FAR, SIDE_NEAR, SIDE_TARGET, wanted_for,
                         wanted_move)
 
-__all__ = ["SituationOracle", "PerceivedOracle", "make_oracle"]
+__all__ = ["REFERENCES", "SituationOracle", "PerceivedOracle", "make_oracle"]
+
+REFERENCES = ("oracle", "oracle-snn", "oracle-l4")   # the backends `make_oracle` makes
 
 
 class SituationOracle:
@@ -84,4 +86,4 @@ def make_oracle(backend: str, *, seed: int = 0, params: ControllerParams = DEFAU
         return SituationOracle(params=params)
     if backend in ("oracle-snn", "oracle-l4"):
         return PerceivedOracle(seed=seed, params=params, layer=1 if backend == "oracle-snn" else 4)
-    raise ValueError(f"unknown reference {backend!r}; known: oracle, oracle-snn, oracle-l4")
+    raise ValueError(f"unknown reference {backend!r}; known: {', '.join(REFERENCES)}")

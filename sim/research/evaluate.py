@@ -1,7 +1,8 @@
 """`make evaluate`: judge a parameter change on `make experiments`' sequence at several seeds.
 
 A learned run moves by tens of points between seeds at the same setting (docs/learning.md), so
-one run says little about a change. This runs the golden model through exp1, exp2 (continuing
+one run says little about a change. This runs the golden model (``--backend``: or the float
+reference, or a rule-based reference of `sim.backends.oracle`) through exp1, exp2 (continuing
 exp1's network) and exp3 at each seed, in parallel over seeds, and prints, per run, the time in
 band over the last 500 s, the collisions and how many completed layer-4 neurons learned the
 wanted movement (`sim.wanted`); then the means over all runs, and per experiment the median,
@@ -16,6 +17,7 @@ the validation seeds 5-9 (`sim.research.report`). Each run's files go to
     python -m sim.research.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
     python -m sim.research.evaluate --protocol paper                  # the paper's version
     python -m sim.research.evaluate --restore isi --no-limiter --noise 3
+    python -m sim.research.evaluate --backend oracle-l4 --no-limiter   # layer 4's perception allows
 
 ``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper
 states, ``--restore NAME`` one of them; ``--set`` and an explicit ``--front-offset`` apply on top.
@@ -44,24 +46,26 @@ from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
 from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override,
                                      protocol, restore)
+from sim.backends.oracle import REFERENCES
 from sim.research.experiments import run_all
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
 from sim.world.laser import FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
-__all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS"]
+__all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS", "BACKENDS"]
 
 EXPERIMENTS = ("exp1", "exp2", "exp3")
 
+BACKENDS = ("golden", "float") + REFERENCES   # what `evaluate` runs; the RTL's equality is cosim's
 SEEDS = "0,1,2,3,4,5,6,7,8,9"   # 0-4: the seeds a setting is tuned on; 5-9: judged on
 
 
-def _stored(out: Path, seed: int, duration_s: float) -> dict | None:
+def _stored(out: Path, seed: int, duration_s: float, backend: str = "golden") -> dict | None:
     """The summaries a finished run of this seed left under ``out`` (all three experiments, of
-    this seed and duration), or None."""
+    this seed, duration and backend), or None."""
     found = {}
     for name in EXPERIMENTS:
-        path = out / f"seed{seed}" / f"{name}-golden" / "summary.json"
+        path = out / f"seed{seed}" / f"{name}-{backend}" / "summary.json"
         try:
             s = json.loads(path.read_text())
         except (OSError, ValueError):
@@ -74,9 +78,9 @@ def _stored(out: Path, seed: int, duration_s: float) -> dict | None:
 
 def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
               speeds: tuple[float, float], limiter: bool, out: Path,
-              noise_scale: float = 1.0) -> tuple[int, dict]:
+              noise_scale: float = 1.0, backend: str = "golden") -> tuple[int, dict]:
     sensors = noisy_sensors(front_offset_m=front_offset_m, noise_scale=noise_scale)
-    return seed, run_all("golden", duration_s, seed, out / f"seed{seed}", progress=False,
+    return seed, run_all(backend, duration_s, seed, out / f"seed{seed}", progress=False,
                          params=params, sensors=sensors, forward_speed=speeds[0],
                          turn_rate=speeds[1], limiter=limiter, animate=False)
 
@@ -85,14 +89,17 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
              front_offset_m: float = FRONT_OFFSET_M, forward_speed: float = FORWARD_SPEED_M_S,
              turn_rate: float = TURN_RATE_RAD_S, limiter: bool = True, jobs: int | None = None,
              out: Path, noise_scale: float = 1.0, reuse: bool = False,
-             progress: bool = True) -> dict[int, dict[str, dict]]:
-    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, golden backend, the
+             progress: bool = True, backend: str = "golden") -> dict[int, dict[str, dict]]:
+    """Each seed's summaries by experiment (`sim.research.experiments.run_all`, ``backend`` one of
+    `BACKENDS`: the golden model, the float reference or a rule-based reference; the
     robot at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
     is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
     each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
     three runs of this duration are already under ``out`` is read, not run again."""
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, not {backend!r}")
     if jobs is None:
         jobs = os.cpu_count() or 1
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
@@ -102,10 +109,10 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
     results = {}
     if reuse:
         for s in seeds:
-            found = _stored(out, s, float(duration_s))
+            found = _stored(out, s, float(duration_s), backend)
             if found is not None:
                 results[s] = found
-    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out, noise_scale)
+    args = [(params, s, duration_s, front_offset_m, speeds, limiter, out, noise_scale, backend)
             for s in seeds if s not in results]
     bar = tqdm(total=len(args), desc="seeds", unit="seed", disable=not progress or not args)
     if jobs == 1:
@@ -151,21 +158,24 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
 def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 1500.0,
                      forward_speed: float = FORWARD_SPEED_M_S,
                      turn_rate: float = TURN_RATE_RAD_S, jobs: int | None = None, out: Path,
-                     reuse: bool = False, progress: bool = True) -> dict[int, dict[str, dict]]:
+                     reuse: bool = False, progress: bool = True,
+                     backend: str = "golden") -> dict[int, dict[str, dict]]:
     """`evaluate` of a `sim.research.departures.Setting` (its parameters, front offset, limiter,
     noise)."""
     return evaluate(setting.params, seeds=seeds, duration_s=duration_s,
                     front_offset_m=setting.front_offset_m, forward_speed=forward_speed,
                     turn_rate=turn_rate, limiter=setting.limiter, jobs=jobs, out=out,
-                    noise_scale=setting.noise_scale, reuse=reuse, progress=progress)
+                    noise_scale=setting.noise_scale, reuse=reuse, progress=progress,
+                    backend=backend)
 
 
 def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = "defaults",
           paper: bool = False,
-          speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)) -> str:
-    """The folder name of an evaluation: what differs from the defaults, in the order the
-    command line applies it."""
-    parts = (["paper"] if paper else []) + (
+          speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S),
+          backend: str = "golden") -> str:
+    """The folder name of an evaluation: what differs from the defaults (the golden backend
+    first), in the order the command line applies it."""
+    parts = ([backend] if backend != "golden" else []) + (["paper"] if paper else []) + (
         [f"protocol={protocol_name}"] if protocol_name != "defaults" else
         [f"restore={n}" for n in setting.restored]) + list(sets)
     if setting.front_offset_m != FRONT_OFFSET_M:
@@ -217,6 +227,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="start from model.params.paper_protocol() (every protocol variant off)")
     p.add_argument("--seeds", type=cli.seed_list, default=SEEDS,
                    help=f"comma-separated (default {SEEDS}: 0-4 tune, 5-9 validate)")
+    p.add_argument("--backend", default="golden", choices=BACKENDS,
+                   help="golden (default), float, or a rule-based reference without learning "
+                        "(sim.backends.oracle: what the movements and each layer's perception "
+                        "allow)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
                    help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the "
@@ -260,16 +274,18 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--front-offset: {e}")
     speeds = (args.forward_speed, args.turn_rate)
     name = label(setting, sets=tuple(args.set), protocol_name=args.protocol,
-                 paper=args.paper_protocol, speeds=speeds)
+                 paper=args.paper_protocol, speeds=speeds, backend=args.backend)
     out = args.out / name
     started = time.perf_counter()
     results = evaluate_setting(setting, seeds=seeds, duration_s=args.duration,
                                forward_speed=speeds[0], turn_rate=speeds[1], jobs=args.jobs,
-                               out=out, reuse=args.reuse, progress=not args.no_progress)
+                               out=out, reuse=args.reuse, progress=not args.no_progress,
+                               backend=args.backend)
     wall_s = time.perf_counter() - started
     fig = figures(results)
     out.mkdir(parents=True, exist_ok=True)
-    (out / "evaluate.json").write_text(json.dumps({"label": name, "sets": args.set,
+    (out / "evaluate.json").write_text(json.dumps({"label": name, "backend": args.backend,
+                                                   "sets": args.set,
                                                    "protocol": args.protocol,
                                                    "restored": list(setting.restored),
                                                    "paper_protocol": args.paper_protocol,
@@ -280,8 +296,8 @@ def main(argv: list[str] | None = None) -> int:
                                                    "limiter": setting.limiter,
                                                    "noise_scale": setting.noise_scale,
                                                    "wall_seconds": wall_s, **fig}, indent=2) + "\n")
-    rep = write_report(results, out, title=f"{name}: golden, {args.duration:g} s per run")
-    print(f"{name}: golden, {args.duration:g} s per run; in band over the last 500 s, "
+    rep = write_report(results, out, title=f"{name}: {args.backend}, {args.duration:g} s per run")
+    print(f"{name}: {args.backend}, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
     print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
     for seed in seeds:

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from model.controller import make_controller
 from model.params import DEFAULT, ControllerParams
+from sim.backends.oracle import REFERENCES, make_oracle
 from sim.loop import run_experiment
 from sim.output.files import write_run
 from sim.output.paper import PAPER
@@ -26,13 +27,15 @@ def run_all(backend: str, duration_s: float, seed: int, out: Path, progress: boo
             params: ControllerParams = DEFAULT, sensors: Sensors | None = None,
             forward_speed: float = FORWARD_SPEED_M_S, turn_rate: float = TURN_RATE_RAD_S,
             limiter: bool = True, animate: bool = True) -> dict:
-    """The sequence's summaries by experiment name; each run's files under ``out``; ``limiter``
-    as ``sim.loop.run_experiment`` takes it; ``animate``: each run's animation made
+    """The sequence's summaries by experiment name; ``backend`` "float", "golden" or a rule-based
+    reference of `sim.backends.oracle`; each run's files under ``out``; ``limiter`` as
+    ``sim.loop.run_experiment`` takes it; ``animate``: each run's animation made
     (`sim.output.files.write_run`)."""
     results = {}
-    shared = make_controller(backend, seed=seed, params=params)
+    make = make_oracle if backend in REFERENCES else make_controller
+    shared = make(backend, seed=seed, params=params)
     for name, ctrl in (("exp1", shared), ("exp2", shared),
-                       ("exp3", make_controller(backend, seed=seed, params=params))):
+                       ("exp3", make(backend, seed=seed, params=params))):
         r = run_experiment(name, ctrl, duration_s=duration_s, seed=seed, progress=progress,
                            sensors=sensors, forward_speed=forward_speed, turn_rate=turn_rate,
                            limiter=limiter)
