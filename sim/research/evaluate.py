@@ -44,9 +44,9 @@ from tqdm import tqdm
 
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
+from sim.backends.oracle import REFERENCES
 from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override,
                                      protocol, restore)
-from sim.backends.oracle import REFERENCES
 from sim.research.experiments import run_all
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
 from sim.world.laser import FRONT_OFFSET_M
