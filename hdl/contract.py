@@ -5,7 +5,9 @@ The two controllers are the lane controller (`hdl.controller.Controller`) and th
 (`hdl.seq.SequencerController`). Each is a `wiring.Component` whose signature is `signature`:
 
 * ports: the frame (``d_left``, ``d_front``, ``d_right`` in whole mm, ``closest_sonar``,
-  ``follow``), sampled with a ``tick`` request in a cycle where ``busy`` is low; ``busy``,
+  ``follow``, ``vetoed``: the last command was not driven, `model.frame.SensorFrame`; a host
+  raises it with the first tick of a frame only), sampled with a ``tick`` request in a cycle
+  where ``busy`` is low; ``busy``,
   ``done`` (a one-cycle strobe: the tick is committed), ``overrun`` (sticky: a request while
   busy) and ``motor`` (the last tick's command, bit 0 forward, 1 left, 2 right);
 * readback: the golden state variable at ``rb_addr`` = ``rb_address(name, index)`` (the name
@@ -41,7 +43,7 @@ from .consts import bits_for
 __all__ = ["signature", "ControllerDesign", "FRAME_PORTS", "MOTOR_BITS", "SONAR_BITS",
            "RB_LATENCY"]
 
-FRAME_PORTS = ("d_left", "d_front", "d_right", "closest_sonar", "follow")
+FRAME_PORTS = ("d_left", "d_front", "d_right", "closest_sonar", "follow", "vetoed")
 SONAR_BITS = bits_for(N_SONARS - 1)
 MOTOR_BITS = len(T.L5_NAMES)          # forward, left, right
 RB_LATENCY = 2                        # rb_addr to rb_data, cycles
@@ -60,7 +62,7 @@ def signature(*, distance_bits: int, rb_addr_bits: int, rb_data_bits: int) -> wi
     return wiring.Signature({
         "tick": In(1),
         "d_left": In(d), "d_front": In(d), "d_right": In(d),
-        "closest_sonar": In(SONAR_BITS), "follow": In(1),
+        "closest_sonar": In(SONAR_BITS), "follow": In(1), "vetoed": In(1),
         "busy": Out(1), "done": Out(1), "overrun": Out(1), "motor": Out(MOTOR_BITS),
         "rb_addr": In(_width("rb_addr_bits", rb_addr_bits)),
         "rb_data": Out(_width("rb_data_bits", rb_data_bits)),

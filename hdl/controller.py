@@ -57,7 +57,7 @@ from model.blocks.receptors import TURN_VALUE_MAX, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import golden_constants
 from model.fixed import ASE_BITS, MEM_BITS, ONE, FixedParams, mulc
-from model.frame import N_SONARS
+from model.frame import N_FRAME, N_SONARS
 from model.state import EP_FIELDS, initial, readback_regions
 
 from . import contract, schedule
@@ -157,7 +157,7 @@ def td_ranges(fixed: FixedParams) -> TdRanges:
     """Evaluate the golden reward over every input and propagate intervals through (10), (11),
     (14): the widths of r, V, delta and the unclamped ASE follow."""
     C = golden_constants(fixed)
-    frame = np.zeros(5, np.int64)
+    frame = np.zeros(N_FRAME, np.int64)
     fwd = []
     for d in range(fixed.d_max_mm + 1):
         frame[1] = d

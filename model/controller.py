@@ -11,7 +11,7 @@ import numpy as np
 
 from . import topology as T
 from .fixed import derive, F_ASE, F_MEM, F_TD, ONE
-from .frame import Move, SensorFrame
+from .frame import N_FRAME, Move, SensorFrame
 from .jit import cached_njit
 from .kernel import make_kernel
 from .params import ControllerParams, DEFAULT
@@ -26,8 +26,8 @@ _NO_RECORD = np.zeros((0, T.N_CLUSTERS), np.int64)
 
 
 @cached_njit("frame")
-def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, mm_max):
-    """A sensor frame encoded into ``frame`` (5 values) without Python: the golden model's
+def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, vetoed, mm_max):
+    """A sensor frame encoded into ``frame`` (`N_FRAME` values) without Python: the golden model's
     `GoldenController.encode` (whole mm, rounded half to even as Python's ``round``, at most
     ``mm_max``) for ``mm_max >= 0``, the float reference's (metres as they are) for -1."""
     if mm_max >= 0:
@@ -36,7 +36,7 @@ def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, mm_max):
         frame[2] = min(np.rint(d_right * 1000.0), mm_max)
     else:
         frame[0], frame[1], frame[2] = d_left, d_front, d_right
-    frame[3], frame[4] = closest_sonar, follow
+    frame[3], frame[4], frame[5] = closest_sonar, follow, vetoed
 
 
 def check_ticks(n_ticks) -> int:
@@ -187,7 +187,7 @@ class Controller:
         arguments are the live state: they hold until the next reset."""
         n_ticks = check_ticks(n_ticks)
         nums, ints, log = self._buffers
-        frame = np.zeros(5, np.int64 if self.mm_max >= 0 else np.float64)
+        frame = np.zeros(N_FRAME, np.int64 if self.mm_max >= 0 else np.float64)
         return self._run, (nums, ints, log, self.hold, self._const_ints, self._const_nums,
                            self.class_table, frame, n_ticks, np.zeros(n_ticks, np.int64),
                            _NO_RECORD), self.mm_max
@@ -296,10 +296,11 @@ class GoldenController(Controller):
         self.mm_max = self.fixed.d_max_mm      # encode_into: whole mm
 
     def encode(self, frame: SensorFrame) -> np.ndarray:
-        """Frame as the hardware sees it: distances in whole mm (rounded), sonar, side."""
+        """Frame as the hardware sees it: distances in whole mm (rounded), sonar, side, vetoed."""
         mm = [min(int(round(d * 1000.0)), self.fixed.d_max_mm)
               for d in (frame.d_left, frame.d_front, frame.d_right)]
-        return np.array(mm + [frame.closest_sonar, int(frame.follow)], np.int64)
+        return np.array(mm + [frame.closest_sonar, int(frame.follow), int(frame.vetoed)],
+                        np.int64)
 
     def ase_na(self) -> np.ndarray:
         return self.state.ase / 2.0 ** F_ASE
@@ -326,7 +327,7 @@ class FloatController(Controller):
 
     def encode(self, frame: SensorFrame) -> np.ndarray:
         return np.array([frame.d_left, frame.d_front, frame.d_right,
-                         frame.closest_sonar, int(frame.follow)], np.float64)
+                         frame.closest_sonar, int(frame.follow), int(frame.vetoed)], np.float64)
 
     def ase_na(self) -> np.ndarray:
         return np.array(self.state.ase)

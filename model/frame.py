@@ -4,6 +4,8 @@ A sensor frame is what the robot hands the SNN once per tick: the three laser re
 (Fig. 18), the index of the sonar with the smallest reading (Fig. 17, used by (8) and (13)) and
 the internal decision, the side to follow (Fig. 11). The controller answers with a movement:
 the set of layer-5 neurons (forward, left turn, right turn) whose command is latched (Sec. III-E).
+A host whose safety layer changed the last command before the wheels says so (``vetoed``), so
+that a learning movement the robot did not make is not scored (`model.blocks.learning`).
 """
 
 from __future__ import annotations
@@ -12,10 +14,13 @@ import enum
 import math
 from dataclasses import dataclass
 
-__all__ = ["Side", "Move", "SensorFrame", "D_MAX_M", "N_SONARS"]
+import numpy as np
+
+__all__ = ["Side", "Move", "SensorFrame", "D_MAX_M", "N_SONARS", "N_FRAME"]
 
 D_MAX_M = 2.0   # m; "distances greater than 2 m ... set to 2 m" (Sec. IV)
 N_SONARS = 16   # Fig. 17
+N_FRAME = 6     # an encoded frame: d_left, d_front, d_right, closest sonar, follow, vetoed
 
 
 class Side(enum.IntEnum):
@@ -67,13 +72,17 @@ def _distance(name: str, value: float) -> float:
 class SensorFrame:
     """One tick's sensor input. Distances in metres (clamped to 2 m), sonar index 0-15.
 
-    Construction validates: a NaN, infinite or negative distance, a sonar index outside 0-15 or
-    an unknown follow side raises an error naming the value."""
+    ``vetoed``: the movement the controller answered the previous frame with was not driven as
+    commanded (a safety layer between the command and the wheels changed it); it concerns the
+    first tick of this frame. Construction validates: a NaN, infinite or negative distance, a
+    sonar index outside 0-15, an unknown follow side or a ``vetoed`` that is not a bool raises
+    an error naming the value."""
     d_left: float
     d_front: float
     d_right: float
     closest_sonar: int
     follow: Side
+    vetoed: bool = False
 
     def __post_init__(self):
         for name in ("d_left", "d_front", "d_right"):
@@ -82,6 +91,9 @@ class SensorFrame:
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < N_SONARS:
             raise ValueError(f"closest_sonar must be an integer 0-{N_SONARS - 1}, not {s!r}")
         object.__setattr__(self, "follow", Side.parse(self.follow))
+        if not isinstance(self.vetoed, (bool, np.bool_)):
+            raise ValueError(f"vetoed must be True or False, not {self.vetoed!r}")
+        object.__setattr__(self, "vetoed", bool(self.vetoed))
 
     @property
     def d_side(self) -> float:

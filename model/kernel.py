@@ -51,6 +51,7 @@ def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARIT
     periods = receptor_periods(frame, C)
     sonar = int(frame[3])
     follow = int(frame[4])
+    vetoed = int(frame[5])        # the last command was not driven: concerns the first tick
     rsp = np.zeros(5, np.int64)
     spk = np.zeros(T.N_NEURONS, np.int64)
     # local views: hot loops must not go through the state tuple (reference counting)
@@ -101,8 +102,8 @@ def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARIT
         selforg.grow(S)
         # -- TD learning protocol (Sec. III-F) and layer 4 -> 5 growth (Sec. III-E)
         regime = receptors.turn_regime(frame, C)
-        learning.step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start,
-                      forward_cut, turn_cut)
+        learning.step(S, H, C, frame, sonar, follow, regime, vetoed if it == 0 else 0,
+                      td_epoch, td_start, forward_cut, turn_cut)
         selforg.connect_layer5(S, ase_init_value(C))
         # -- motor output: latch layer-5 spikes, the learning movement overrides
         moves_out[it] = motor.step(S, H, spk, C)

@@ -238,9 +238,10 @@ def run_experiment(arena: Arena | str | Path, controller: str | Controller, *, d
                 t0 = clock()
                 reading = scanner.read(pose)
                 t1 = clock()
+                vetoed = bool(moves) and moves[-1] != drives[-1]   # the last command not driven
                 move = controller.run(SensorFrame(reading.d_left, reading.d_front,
-                                                  reading.d_right, reading.closest_sonar, follow),
-                                      period_ms)
+                                                  reading.d_right, reading.closest_sonar, follow,
+                                                  vetoed), period_ms)
                 t2 = clock()
                 driven = limiter.apply(move, reading.laser, reading.sonar) if limiter else move
                 t3 = clock()

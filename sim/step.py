@@ -34,7 +34,8 @@ def _step(k, x, y, th, row, scan, call, mm_max, follow, limit_on, limit, poses, 
     and the movements buffer among them), decide what to drive; logs row ``k``; returns the
     movement to drive. ``kernel`` is a global bound by `CompiledStep`."""
     d_left, d_front, d_right, closest = _scan(x, y, th, row, *scan)
-    encode_into(call[7], d_left, d_front, d_right, closest, follow, mm_max)
+    vetoed = k > 0 and moves[k - 1] != drives[k - 1]    # the last command was not driven
+    encode_into(call[7], d_left, d_front, d_right, closest, follow, vetoed, mm_max)
     kernel(*call)  # noqa: F821 (bound by CompiledStep)
     move = call[9][call[8] - 1]
     driven = _decide(move, scan[-2], scan[-1], *limit) if limit_on else move

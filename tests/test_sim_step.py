@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from model.controller import GoldenController, FloatController, encode_into
-from model.frame import SensorFrame, Side
+from model.frame import N_FRAME, SensorFrame, Side
 from sim.loop import run_experiment
 from sim.world.limiter import Limiter
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -44,11 +44,11 @@ def test_compiled_encoding_is_the_controllers():
     # random distances, every half millimetre (Python's round: half to even) and the clamp
     values = np.concatenate([g.uniform(0.0, 2.5, 3000), np.arange(0, 2101) / 1000 + 0.0005])
     for i in range(values.size - 2):
-        frame = SensorFrame(*values[i:i + 3], i % 16, Side(i % 2))
+        frame = SensorFrame(*values[i:i + 3], i % 16, Side(i % 2), vetoed=i % 3 == 0)
         for ctl, dtype in ((golden, np.int64), (floating, np.float64)):
-            buf = np.zeros(5, dtype)
+            buf = np.zeros(N_FRAME, dtype)
             encode_into(buf, frame.d_left, frame.d_front, frame.d_right, frame.closest_sonar,
-                        int(frame.follow), ctl.mm_max)
+                        int(frame.follow), frame.vetoed, ctl.mm_max)
             np.testing.assert_array_equal(buf, ctl.encode(frame))
     assert golden.encode(SensorFrame(0.0005, 0.0015, 2.5, 0, Side.LEFT))[:3].tolist() == \
         [0, 2, golden.fixed.d_max_mm]

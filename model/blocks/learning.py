@@ -26,6 +26,13 @@ is learned again; a turn epoch is scored on the change of (13)'s value since its
 started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start); a
 learning forward whose frame's dfront is at or below C.forward_stop ends on that tick, its epoch
 scored, the movement finished and the latched forward cleared (0: off).
+
+A vetoed learning movement (the frame's ``vetoed``: the host's safety layer did not drive the
+last command, which while a movement is learned is that movement) is not scored: its epoch ends
+on the vetoed tick with no TD update, the movement is finished and cut (it cannot be made
+here), the other cut rules run on the ASE values as they are, and the latched movement is
+cleared; a layer-4 winner may start its next movement in the same tick. Without a safety layer
+no frame is vetoed.
 """
 
 from numba import njit
@@ -144,7 +151,8 @@ def layer1_regime(S, follow, regime):
 
 
 @njit(inline="always")
-def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut, turn_cut):
+def step(S, H, C, frame, sonar, follow, regime, vetoed, td_epoch, td_start, forward_cut,
+         turn_cut):
     _track_winners(S, H, C, follow, regime)
     if C.regime_from_layer1:
         regime_now = layer1_regime(S, follow, regime)
@@ -163,7 +171,13 @@ def step(S, H, C, frame, sonar, follow, regime, td_epoch, td_start, forward_cut,
         if C.winner_interrupt and S.active[T.C_L4[j // T.N_L3]] != T.L4_BASE[0] + j:
             S.ep[EP_CHANGED] = 1
         stop = m == FORWARD and C.forward_stop > 0 and frame[1] <= C.forward_stop
-        if stop or S.ep[EP_TICK] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
+        if vetoed:
+            S.epoch[j, m] = C.epochs            # not scored: finished, and cut
+            _finish(S, j, m, forward_cut, turn_cut, C)
+            S.cut[j, m] = 1
+            S.ep[EP_RUNNING] = 0
+            S.motor[0] = 0
+        elif stop or S.ep[EP_TICK] == (C.epoch_ticks if m == FORWARD else C.turn_epoch_ticks):
             t = S.epoch[j, m] + 1
             r, delta = td_epoch(S, j, m, t, frame, value, C)
             S.epoch[j, m] = C.epochs if stop else t

@@ -11,8 +11,10 @@ without its turn, then for standing still. It drives the first of these that kee
 ``clearance_m`` or more from the body or, when a point is nearer than that already, no nearer
 than the nearest is now (so the robot can still leave a wall it is close to); otherwise it stands.
 
-The controller is not told. It sees the consequence in its sensors, as it would see a wheel
-that slips, and its TD rewards (12)-(14) score what the robot did. The sonars see behind the
+The controller is told: the next frame's ``vetoed`` (`model.frame.SensorFrame`) says that the
+command was not driven as commanded, and a learning movement the robot did not make is ended
+unscored and cut (`model.blocks.learning`) rather than scored by (12)-(14) as if it had been
+made. A partial veto (a forward+turn driven as the turn) counts as a veto. The sonars see behind the
 laser only at 16 points, so a wall that the turning rear of the body meets between two sonar
 axes can still be touched: the limiter makes collisions rarer, it does not rule them out, and
 the summary counts both (``collisions``, ``limiter.vetoed_steps``).
