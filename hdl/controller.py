@@ -407,7 +407,8 @@ class Controller(wiring.Component):
             join(m, client.mem, getattr(memories, name))
 
         # the sequencer: the controller's ports, the live counts
-        for name in ("tick", "d_left", "d_front", "d_right", "closest_sonar", "follow"):
+        for name in ("tick", "d_left", "d_front", "d_right", "closest_sonar", "follow",
+                     "vetoed"):
             m.d.comb += getattr(seq, name).eq(getattr(self, name))
         m.d.comb += [seq.n_count.eq(growth.n_count), seq.t_count.eq(growth.t_count),
                      seq.c_count.eq(growth.c_count), self.busy.eq(seq.busy),
@@ -441,7 +442,8 @@ class Controller(wiring.Component):
         # the control steps
         wire_control_steps(m, fx, regime=regime, reward=reward, growth=growth, td=tdb,
                            episode=episode, motor=motor, frame=f_d, sonar=seq.frame_sonar,
-                           follow=seq.frame_follow, active=activity.active_now, spk=spk,
+                           follow=seq.frame_follow, vetoed=seq.frame_vetoed,
+                           active=activity.active_now, spk=spk,
                            spk_out=activity.spk_out, ctrl=ctrl, start=start)
         m.d.comb += self.motor.eq(motor.motor)
 

@@ -16,11 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Side", "Move", "SensorFrame", "D_MAX_M", "N_SONARS", "N_FRAME"]
+__all__ = ["Side", "Move", "SensorFrame", "D_MAX_M", "N_SONARS", "N_FRAME", "VETOED"]
 
 D_MAX_M = 2.0   # m; "distances greater than 2 m ... set to 2 m" (Sec. IV)
 N_SONARS = 16   # Fig. 17
 N_FRAME = 6     # an encoded frame: d_left, d_front, d_right, closest sonar, follow, vetoed
+VETOED = 5      # the index of vetoed in it
 
 
 class Side(enum.IntEnum):

@@ -20,6 +20,7 @@ from numba import njit
 
 from . import topology as T
 from .blocks import activity, learning, motor, receptors, selforg
+from .frame import VETOED
 from .jit import cached_njit, generated_module
 from .state import N_LOG_FIELDS, kernel_entry_source  # noqa: F401 (N_LOG_FIELDS re-exported)
 
@@ -51,7 +52,7 @@ def run(S, H, C, K, frame, n_ticks, moves_out, actives_out):  # noqa: F821 (ARIT
     periods = receptor_periods(frame, C)
     sonar = int(frame[3])
     follow = int(frame[4])
-    vetoed = int(frame[5])        # the last command was not driven: concerns the first tick
+    vetoed = int(frame[VETOED])   # the last command was not driven: concerns the first tick
     rsp = np.zeros(5, np.int64)
     spk = np.zeros(T.N_NEURONS, np.int64)
     # local views: hot loops must not go through the state tuple (reference counting)

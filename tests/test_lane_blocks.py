@@ -736,7 +736,7 @@ class _ControlHarness:
         m = self.m = Module()
         d_bits = len(Const(fx.d_max_mm))
         self.frame = [Signal(d_bits, name=f"d{i}") for i in range(3)]
-        self.sonar, self.follow = Signal(4), Signal()
+        self.sonar, self.follow, self.vetoed = Signal(4), Signal(), Signal()
         self.active = Signal(data.ArrayLayout(common.NID, T.N_CLUSTERS))
         self.spk, self.spk_out = Signal(T.N_NEURONS), Signal(T.N_NEURONS)
         self.ctrl, self.start = Signal(schedule.CONTROL_CYCLES), Signal()
@@ -758,7 +758,8 @@ class _ControlHarness:
             join(m, client.mem, getattr(mems, name))
         wire_control_steps(m, fx, regime=regime, reward=reward, growth=growth, td=tdb,
                            episode=episode, motor=motor, frame=self.frame, sonar=self.sonar,
-                           follow=self.follow, active=self.active, spk=self.spk,
+                           follow=self.follow, vetoed=self.vetoed, active=self.active,
+                           spk=self.spk,
                            spk_out=self.spk_out, ctrl=self.ctrl, start=self.start)
 
 
@@ -767,9 +768,9 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
     """Situations (active neurons, frame) held for random stretches, random spikes; per tick
     CTRL0-6, against the kernel's order of `selforg.grow`, `learning.step` (with the golden TD
     arithmetic), `selforg.connect_layer5` and `motor.step`: S.ep, epoch, cut, complete, H and
-    S.motor after every tick, ASE, r_prev and v_prev in the memories every 100 ticks. The stream
-    must have started, ended, interrupted and completed episodes (and relearned one, with the
-    variants)."""
+    S.motor after every tick, ASE, r_prev and v_prev in the memories every 100 ticks; one tick in
+    100 vetoed. The stream must have started, ended, interrupted, vetoed and completed episodes
+    (and relearned one, with the variants)."""
     fx = derive(CONTROL_CONFIGS[name])
     C = golden_constants(fx)
     S = initial_state(np.int64, ONE, 0)
@@ -779,7 +780,7 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
     rng = np.random.default_rng(SEED)
     P = lanes
     bad = []
-    seen = dict(starts=0, ends=0, interrupts=0, completes=0, relearns=0)
+    seen = dict(starts=0, ends=0, interrupts=0, completes=0, relearns=0, vetoes=0)
     td_fns = (golden.td.epoch, golden.td.start, golden.td.forward_cut, golden.td.turn_cut)
 
     epoch_bits = len(Const(fx.epochs))
@@ -815,13 +816,15 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
             spk_out = spk.copy()
             activity.gate_layer4.py_func(spk_out, S.active, spk)
             S.spk_out[:] = spk_out
+            vetoed = int(rng.random() < 0.01)
             was = (int(S.ep[0]), S.complete.copy(), S.epoch.copy())
             selforg.grow.py_func(S)
             regime = receptors.turn_regime(frame, C)
-            learning.step.py_func(S, H, C, frame, int(frame[3]), int(frame[4]), regime,
+            learning.step.py_func(S, H, C, frame, int(frame[3]), int(frame[4]), regime, vetoed,
                                   *td_fns)
             selforg.connect_layer5.py_func(S, fx.ase_init)
             cmd = motor.step.py_func(S, H, spk, C)
+            seen["vetoes"] += int(was[0] and vetoed)
             seen["starts"] += int(not was[0] and S.ep[0])
             seen["ends"] += int(was[0] and not S.ep[0])
             seen["completes"] += int((S.complete > was[1]).sum())
@@ -834,6 +837,7 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
                 ctx.set(port, int(frame[i]))
             ctx.set(h.sonar, int(frame[3]))
             ctx.set(h.follow, int(frame[4]))
+            ctx.set(h.vetoed, vetoed)
             for c in range(T.N_CLUSTERS):
                 ctx.set(h.active[c], int(S.active[c]))
             ctx.set(h.spk, sum(int(v) << n for n, v in enumerate(spk)))
@@ -891,7 +895,7 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
                             bad.append((tick, name, j, vals, list(arr[j])))
     run(h.m, bench, clocked=True)
     assert not bad, bad[:5]
-    need = ["starts", "ends", "completes"] + (["relearns"] if fx.relearn_ticks else [])
+    need = ["starts", "ends", "completes", "vetoes"] + (["relearns"] if fx.relearn_ticks else [])
     assert all(seen[k] for k in need), seen
 
 

@@ -140,8 +140,9 @@ def test_host_log_with_calls_of_any_length(rtl_library):
     """The RTL's host ASE log is read after each harness call, a call stopping before a tick
     that can end an epoch. Given the frames of an 80-s golden exp1 run replayed open loop in
     calls of 1-37 ticks (each step's 10 ticks cut at random points, every seventh frame held
-    for 37) and, now and then while a forward runs, a frame at the forward stop, the log, the
-    state and every motor command equal the golden model's."""
+    for 37), now and then while a forward runs, a frame at the forward stop, and in the last
+    quarter, while any learning movement runs, a vetoed frame (vetoed for its first call), the
+    log, the state and every motor command equal the golden model's."""
     from model.blocks.learning import FORWARD
     from model.state import EP_MOVEMENT, EP_RUNNING
     from sim.loop import run_experiment
@@ -150,6 +151,7 @@ def test_host_log_with_calls_of_any_length(rtl_library):
     lock = Lockstep(seed=0, state_every=100, lanes=4)
     rng = np.random.default_rng(3)
     stop_mm, follow, stops = lock.golden.fixed.forward_stop_mm, int(r.arena.follow), 0
+    vetoes = 0
     for k in range(r.x.size):
         frame = SensorFrame(r.d_left[k], r.d_front[k], r.d_right[k], int(r.closest_sonar[k]),
                             follow)
@@ -158,10 +160,13 @@ def test_host_log_with_calls_of_any_length(rtl_library):
             frame = replace(frame, d_front=stop_mm / 1000.0 - 0.05)
         stops += bool(ep[EP_RUNNING] and ep[EP_MOVEMENT] == FORWARD
                       and lock.golden.encode(frame)[1] <= stop_mm)
+        vetoed = bool(ep[EP_RUNNING]) and 4 * k >= 3 * r.x.size and rng.random() < 0.02
+        vetoes += vetoed
         ticks = 37 if k % 7 == 6 else 10
         cuts = sorted(set(rng.integers(1, ticks, size=rng.integers(0, 3)).tolist()))
-        for n in np.diff([0, *cuts, ticks]):
-            lock.run(frame, int(n))
+        for i, n in enumerate(np.diff([0, *cuts, ticks])):
+            lock.run(replace(frame, vetoed=vetoed and i == 0), int(n))
     lock.compare_state()
     assert lock.tally.mismatches == 0, lock.tally.errors
-    assert stops >= 3 and lock.golden.state.log_n[0] >= 20, (stops, lock.golden.state.log_n)
+    assert stops >= 3 and vetoes >= 3 and lock.golden.state.log_n[0] >= 20, \
+        (stops, vetoes, lock.golden.state.log_n)

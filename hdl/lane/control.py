@@ -16,10 +16,12 @@ __all__ = ["wire_control_steps"]
 
 
 def wire_control_steps(m: Module, fx: FixedParams, *, regime, reward, growth, td, episode, motor,
-                       frame, sonar, follow, active, spk, spk_out, ctrl, start) -> None:
+                       frame, sonar, follow, vetoed, active, spk, spk_out, ctrl,
+                       start) -> None:
     """Connect the control steps' blocks (`hdl.lane.regime.TurnRegime`, `hdl.lane.reward.Reward`,
     `hdl.lane.growth.Growth`, `hdl.lane.td.TD`, `hdl.lane.episode.Episode`,
-    `hdl.lane.motor.Motor`) in ``m``: ``frame`` the tick's (d_left, d_front, d_right), ``active``
+    `hdl.lane.motor.Motor`) in ``m``: ``frame`` the tick's (d_left, d_front, d_right), ``sonar``,
+    ``follow`` and ``vetoed`` its other fields, ``active``
     the active neurons of CTRL0 on, ``spk`` and ``spk_out`` the raw and gated spikes, ``ctrl``
     the one-hot control step, ``start`` the tick request. Their memory requests and the
     motor's command are the caller's to connect."""
@@ -43,7 +45,8 @@ def wire_control_steps(m: Module, fx: FixedParams, *, regime, reward, growth, td
                  td.start_j.eq(episode.start_j), td.start_m.eq(episode.start_m)]
     m.d.comb += [episode.ctrl.eq(ctrl), episode.start_tick.eq(start), episode.active.eq(active),
                  episode.spk.eq(spk), episode.l5_conn.eq(growth.l5_conn),
-                 episode.regime_now.eq(regime.regime_now), episode.ase_new.eq(td.ase_new)]
+                 episode.regime_now.eq(regime.regime_now), episode.ase_new.eq(td.ase_new),
+                 episode.vetoed.eq(vetoed)]
     m.d.comb += [episode.ase[k].eq(td.ase[k]) for k in range(N_MOVES)]
     for side in range(2):
         connect(m, growth.connect[side], episode.connect[side])

@@ -4,12 +4,13 @@ variants' state H (`model.controller.new_hold`), over the control steps:
 
     CTRL0  the epoch's operands: t = epoch[j, m] + 1, the tick in the epoch, whether layer 1 (or
            the layer-4 winner, C.winner_interrupt) changed, whether the epoch ends (C.forward_stop:
-           a learning forward at the stop distance ends it); H: the winners and how long they
+           a learning forward at the stop distance ends it; a vetoed tick ends it unscored); H: the winners and how long they
            have held (`_track_winners`), relearning (C.relearn_ticks: the completed follow-side
            winner's complete bit, epoch and cut rows cleared; its ASE items in CTRL1-3)
     CTRL4  the epoch committed: epoch[j, m] = t, and at the movement's end the cut rules
            (`golden.td.forward_cut`, `golden.td.turn_cut`) and complete[j]; an interrupted
-           episode stops, else the next epoch starts
+           episode stops, else the next epoch starts. A vetoed movement: epoch[j, m] = epochs,
+           no TD write, the cut rules on the ASE as they are, then cut[j, m]
     CTRL5  no episode running: a layer-4 winner that fires, is connected to layer 5 and is not
            complete (and has held C.start_hold_ticks) starts the first movement of its order whose
            epochs are not done
@@ -70,6 +71,8 @@ class Episode(wiring.Component):
         The tick's raw spikes; the layer-4 neurons connected to layer 5.
     d_front : In(bits_for(d_max_mm))
         The frame's front distance (only with forward_stop_mm).
+    vetoed : In(1)
+        The frame's: the last command was not driven (`model.blocks.learning`).
     follow, regime : In(1), In(2)
         The follow side and the distances' turn regime + 1 (only with relearn_ticks).
     regime_now, value : In(2), In(VALUE_BITS)
@@ -93,7 +96,8 @@ class Episode(wiring.Component):
     t : Out(bits_for(epochs) + 1)
         The epoch that ends, for the TD arithmetic (from CTRL1).
     commit, stop : Out(1)
-        CTRL4: the epoch ends (the TD results are written); a forward stop ended it.
+        CTRL4: the epoch ends scored (the TD results are written); a forward stop or a veto
+        ended it (the latched movement is cleared).
     start, start_j, start_m, first_start : Out(1), Out(J_BITS), Out(M_BITS), Out(1)
         CTRL5: (start_j, start_m) starts; for the first time (td.start).
     """
@@ -113,6 +117,7 @@ class Episode(wiring.Component):
             "ep_run": Out(1), "ep_j": Out(J_BITS), "ep_m": Out(M_BITS),
             "ep_t": Out(bits_for(fx.epoch_ticks)), "ep_chg": Out(1),
             "ep_l1": Out(data.ArrayLayout(NID, N_L1_CLUSTERS)), "ep_connection_slot": Out(J_BITS),
+            "vetoed": In(1),
             "complete": Out(T.N_L4),
             "epoch": Out(data.ArrayLayout(data.ArrayLayout(epoch_bits, N_MOVES), T.N_L4)),
             "cut": Out(data.ArrayLayout(data.ArrayLayout(1, N_MOVES), T.N_L4)),
@@ -175,6 +180,11 @@ class Episode(wiring.Component):
             end = end | stop
             with m.If(ctrl[0]):
                 m.d.sync += q_stop.eq(stop)
+        # a vetoed learning movement is not scored: its epoch ends now, unscored
+        q_veto = Signal(name="td_vetoed")
+        end = end | self.vetoed
+        with m.If(ctrl[0]):
+            m.d.sync += q_veto.eq(self.vetoed)
         changed = Cat(*[l1_now[i] != ep_l1[i] for i in range(N_L1_CLUSTERS)]).any()
         chg = ep_chg | changed
         if fx.winner_interrupt:          # the layer-4 winner of the episode's cluster changed
@@ -184,17 +194,20 @@ class Episode(wiring.Component):
                          q_chg.eq(chg), q_end.eq(ep_run & end)]
 
         # -- CTRL4: commit the epoch (learning.step, _finish) ---------------------------------
-        m.d.comb += self.commit.eq(ctrl[4] & ep_run & q_end)
+        m.d.comb += self.commit.eq(ctrl[4] & ep_run & q_end & ~q_veto)
         with m.If(ctrl[4] & ep_run):
             m.d.sync += [ep_t.eq(q_tick), ep_chg.eq(q_chg)]
             with m.If(q_end):
-                # epoch[j, m] = t (epochs at a forward stop) and the finish of a movement
-                q_e = q_t
+                # epoch[j, m] = t (epochs at a forward stop or a veto) and the finish of a
+                # movement
+                q_fin = q_veto
                 if fx.forward_stop_mm:
-                    q_e = Mux(q_stop, fx.epochs, q_t)
-                    m.d.comb += self.stop.eq(q_stop)
+                    q_fin = q_fin | q_stop
+                q_e = Mux(q_fin, fx.epochs, q_t)
+                m.d.comb += self.stop.eq(q_fin)
                 e_new = [Mux(ep_m == k, q_e, epoch_at[ep_j][k]) for k in range(N_MOVES)]
-                a_new = [Mux(ep_m == k, self.ase_new, self.ase[k]) for k in range(N_MOVES)]
+                a_new = [Mux((ep_m == k) & ~q_veto, self.ase_new, self.ase[k])
+                         for k in range(N_MOVES)]
                 m.d.sync += epoch_at[ep_j][ep_m].eq(q_e)
                 with m.If(q_e == fx.epochs):
                     m.d.sync += ep_run.eq(0)
@@ -207,11 +220,13 @@ class Episode(wiring.Component):
                                              Mux(a_l < a_r, 1, 2)))
                     m.d.sync += complete.bit_select(ep_j, 1).eq(done_all)
                     with m.If(ep_m == LP.FORWARD):
-                        with m.If(self.ase_new < fx.ase_init):               # forward_cut
+                        with m.If(a_new[LP.FORWARD] < fx.ase_init):          # forward_cut
                             m.d.sync += cut_at[ep_j][LP.FORWARD].eq(1)
                     with m.Elif((e_new[LP.LEFT] == fx.epochs) & (e_new[LP.RIGHT] == fx.epochs)):
                         m.d.sync += [cut_at[ep_j][LP.LEFT].eq(which[0]),
                                      cut_at[ep_j][LP.RIGHT].eq(which[1])]
+                    with m.If(q_veto):
+                        m.d.sync += cut_at[ep_j][ep_m].eq(1)      # the vetoed movement
                 with m.Elif(q_chg):
                     m.d.sync += ep_run.eq(0)            # interrupted
                 with m.Else():

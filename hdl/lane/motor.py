@@ -1,7 +1,8 @@
 """The motor latch, `model.blocks.motor.step` (C.persist_l1 and C.stop_l1 off): the first
 layer-5 spike opens a window of motor_window ticks, the neurons that spike in it are latched when
 it closes; a learning movement's start latches its movement (`model.blocks.learning.step`), a
-forward stop (C.forward_stop) clears it; while a learning movement runs it is the command."""
+forward stop (C.forward_stop) or a veto clears it; while a learning movement runs it is the
+command."""
 
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ class Motor(wiring.Component):
     Members
     -------
     stop : In(1)
-        CTRL4: a forward stop ends the learning forward; the latch is cleared.
+        CTRL4: a forward stop or a veto ends the learning movement; the latch is cleared.
     start, start_m : In(1), In(M_BITS)
         CTRL5: a learning movement starts: the latch takes it, the window closes.
     step : In(1)

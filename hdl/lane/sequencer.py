@@ -52,7 +52,7 @@ class Sequencer(wiring.Component):
 
     Members
     -------
-    tick, d_left, d_front, d_right, closest_sonar, follow : In
+    tick, d_left, d_front, d_right, closest_sonar, follow, vetoed : In
         The controller's request and frame inputs.
     n_count, t_count, c_count : In
         The live neurons, terminals and layer-5 connections (`hdl.lane.growth.Growth`).
@@ -62,7 +62,7 @@ class Sequencer(wiring.Component):
         Idle; a tick request accepted (idle & tick).
     init, init_addr : Out(1), Out(range(init_cycles + 1))
         The INIT sweep (`hdl.lane.memories.Memories`).
-    frame_d_left, frame_d_front, frame_d_right, frame_sonar, frame_follow : Out
+    frame_d_left, frame_d_front, frame_d_right, frame_sonar, frame_follow, frame_vetoed : Out
         The running tick's frame (distances clamped to d_max_mm).
     l5_issue, n_issue, t_issue : Out(1)
         The pass that issues a group this cycle.
@@ -86,13 +86,13 @@ class Sequencer(wiring.Component):
                                      range(T.N_L4 + 1))
         super().__init__({
             "tick": In(1), "d_left": In(d_bits), "d_front": In(d_bits), "d_right": In(d_bits),
-            "closest_sonar": In(SONAR_BITS), "follow": In(1),
+            "closest_sonar": In(SONAR_BITS), "follow": In(1), "vetoed": In(1),
             "n_count": In(range(N_SLOTS + 1)), "t_count": In(t_range), "c_count": In(c_range),
             "busy": Out(1), "done": Out(1), "overrun": Out(1), "idle": Out(1), "start": Out(1),
             "init": Out(1), "init_addr": Out(range(schedule.init_cycles(P) + 1)),
             "frame_d_left": Out(d_bits), "frame_d_front": Out(d_bits),
             "frame_d_right": Out(d_bits), "frame_sonar": Out(SONAR_BITS), "frame_follow": Out(1),
-            "l5_issue": Out(1), "n_issue": Out(1), "t_issue": Out(1),
+            "frame_vetoed": Out(1), "l5_issue": Out(1), "n_issue": Out(1), "t_issue": Out(1),
             "group": Out(self.group_shape), "l5_base": Out(self.base_shape),
             "l5_move": Out(M_BITS), "pass_neurons": Out(n_range),
             "pass_terminals": Out(t_range), "pass_connections": Out(c_range),
@@ -139,6 +139,7 @@ class Sequencer(wiring.Component):
                         m.d.sync += reg.eq(Mux(port > fx.d_max_mm, fx.d_max_mm, port))
                     m.d.sync += [self.frame_sonar.eq(self.closest_sonar),
                                  self.frame_follow.eq(self.follow),
+                                 self.frame_vetoed.eq(self.vetoed),
                                  l5_base.eq(0), l5_mv.eq(0), grp.eq(0), n_tot.eq(n_count),
                                  t_tot.eq(t_count), c_tot.eq(c_count),
                                  ctl_fin.eq(0), t_fin.eq(0)]

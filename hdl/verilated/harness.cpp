@@ -95,12 +95,13 @@ void snn_read(void* hp, const uint32_t* addrs, int64_t n, uint64_t* out) {
     }
 }
 
-// n ticks with the frame (d_left, d_front, d_right mm, sonar, follow). Per tick k: motor[k],
+// n ticks with the frame (d_left, d_front, d_right mm, sonar, follow, vetoed: held high for the
+// first tick only, as a host raises it). Per tick k: motor[k],
 // cycles[k] (request cycle to the `done` cycle, both counted); then, if ep_addrs is not null,
 // the n_ep readback addresses ep_addrs read after the last tick into ep[i].
 // Returns 0, -1 if `done` did not come within max_cycles, -2 if `overrun` is set.
 int64_t snn_run(void* hp, int32_t d_left, int32_t d_front, int32_t d_right, int32_t sonar,
-                int32_t follow, int64_t n, uint8_t* motor, uint32_t* cycles,
+                int32_t follow, int32_t vetoed, int64_t n, uint8_t* motor, uint32_t* cycles,
                 const uint32_t* ep_addrs, int64_t n_ep, uint64_t* ep, int64_t max_cycles) {
     auto* h = static_cast<Harness*>(hp);
     auto* t = h->top.get();
@@ -110,6 +111,7 @@ int64_t snn_run(void* hp, int32_t d_left, int32_t d_front, int32_t d_right, int3
     t->closest_sonar = sonar;
     t->follow = follow;
     for (int64_t k = 0; k < n; ++k) {
+        t->vetoed = k == 0 ? vetoed : 0;
         t->tick = 1;
         h->cycle();               // the request cycle
         t->tick = 0;

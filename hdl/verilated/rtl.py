@@ -34,7 +34,7 @@ from model import controller as golden_controller
 from model.blocks.learning import FORWARD
 from model.controller import LOG_CAPACITY, GoldenController, State, check_run, initial_state
 from model.fixed import F_ASE, ONE
-from model.frame import Move, SensorFrame
+from model.frame import N_FRAME, VETOED, Move, SensorFrame
 from model.kernel import N_LOG_FIELDS
 
 from .build import DEFAULT_DESIGN, EP_WATCH, WATCH, build_library
@@ -70,7 +70,7 @@ def _load(path) -> ctypes.CDLL:
     lib.snn_read.argtypes = [ctypes.c_void_p, _P_U32, ctypes.c_int64, _P_U64]
     lib.snn_run.restype = ctypes.c_int64
     # the motor and cycle buffers by address (a call writes into them at an offset)
-    lib.snn_run.argtypes = [ctypes.c_void_p] + [ctypes.c_int32] * 5 + [
+    lib.snn_run.argtypes = [ctypes.c_void_p] + [ctypes.c_int32] * N_FRAME + [
         ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p, _P_U32, ctypes.c_int64, _P_U64,
         ctypes.c_int64]
     return lib
@@ -169,10 +169,16 @@ class RtlController:
         frame at or below the forward stop, where a forward started in one tick ends in the
         next, every tick. A tick that ends an epoch runs alone, and its epoch's ASE, epoch count
         and r_prev are read after it; an epoch the forward stop ends is numbered by its count
-        before the tick (the stop sets the count to its end)."""
+        before the tick (the stop sets the count to its end). A vetoed frame's first tick runs
+        alone, and the rest as a plain frame: a learning movement it finds running ends there
+        unscored, with no log entry."""
         self._buffers(n)
-        stops = self._stops(enc)
         done = 0
+        if enc[VETOED]:
+            self._call(enc, 0, 1)
+            enc = enc[:VETOED] + [0]
+            done = 1
+        stops = self._stops(enc)
         while done < n:
             running, j, m, t = (int(v) for v in self._ep)
             stop = stops and running and m == FORWARD

@@ -142,9 +142,10 @@ class Lockstep:
             getattr(g.state, k)[...] = v
         g.hold[...] = saved_hold
         moves, cycles = [], []
-        for _ in range(n_ticks):
+        plain = replace(frame, vetoed=False)          # vetoed concerns the first tick only
+        for k in range(n_ticks):
             cycles.append(self.rtl.design.cycles_per_tick(*schedule.live_counts(g.state)))
-            moves.append(int(g.run(frame, 1)))
+            moves.append(int(g.run(frame if k == 0 else plain, 1)))
         return moves, cycles
 
     def compare_state(self) -> None:
