@@ -91,7 +91,8 @@ DEPARTURES: tuple[Departure, ...] = (
               "a situation out of the target distance for 20 s is learned again",
               sets=("learning.relearn_after_ms=0",)),
     Departure("limiter", "none: the SNN's command drives the wheels", "IV",
-              "a safety limiter vetoes commands that would touch a wall", limiter=False),
+              "a safety limiter vetoes commands that would touch a wall; a vetoed learning "
+              "movement ends unscored and cut", limiter=False),
     Departure("decision_gate", "decision -> layer-4 synapses the same as those into layer 3",
               "III-D", f"tau_in 2000 ms, ASE {DEFAULT.synapse('decision_gate').ase_na:g} nA "
               "(a tonic gate)",
