@@ -12,9 +12,13 @@ closed-loop golden run on arena exp1 (`sim.loop.run_experiment`, one frame per 2
 requests of 250 ticks (some of 1 and 255 ticks, the first few in real-time mode: 10 ticks of 1 ms
 each), and, for every request, the response a fresh `GoldenController` gives after running the
 same frames for the same ticks: motor, clock, active neurons, growth counts, layer-5
-connections, completions, TD epochs, episode flag. Between the requests come injections that the
-board must reject or drop without touching the controller: bit-flipped frames (CRC), frames
-with a good CRC but a bad field (n_ticks 0, a reserved flag bit, a distance above 2000 mm),
+connections, completions, TD epochs, episode flag. A frame is vetoed where the recorded run's
+last command was not driven (the limiter changed it), every third frame that finds a learning
+movement running in the golden run (where vetoed acts) and every tenth frame: the board must
+raise the controller's vetoed with the request's first tick only, as the golden model applies it
+to the first tick of a run. Between the requests come injections that the board must reject
+or drop without touching the controller: bit-flipped frames (CRC), frames with a good CRC but
+a bad field (n_ticks 0, the reserved flag bit 7, a distance above 2000 mm),
 truncated frames (then the line idles past the 2-ms timeout), a frame whose stop bit is low, a
 good frame sent while the previous one is still running, garbage bytes with and without a sync
 byte. Every 6th request is sent again after its response (a lost response): the board must
@@ -31,6 +35,7 @@ from __future__ import annotations
 import json
 import os
 import random
+from dataclasses import replace
 from pathlib import Path
 
 import cocotb
@@ -76,7 +81,8 @@ def _expected(ctrl) -> dict:
           "l5_left": int(S.l5_conn[:n].sum()), "l5_right": int(S.l5_conn[n:].sum()),
           "complete_left": int(S.complete[:n].sum()), "complete_right": int(S.complete[n:].sum()),
           "td_epochs": int(S.epoch.sum()), "episode": bool(S.ep[0])}
-    assert ex["td_epochs"] == int(S.log_n[0])          # one log row per TD update
+    # one log row per TD update; a movement finished early (stopped, vetoed) skips epochs
+    assert ex["td_epochs"] >= int(S.log_n[0])
     return ex
 
 
@@ -99,14 +105,20 @@ def build_schedule(seed: int, case: dict) -> dict:
     rec = run_experiment("exp1", "golden", duration_s=case["frames"] * PERIOD_MS / 1000,
                          seed=SEED, period_ms=PERIOD_MS)
     frames = [SensorFrame(float(rec.d_left[k]), float(rec.d_front[k]), float(rec.d_right[k]),
-                          int(rec.closest_sonar[k]), rec.arena.follow) for k in range(rec.steps)]
+                          int(rec.closest_sonar[k]), rec.arena.follow,
+                          vetoed=bool(k and rec.move[k - 1] != rec.driven[k - 1]))
+              for k in range(rec.steps)]
     rng = random.Random(seed)
     golden = GoldenController(seed=SEED)
     actions, rejected, dropped = [], 0, 0
     kinds = ["flip", "n_ticks_0", "reserved_flag", "too_far", "truncated", "garbage",
              "garbage_sync", "break_outside", "break_inside", "flip", "truncated"]
-    injections = {}
+    injections, vetoed = {}, 0
     for k, frame in enumerate(frames):
+        # vetoed while a learning movement runs, where it acts, and now and then in any case
+        if golden.state.ep[0] and k % 3 == 0 or k % 10 == 5:
+            frame = replace(frame, vetoed=True)
+        vetoed += frame.vetoed
         realtime = k < case["realtime"]
         n_ticks = REALTIME_TICKS if realtime else case["ticks"].get(k % 50,
                                                                     case["default_ticks"])
@@ -125,8 +137,9 @@ def build_schedule(seed: int, case: dict) -> dict:
                 data, rejected = P.pack_request(req.seq, 0, req.flags, req.d_left, req.d_front,
                                                 req.d_right), rejected + 1
             elif kind == "reserved_flag":
-                data, rejected = P.pack_request(req.seq, req.n_ticks, req.flags | 0x40,
-                                                req.d_left, req.d_front, req.d_right), rejected + 1
+                data, rejected = P.pack_request(req.seq, req.n_ticks,
+                                                req.flags | P.FLAG_RESERVED, req.d_left,
+                                                req.d_front, req.d_right), rejected + 1
             elif kind == "too_far":
                 data, rejected = P.pack_request(req.seq, req.n_ticks, req.flags, req.d_left,
                                                 d_max + 1, 0xFFFF), rejected + 1
@@ -167,7 +180,7 @@ def build_schedule(seed: int, case: dict) -> dict:
             actions.append({"kind": "frame", "seq": req.seq, "bytes": good.hex(), "n_ticks": 0,
                             "realtime": False, "after": [], "expect": dict(expect, repeat=True)})
     return {"actions": actions, "injections": injections, "frames": len(frames),
-            "ticks": int(golden.ticks), "tick_ms": case["tick_ms"]}
+            "vetoed": vetoed, "ticks": int(golden.ticks), "tick_ms": case["tick_ms"]}
 
 
 # ---- simulation side ---------------------------------------------------------------------------
@@ -280,7 +293,8 @@ async def board_link(dut):
             {"burst_ticks": burst_ticks, "burst_s": burst_ps / 1e12, "baud": BAUD}))
     extra = len(uart.received) - frames * P.RESPONSE_LENGTH
     last = schedule["actions"][-1]["expect"]
-    dut._log.info(f"{frames} frames, {schedule['ticks']} ticks, injections "
+    dut._log.info(f"{frames} frames ({schedule['vetoed']} vetoed), {schedule['ticks']} ticks, "
+                  f"injections "
                   f"{schedule['injections']}, rejected {last['rejected']}, dropped "
                   f"{last['dropped']}, real-time latencies (ms) "
                   f"{[round(x, 3) for x in latencies]}, sim time "

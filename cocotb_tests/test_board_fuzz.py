@@ -22,7 +22,8 @@ from hdl.link.reference import ERROR, GAP
 FUZZ_REQUESTS = 4000
 BYTE_CYCLES = 3             # cycles from one byte to the next (the receiver's are >= 40)
 PERIOD_NS = 10
-FIELDS = ("seq", "n_ticks", "d_left", "d_front", "d_right", "closest_sonar", "follow", "burst")
+FIELDS = ("seq", "n_ticks", "d_left", "d_front", "d_right", "closest_sonar", "follow", "burst",
+          "vetoed")
 
 
 @cocotb.test()

@@ -25,7 +25,7 @@ def _run(script):
     sim.add_clock(1e-6)
     frames, counts = [], {}
     fields = (p.seq, p.n_ticks, p.d_left, p.d_front, p.d_right, p.closest_sonar, p.follow,
-              p.burst)
+              p.burst, p.vetoed)
 
     async def tb(ctx):
         async def send(data):
@@ -67,13 +67,16 @@ def test_parser_accepts_only_checked_frames():
             await send(bytes(bad))
         await send(b"\x00\x11\x5a")                             # garbage: dropped
         await send(P.pack_request(8, 0, 0x13, 1, 2, 3))         # n_ticks 0
-        await send(P.pack_request(8, 1, 0x53, 1, 2, 3))         # reserved flag bit
+        await send(P.pack_request(8, 1, 0x93, 1, 2, 3))         # reserved flag bit 7
+        await send(P.pack_request(8, 1, 0xD3, 1, 2, 3))         # bit 7 with bit 6
         await send(P.pack_request(8, 1, 0x13, 1, 2001, 3))      # d_front > 2000
         await send(P.pack_request(9, 255, 0x2F, 0, 0, 2000))    # accepted: burst, sonar 15
+        await send(P.pack_request(10, 3, 0x42, 7, 8, 9))        # accepted: vetoed, sonar 2
 
     frames, rejected, dropped = _run(script)
-    assert frames == [(7, 10, 1234, 2000, 5, 3, 1, 0), (9, 255, 0, 0, 2000, 15, 0, 1)]
-    assert rejected == 1 + (P.REQUEST_LENGTH - 1) + 3
+    assert frames == [(7, 10, 1234, 2000, 5, 3, 1, 0, 0), (9, 255, 0, 0, 2000, 15, 0, 1, 0),
+                      (10, 3, 7, 8, 9, 2, 0, 0, 1)]
+    assert rejected == 1 + (P.REQUEST_LENGTH - 1) + 4
     assert dropped == 3
 
 
@@ -90,5 +93,5 @@ def test_parser_resynchronises_after_a_truncated_frame():
     # the bytes completing the first frame fail its CRC; the rest of the second are garbage
     # outside a frame, unless one of them is a sync byte
     tail = good[P.REQUEST_LENGTH - 7:]
-    assert frames == [(1, 5, 10, 20, 30, 0, 0, 0)]
+    assert frames == [(1, 5, 10, 20, 30, 0, 0, 0, 0)]
     assert P.SYNC_REQUEST not in tail and rejected == 1 and dropped == len(tail)

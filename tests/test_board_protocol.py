@@ -2,6 +2,7 @@
 written out by hand from docs/protocol.md, CRC check values, errors that name the bad value."""
 
 import zlib
+from dataclasses import replace
 
 import pytest
 
@@ -17,7 +18,11 @@ def test_request_example_of_the_docs():
     # 500 / 1200 / 450 mm
     assert P.pack_request(5, 10, 0x13, 500, 1200, 450) == bytes.fromhex(
         "a5 05 0a 13 f4 01 b0 04 c2 01 d9 da bb 4c")
+    # the same frame vetoed: flag bit 6
+    assert P.pack_request(5, 10, 0x53, 500, 1200, 450) == bytes.fromhex(
+        "a5 05 0a 53 f4 01 b0 04 c2 01 a0 af b0 08")
     assert P.REQUEST_LENGTH == 14 and P.RESPONSE_LENGTH == 36
+    assert (P.FLAG_VETOED, P.FLAG_RESERVED) == (0x40, 0x80)
 
 
 def test_request_bytes():
@@ -32,6 +37,12 @@ def test_request_bytes():
     left = P.Request.from_frame(f.__class__(1.0, 1.0, 1.0, 0, "left"), seq=0, n_ticks=255,
                                 burst=False, d_max_mm=D_MAX)
     assert left.encode()[2:4] == bytes([255, 0x00])
+    # the frame's vetoed: flag bit 6
+    vetoed = P.Request.from_frame(replace(f, vetoed=True), seq=0x42, n_ticks=10, burst=True,
+                                  d_max_mm=D_MAX)
+    body = bytes([0x42, 10, 0x7B, 0xC9, 0x01, 0xD0, 0x07, 0x00, 0x00])
+    assert vetoed.vetoed is True and not req.vetoed
+    assert vetoed.encode() == bytes([0xA5]) + body + zlib.crc32(body).to_bytes(4, "little")
 
 
 def test_request_mm_match_the_golden_encoding():
@@ -46,11 +57,12 @@ def test_request_mm_match_the_golden_encoding():
     (dict(seq=256), "seq"), (dict(seq=-1), "seq"), (dict(n_ticks=0), "n_ticks"),
     (dict(n_ticks=256), "n_ticks"), (dict(d_front=2001), "d_front"),
     (dict(closest_sonar=16), "closest_sonar"), (dict(follow="up"), "follow"),
-    (dict(burst=1), "burst"), (dict(d_left=1.5), "d_left"),
+    (dict(burst=1), "burst"), (dict(d_left=1.5), "d_left"), (dict(vetoed=1), "vetoed"),
+    (dict(vetoed=None), "vetoed"),
 ])
 def test_request_refuses_bad_values(kw, word):
     args = dict(seq=0, n_ticks=10, d_left=100, d_front=100, d_right=100, closest_sonar=0,
-                follow=Side.LEFT, burst=False, d_max_mm=D_MAX)
+                follow=Side.LEFT, burst=False, vetoed=False, d_max_mm=D_MAX)
     args.update(kw)
     with pytest.raises((ValueError, TypeError), match=word):
         P.Request(**args)
@@ -146,6 +158,23 @@ def test_backend_splits_long_runs():
     port = FakePort([_response(seq=0), _response(seq=1, clock=C0 + 45)])
     BoardController(port, burst=True, timeout_s=0.01).run(SensorFrame(1, 1, 1, 0, "left"), 300)
     assert [w[2] for w in port.written] == [255, 45]
+
+
+def test_backend_sends_vetoed_with_the_frame_first_tick():
+    # vetoed concerns the frame's first tick: in the request's flags (bit 6), of the first
+    # request only when the frame is split; a retry sends the same bytes; a frame that is not
+    # vetoed clears it
+    vetoed = SensorFrame(1, 1, 1, 0, "left", vetoed=True)
+    port = FakePort([_response(seq=0), _response(seq=1, clock=C0 + 45), None,
+                     _response(seq=2, clock=C0 + 55), _response(seq=3, clock=C0 + 65)])
+    ctrl = BoardController(port, burst=True, timeout_s=0.01)
+    ctrl.run(vetoed, 300)
+    ctrl.run(vetoed, 10)
+    ctrl.run(replace(vetoed, vetoed=False), 10)
+    assert [(w[1], w[2], w[3]) for w in port.written] == [
+        (0, 255, 0x60), (1, 45, 0x20), (2, 10, 0x60), (2, 10, 0x60), (3, 10, 0x20)]
+    for w in port.written:
+        assert zlib.crc32(w[1:10]).to_bytes(4, "little") == w[10:]
 
 
 def test_backend_takes_a_repeat_without_double_counting():

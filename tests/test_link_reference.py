@@ -3,6 +3,7 @@ written out by hand from docs/protocol.md, and the host's reader against corrupt
 (`sim.verification.fuzz_link`; the full 100 000 of each in make fuzz-link)."""
 
 import zlib
+from dataclasses import replace
 
 from hdl.link import protocol as P
 from hdl.link.reference import ERROR, GAP, Frame, ReferenceBoard, ReferenceParser, response_bytes
@@ -11,7 +12,9 @@ from sim.verification import fuzz_link as fuzz
 # docs/protocol.md, "Request": seq 5, 10 ticks, flags 0x13, 500 / 1200 / 450 mm
 DOC_REQUEST = bytes.fromhex("a5 05 0a 13 f4 01 b0 04 c2 01 d9 da bb 4c")
 DOC_FRAME = Frame(seq=5, n_ticks=10, d_left=500, d_front=1200, d_right=450, closest_sonar=3,
-                  follow=1, burst=0)
+                  follow=1, burst=0, vetoed=0)
+# the same frame vetoed (flags 0x53)
+DOC_VETOED = bytes.fromhex("a5 05 0a 53 f4 01 b0 04 c2 01 a0 af b0 08")
 
 
 def _feed(parser, data):
@@ -34,13 +37,31 @@ def test_reference_parser_on_the_documented_frame():
 def test_reference_parser_refuses_bad_fields_under_a_good_crc():
     p = ReferenceParser(2000)
     body = bytes.fromhex("05 00 13 f4 01 b0 04 c2 01")       # n_ticks 0
-    flags = bytes.fromhex("05 0a 53 f4 01 b0 04 c2 01")      # flag bit 6
+    flags = bytes.fromhex("05 0a 93 f4 01 b0 04 c2 01")      # flag bit 7
     far = bytes.fromhex("05 0a 13 f4 01 d1 07 c2 01")        # d_front 2001
     for b in (body, flags, far):
         assert _feed(p, b"\xa5" + b + zlib.crc32(b).to_bytes(4, "little")) == []
     assert p.rejected == 3
     assert _feed(p, b"\xa5" + far[:5] + b"\xd0\x07" + far[7:]
                  + zlib.crc32(far[:5] + b"\xd0\x07" + far[7:]).to_bytes(4, "little"))
+
+
+def test_reference_parser_takes_the_vetoed_bit():
+    p = ReferenceParser(2000)
+    assert _feed(p, DOC_VETOED) == [replace(DOC_FRAME, vetoed=1)] and p.rejected == 0
+    both = bytes.fromhex("05 0a d3 f4 01 b0 04 c2 01")       # bits 6 and 7: bit 7 rejects
+    assert _feed(p, b"\xa5" + both + zlib.crc32(both).to_bytes(4, "little")) == []
+    assert p.rejected == 1
+
+
+def test_reference_board_vetoes_the_first_tick_only():
+    # a vetoed frame of 10 ticks: the first vetoed; its repeat runs no tick; the next frame
+    # (seq 6, not vetoed) none
+    b = ReferenceBoard(2000)
+    nxt = P.pack_request(6, 3, 0x13, 500, 1200, 450)
+    results = [[b.feed(e) for e in data][-1][0] for data in (DOC_VETOED, DOC_VETOED, nxt)]
+    assert results == ["run", "repeat", "run"]
+    assert b.vetoed_ticks == [1] + [0] * 9 + [0] * 3 and b.ticks == 13
 
 
 def test_reference_parser_busy_and_repeat():

@@ -14,10 +14,15 @@ receiver and the controller may do, and asserts in every cycle:
   step's equivalence would be re-proved by the SAT solver in every cycle (XOR networks, which
   took z3 more than 5 minutes);
 - and is passed on while no tick runs or is requested, to a runner that takes it;
-- the frame at the controller's inputs never changes while a tick runs;
+- the frame at the controller's inputs never changes while a tick runs; ``vetoed``, which
+  concerns a frame's first tick only (`TickRunner`), never changes while the controller is
+  busy, and is low whenever the controller is idle after a tick of the frame was taken, so that
+  no tick but the frame's first is taken with it; at the frame's first tick request it is the
+  frame's;
 - and, for the induction, what makes those inductive: inside a frame the parser's CRC register
   equals the one computed here; while the runner has no frame's ticks to run, the controller
-  is idle.
+  is idle; while the frame's first tick is still to be requested, the controller is idle, no
+  tick of the frame has been taken and ``vetoed`` is the frame's.
 
 The invariants make the properties inductive in a few cycles, so the proof's depth (k of the
 k-induction: base case from reset and induction step) is far shorter than a frame.
@@ -44,7 +49,7 @@ from amaranth.hdl import Assert, Assume
 from . import protocol as P
 from .crc import crc_next
 from .parser import FrameParser
-from .runner import FRAME_FIELDS, TickRunner
+from .runner import FRAME_FIELDS, HELD_FIELDS, TickRunner
 
 __all__ = ["LinkProperties", "run", "TIMEOUT", "DEPTH"]
 
@@ -60,10 +65,11 @@ class LinkProperties(Elaboratable):
     """FrameParser + TickRunner in a free environment, with the assertions of the module
     docstring; the environment's inputs are the top's ports."""
 
-    def __init__(self, *, parser=FrameParser, gate: bool = True):
-        # parser, gate: the block under proof and whether the runner's accept reaches it (a
-        # mutant parser, or no gate, must make the proof fail: tests/test_link_formal.py)
-        self._parser, self._gate = parser, gate
+    def __init__(self, *, parser=FrameParser, runner=TickRunner, gate: bool = True):
+        # parser, runner, gate: the blocks under proof and whether the runner's accept reaches
+        # the parser (a mutant parser or runner, or no gate, must make the proof fail:
+        # tests/test_link_formal.py)
+        self._parser, self._runner, self._gate = parser, runner, gate
         self.clk = Signal()
         self.byte = Signal(8)
         self.byte_valid = Signal()
@@ -82,7 +88,7 @@ class LinkProperties(Elaboratable):
         m.domains.sync = ClockDomain(reset_less=True)      # initial values: the reset state
         m.d.comb += ClockSignal("sync").eq(self.clk)
         m.submodules.parser = parser = self._parser(d_max_mm=D_MAX_MM, timeout=TIMEOUT)
-        m.submodules.runner = runner = TickRunner(dist_bits=len(parser.d_left))
+        m.submodules.runner = runner = self._runner(dist_bits=len(parser.d_left))
         m.d.comb += [parser.byte.eq(self.byte), parser.byte_valid.eq(self.byte_valid),
                      parser.byte_error.eq(self.byte_error),
                      parser.accept.eq(runner.accept if self._gate else 1),
@@ -114,10 +120,22 @@ class LinkProperties(Elaboratable):
         # a tick runs from the cycle it is taken until busy falls
         running = Signal()
         m.d.comb += running.eq(self.busy | started)
-        hold = Cat(*[getattr(runner, f"hold_{name}") for name in FRAME_FIELDS])
+        hold = Cat(*[getattr(runner, f"hold_{name}") for name in HELD_FIELDS])
         past_hold = Signal(len(hold))
         past_running = Signal()
         m.d.sync += [past_hold.eq(hold), past_running.eq(running)]
+
+        # vetoed: a tick of the frame passed on last has been taken (cleared by a repeat too,
+        # which runs none)
+        vetoed, past_vetoed = runner.hold_vetoed, Signal()
+        taken = Signal()
+        with m.If(parser.frame_valid):
+            m.d.sync += taken.eq(0)
+        with m.Elif(started):
+            m.d.sync += taken.eq(1)
+        m.d.sync += past_vetoed.eq(vetoed)
+        first = Signal()
+        m.d.comb += first.eq(runner._first)
 
         m.d.comb += [
             Assert(~parser.frame_valid | (shadow == P.CRC_RESIDUE),
@@ -129,6 +147,14 @@ class LinkProperties(Elaboratable):
             Assert(~parser.in_frame | (parser_crc == shadow),
                    "the parser's CRC register is not the CRC of its frame's bytes"),
             Assert(runner.running | ~self.busy, "the controller runs a tick outside a frame"),
+            Assert(~self.busy | (vetoed == past_vetoed),
+                   "the controller's vetoed changed while a tick ran"),
+            Assert(~taken | self.busy | ~vetoed,
+                   "vetoed held for a tick after the frame's first"),
+            Assert(~(runner.tick & first) | (vetoed == parser.vetoed),
+                   "the frame's first tick requested without the frame's vetoed"),
+            Assert(~first | ~self.busy & ~taken & (vetoed == parser.vetoed),
+                   "the first-tick state is not that of a frame whose first tick is to come"),
         ]
         return m
 

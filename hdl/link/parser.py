@@ -21,7 +21,7 @@ class FrameParser(wiring.Component):
     (``frame_valid``). Anything else is counted and never reaches the outputs.
 
     Rejected (``rejected`` + 1, back to hunting): a CRC mismatch; a field out of range
-    (n_ticks 0, a reserved flag bit set, a distance above d_max_mm); a framing error inside a
+    (n_ticks 0, the reserved flag bit 7 set, a distance above d_max_mm); a framing error inside a
     frame; a gap longer than ``timeout`` cycles between two bytes of a frame (a truncated
     frame: the timeout resynchronises); a good frame arriving while ``accept`` is low (the
     previous one is still being run or answered). Dropped (``dropped`` + 1): a byte outside a
@@ -46,7 +46,9 @@ class FrameParser(wiring.Component):
         Between a sync byte and the frame's verdict (the bytes go into the frame).
     seq, n_ticks : Out(8), Out(8)
     d_left, d_front, d_right : Out(bits_for(d_max_mm))
-    closest_sonar, follow, burst : Out(4), Out(1), Out(1)
+    closest_sonar, follow, burst, vetoed : Out(4), Out(1), Out(1), Out(1)
+        The flag bits (``vetoed``: the last command was not driven, for the frame's first
+        tick, `TickRunner`).
     rejected, dropped : Out(COUNTER_BITS)
     """
 
@@ -67,7 +69,7 @@ class FrameParser(wiring.Component):
             "byte": In(8), "byte_valid": In(1), "byte_error": In(1), "accept": In(1),
             "frame_valid": Out(1), "in_frame": Out(1), "seq": Out(8), "n_ticks": Out(8),
             "d_left": Out(dist), "d_front": Out(dist), "d_right": Out(dist),
-            "closest_sonar": Out(SONAR_BITS), "follow": Out(1), "burst": Out(1),
+            "closest_sonar": Out(SONAR_BITS), "follow": Out(1), "burst": Out(1), "vetoed": Out(1),
             "rejected": Out(COUNTER_BITS), "dropped": Out(COUNTER_BITS),
         })
 
@@ -133,6 +135,7 @@ class FrameParser(wiring.Component):
                         self.d_right.eq(dists[2]), self.closest_sonar.eq(flags[:SONAR_BITS]),
                         self.follow.eq((flags & P.FLAG_FOLLOW) != 0),
                         self.burst.eq((flags & P.FLAG_BURST) != 0),
+                        self.vetoed.eq((flags & P.FLAG_VETOED) != 0),
                     ]
                 with m.Else():
                     m.d.comb += reject.eq(1)

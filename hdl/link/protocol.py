@@ -10,7 +10,8 @@ Request, host -> board (``REQUEST_LENGTH`` = 14 bytes)::
     8-9 d_right (mm, little-endian, 0-d_max_mm) | 10-13 CRC-32 of bytes 1-9
 
     flags: bits 0-3 closest sonar, bit 4 follow (0 left, 1 right), bit 5 burst (0: one tick per
-    real millisecond of the board clock, 1: ticks back to back), bits 6-7 zero.
+    real millisecond of the board clock, 1: ticks back to back), bit 6 vetoed (the last command
+    was not driven; the board raises it with the frame's first tick only), bit 7 zero.
 
 Response, board -> host (``RESPONSE_LENGTH`` bytes): SYNC_RESPONSE 0x5A, seq echoed, the
 telemetry fields of ``RESPONSE_FIELDS`` (little-endian), CRC-32 of every byte after the sync.
@@ -48,7 +49,8 @@ N_TICKS_MAX = 255
 FLAG_SONAR_BITS = 4
 FLAG_FOLLOW = 1 << 4
 FLAG_BURST = 1 << 5
-FLAG_RESERVED = 0xC0
+FLAG_VETOED = 1 << 6
+FLAG_RESERVED = 0x80
 DISTANCE_OFFSETS = {"d_left": 4, "d_front": 6, "d_right": 8}
 STATUS_MOTOR = 0x07
 STATUS_OVERRUN = 1 << 3
@@ -154,7 +156,7 @@ def frame_to_mm(frame: SensorFrame, d_max_mm: int) -> tuple[int, int, int]:
 class RequestFields:
     """The values a request carries, in the order of its fields: what the host sends
     (`Request`) and what the board's parser passes on (`hdl.link.reference.Frame`). follow is
-    the side bit (0 left, 1 right), burst the burst bit."""
+    the side bit (0 left, 1 right), burst the burst bit, vetoed the vetoed bit."""
     seq: int
     n_ticks: int
     d_left: int
@@ -163,13 +165,18 @@ class RequestFields:
     closest_sonar: int
     follow: int
     burst: int
+    vetoed: int
 
 
 @dataclass(frozen=True)
 class Request(RequestFields):
-    """One sensor frame for the board, validated at construction (errors name the value)."""
+    """One sensor frame for the board, validated at construction (errors name the value).
+
+    ``vetoed`` is the frame's (`SensorFrame.vetoed`): it concerns the frame's first tick, so a
+    frame sent as several requests carries it in the first only (`sim.backends.board`)."""
     follow: Side
     burst: bool
+    vetoed: bool
     d_max_mm: int
 
     def __post_init__(self):
@@ -180,23 +187,25 @@ class Request(RequestFields):
             _uint(f"{name} (mm)", getattr(self, name), 0, self.d_max_mm)
         _uint("closest_sonar", self.closest_sonar, 0, (1 << FLAG_SONAR_BITS) - 1)
         object.__setattr__(self, "follow", Side.parse(self.follow))
-        if not isinstance(self.burst, bool):
-            raise TypeError(f"burst must be a bool, not {self.burst!r}")
+        for name in ("burst", "vetoed"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"{name} must be a bool, not {getattr(self, name)!r}")
 
     @classmethod
     def from_frame(cls, frame: SensorFrame, *, seq: int, n_ticks: int, burst: bool,
                    d_max_mm: int) -> "Request":
+        """The request for ``n_ticks`` ticks of ``frame``, its vetoed included."""
         if not isinstance(frame, SensorFrame):
             raise TypeError(f"frame must be a SensorFrame, not {frame!r}")
         dl, df, dr = frame_to_mm(frame, d_max_mm)
         return cls(seq=seq, n_ticks=n_ticks, d_left=dl, d_front=df, d_right=dr,
                    closest_sonar=frame.closest_sonar, follow=frame.follow, burst=burst,
-                   d_max_mm=d_max_mm)
+                   vetoed=frame.vetoed, d_max_mm=d_max_mm)
 
     @property
     def flags(self) -> int:
         return (self.closest_sonar | (FLAG_FOLLOW if self.follow == Side.RIGHT else 0)
-                | (FLAG_BURST if self.burst else 0))
+                | (FLAG_BURST if self.burst else 0) | (FLAG_VETOED if self.vetoed else 0))
 
     def encode(self) -> bytes:
         return pack_request(self.seq, self.n_ticks, self.flags, self.d_left, self.d_front,

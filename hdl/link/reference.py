@@ -29,7 +29,7 @@ class Frame(P.RequestFields):
 @dataclass
 class ReferenceParser:
     """Hunt for 0xA5; then the next REQUEST_LENGTH - 1 bytes are the request. It is accepted
-    if its CRC-32 matches, n_ticks is not 0, flag bits 6-7 are 0, no distance is above
+    if its CRC-32 matches, n_ticks is not 0, flag bit 7 is 0, no distance is above
     ``d_max_mm`` and the board is ready; otherwise ``rejected`` + 1. A framing error or a gap
     inside a request rejects it; outside one, every byte but 0xA5 and every framing error adds
     1 to ``dropped``."""
@@ -73,18 +73,22 @@ class ReferenceParser:
         if n_ticks == 0 or flags & P.FLAG_RESERVED or max(dists) > self.d_max_mm:
             return None
         return Frame(seq, n_ticks, *dists, closest_sonar=flags & ((1 << P.FLAG_SONAR_BITS) - 1),
-                     follow=int(bool(flags & P.FLAG_FOLLOW)), burst=int(bool(flags & P.FLAG_BURST)))
+                     follow=int(bool(flags & P.FLAG_FOLLOW)), burst=int(bool(flags & P.FLAG_BURST)),
+                     vetoed=int(bool(flags & P.FLAG_VETOED)))
 
 
 class ReferenceBoard:
     """The parser and the tick runner's rule for what an accepted frame does: a frame with the
     last accepted frame's seq runs no tick and gets the stored response again (repeat bit);
-    any other runs its ticks. ``feed`` returns ("run", frame), ("repeat", frame) or None."""
+    any other runs its ticks, the first of them with the frame's vetoed bit and the others
+    without. ``feed`` returns ("run", frame), ("repeat", frame) or None; ``vetoed_ticks`` lists
+    the vetoed bit of every tick run so far."""
 
     def __init__(self, d_max_mm: int):
         self.parser = ReferenceParser(d_max_mm)
         self.last_seq: int | None = None
         self.ticks = 0
+        self.vetoed_ticks: list[int] = []
 
     def feed(self, event: int, *, ready: bool = True):
         frame = self.parser.feed(event, ready=ready)
@@ -94,6 +98,7 @@ class ReferenceBoard:
             return "repeat", frame
         self.last_seq = frame.seq
         self.ticks += frame.n_ticks
+        self.vetoed_ticks += [frame.vetoed] + [0] * (frame.n_ticks - 1)
         return "run", frame
 
 

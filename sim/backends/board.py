@@ -18,12 +18,14 @@ and the run stops (`BoardDesync`). After ``retries`` failed attempts the run sto
 error. The board's controller starts from reset when it is configured: the simulator's seed must
 be the one the bitstream was built with (``fpga.build --seed``, default 0), and ``design`` its
 controller (`fpga.boards.Board.design`: the default parameters), whose parameters set the
-frames' distance clamp.
+frames' distance clamp. A frame's ``vetoed`` (the last command was not driven) goes into the
+flags of its first request only: it concerns the frame's first tick.
 """
 
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from hdl.contract import ControllerDesign
 from hdl.designs import LaneDesign
@@ -147,12 +149,14 @@ class BoardController:
         return cls(port, baud=int(baud))
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
-        """Send the frame for ``n_ticks`` ticks (1-255 per request; more are split)."""
+        """Send the frame for ``n_ticks`` ticks (1-255 per request; more are split). The frame's
+        ``vetoed`` concerns its first tick: it is sent with the first request only."""
         n_ticks = check_run(frame, n_ticks)
         while n_ticks > 0:
             chunk = min(n_ticks, P.N_TICKS_MAX)
             self.last = self._exchange(frame, chunk)
             n_ticks -= chunk
+            frame = replace(frame, vetoed=False)
         return self.last.motor
 
     def deadline_s(self, n_ticks: int) -> float:

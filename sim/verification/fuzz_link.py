@@ -41,7 +41,8 @@ RESPONSE_KINDS = ("random", "flips", "burst", "insert", "delete", "truncate", "m
 def good_request(rng: random.Random) -> bytes:
     return P.pack_request(rng.randrange(256), rng.randrange(1, 256),
                           rng.randrange(1 << P.FLAG_SONAR_BITS)
-                          | rng.choice((0, P.FLAG_FOLLOW)) | rng.choice((0, P.FLAG_BURST)),
+                          | rng.choice((0, P.FLAG_FOLLOW)) | rng.choice((0, P.FLAG_BURST))
+                          | rng.choice((0, P.FLAG_VETOED)),
                           *(rng.randrange(D_MAX_MM + 1) for _ in range(3)))
 
 
@@ -149,13 +150,14 @@ def _corrupt(kind: str, good: bytes, rng: random.Random) -> list[int]:
     elif kind == "merge":               # a truncated frame, the next one right behind it
         events = list(good[:rng.randrange(1, len(good))] + good_request(rng))
     elif kind == "bad_field":
-        seq, n_ticks, flags = rng.randrange(256), rng.randrange(1, 256), rng.randrange(64)
+        seq, n_ticks = rng.randrange(256), rng.randrange(1, 256)
+        flags = rng.randrange(256) & ~P.FLAG_RESERVED
         d = [rng.randrange(D_MAX_MM + 1) for _ in range(3)]
         what = rng.randrange(3)
         if what == 0:
             n_ticks = 0
         elif what == 1:
-            flags |= rng.choice((0x40, 0x80, 0xC0))
+            flags |= P.FLAG_RESERVED
         else:
             d[rng.randrange(3)] = rng.randrange(D_MAX_MM + 1, 1 << 16)
         events = list(P.pack_request(seq, n_ticks, flags, *d))
