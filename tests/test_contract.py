@@ -122,7 +122,7 @@ class Verilated:
 
     def run(self, mm, sonar, follow, n):
         motor, cycles = np.zeros(n, np.uint8), np.zeros(n, np.uint32)
-        rc = self.lib.snn_run(self.h, *mm, sonar, follow, n,
+        rc = self.lib.snn_run(self.h, *mm, sonar, follow, 0, n,
                               motor.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8)),
                               cycles.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)),
                               None, 0, None, 4 * self.design.max_cycles_per_tick)
