@@ -5,8 +5,9 @@ variants' state H (`model.controller.new_hold`), over the control steps:
     CTRL0  the epoch's operands: t = epoch[j, m] + 1, the tick in the epoch, whether layer 1 (or
            the layer-4 winner, C.winner_interrupt) changed, whether the epoch ends (C.forward_stop:
            a learning forward at the stop distance ends it; a vetoed tick ends it unscored); H:
-           the winners and how long they have held (`_track_winners`), relearning (C.relearn_ticks: the completed follow-side
-           winner's complete bit, epoch and cut rows cleared; its ASE items in CTRL1-3)
+           the winners and how long they have held (`_track_winners`), relearning
+           (C.relearn_ticks: the completed follow-side winner's complete bit, epoch and cut rows
+           cleared; its ASE items in CTRL1-3)
     CTRL4  the epoch committed: epoch[j, m] = t, and at the movement's end the cut rules
            (`golden.td.forward_cut`, `golden.td.turn_cut`) and complete[j]; an interrupted
            episode stops, else the next epoch starts. A vetoed movement: epoch[j, m] = epochs,
