@@ -7,13 +7,15 @@ must equal the golden model's and ``done`` must be high, ``busy`` low, exactly
 `SequencerController.cycles_per_tick` cycles after the request; every CHECK_EVERY ticks, at
 the start and at the end, the whole RAM is read from the simulator and compared with every
 golden state array (`Layout.state`), at the start and the end also through the readback port
-``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 399 cycles (counted with a
+``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 419 cycles (counted with a
 Timer, `Run.cycles_later`, so that Python wakes once per tick). They are the first ticks of the
-closed-loop frames of exp1 and of the random frames of `cocotb_tests.stimulus`;
-then requests during the init run and during a tick (ignored, sticky ``overrun``) and a reset
-in the middle of a tick (the init run again, the initial state). The long streams (20 000 ticks
-each, the learning stress configuration too) run through the Verilator harness:
-tests/test_seq_rtl.py.
+closed-loop frames of exp1 and of the random frames of `cocotb_tests.stimulus` (every
+VETOED_EVERY-th frame vetoed on its first tick, as a host raises it: no learning movement runs
+this early, so the state must be as if it were not, and the vetoed end itself is
+tests/test_seq_program.py's); then requests during the init run and during a tick (ignored,
+sticky ``overrun``) and a reset in the middle of a tick (the init run again, the initial
+state). The long streams (20 000 ticks each, the learning stress configuration too) run
+through the Verilator harness: tests/test_seq_rtl.py.
 
 Environment: SNN_SEQ_LOOP_TICKS, SNN_SEQ_RANDOM_TICKS (default 60 each), SNN_SEQ_CHECK_EVERY
 (10).
@@ -39,6 +41,7 @@ LOOP_TICKS = int(os.environ.get("SNN_SEQ_LOOP_TICKS", "60"))
 RANDOM_TICKS = int(os.environ.get("SNN_SEQ_RANDOM_TICKS", "60"))
 CHECK_EVERY = int(os.environ.get("SNN_SEQ_CHECK_EVERY", "10"))
 CONFIG = "default"
+VETOED_EVERY = 3
 
 
 def make_controller(name: str) -> SequencerController:
@@ -108,7 +111,8 @@ class Run:
                                + "; ".join(str(d) for d in bad))
         self.compares += 1
 
-    async def tick(self, mm, sonar: int, follow: int, want_motor: int, hold: int = 1):
+    async def tick(self, mm, sonar: int, follow: int, want_motor: int, hold: int = 1,
+                   vetoed: int = 0):
         """Request a tick mid-cycle (cycle 0), ``tick`` held high for ``hold`` cycles (the
         later ones while busy); ``done`` must be high, ``busy`` low, in cycle
         `cycles_per_tick`, and the motor command the golden model's."""
@@ -117,6 +121,7 @@ class Run:
             tb.set(name, v)
         tb.set("closest_sonar", sonar)
         tb.set("follow", follow)
+        tb.set("vetoed", vetoed)
         tb.set("tick", 1)
         for _ in range(hold):
             await FallingEdge(clk)
@@ -132,17 +137,20 @@ class Run:
             self.errors.append(f"tick {self.ticks}: motor {motor}, golden {want_motor}")
         self.ticks += 1
 
-    async def stream(self, frames, n_ticks: int, label: str):
+    async def stream(self, frames, n_ticks: int, label: str, vetoed_every: int = 0):
+        """``frames`` (step, mm, sonar, follow), each held ``step`` ticks; with vetoed_every,
+        every vetoed_every-th frame vetoed on its first tick."""
         t0 = time.perf_counter()
         await self.compare(through_port=True)
         last = 0
-        for step, mm, sonar, follow in frames:
+        for n, (step, mm, sonar, follow) in enumerate(frames, 1):
             step = min(step, n_ticks - self.ticks)
-            frame = SensorFrame(*(d / 1000.0 for d in mm), sonar, follow)
+            vetoed = vetoed_every > 0 and n % vetoed_every == 0
+            frame = SensorFrame(*(d / 1000.0 for d in mm), sonar, follow, vetoed=vetoed)
             moves = self.golden.run_trace(frame, step)
             for k in range(step):
                 prev = int(self.tb.get("motor"))
-                await self.tick(mm, sonar, follow, int(moves[k]))
+                await self.tick(mm, sonar, follow, int(moves[k]), vetoed=int(vetoed and k == 0))
                 self.motor_changes += int(moves[k]) != prev
             if self.ticks - last >= CHECK_EVERY or self.ticks == n_ticks:
                 await self.compare(through_port=self.ticks == n_ticks)
@@ -173,7 +181,7 @@ async def random_frames_test(dut):
     run = Run(dut)
     await run.reset(first=True)
     await run.stream(random_frames(random.Random(stimulus_seed()), run.golden.fixed.d_max_mm),
-                     RANDOM_TICKS, "random frames")
+                     RANDOM_TICKS, "random frames", vetoed_every=VETOED_EVERY)
 
 
 @cocotb.test()

@@ -27,7 +27,8 @@ _BY_MOVEMENT = ("ase", "epoch", "cut", "r_prev", "v_prev")
 assert SequencerCore.RB_LATENCY + 1 == contract.RB_LATENCY
 # the core's frame ports take the contract's
 assert tuple(FRAME_WIDTHS) == contract.FRAME_PORTS
-assert FRAME_WIDTHS["closest_sonar"] == contract.SONAR_BITS and FRAME_WIDTHS["follow"] == 1
+assert FRAME_WIDTHS["closest_sonar"] == contract.SONAR_BITS
+assert FRAME_WIDTHS["follow"] == FRAME_WIDTHS["vetoed"] == 1
 
 
 def cycles_per_tick(*, fixed: FixedParams, seed: int = 0) -> int:
@@ -84,6 +85,10 @@ class SequencerController(wiring.Component):
     closest_sonar : In(4)
     follow : In(1)
         0 follow left, 1 right.
+    vetoed : In(1)
+        The last command was not driven as commanded (`model.frame.SensorFrame.vetoed`): the
+        running learning movement's epoch ends unscored (`model.blocks.learning.step`). A host
+        raises it with the first tick of a frame only.
     busy : Out(1)
         A tick (or the init run after reset) is running.
     done : Out(1)

@@ -45,10 +45,11 @@ from .isa import Op
 
 __all__ = ["SequencerCore", "FRAME_WIDTHS", "MOTOR_BITS", "RAM_KINDS"]
 
-# the frame's fields (model.frame: distances in whole mm up to D_MAX_M, a sonar index, a side)
+# the frame's fields (model.frame: distances in whole mm up to D_MAX_M, a sonar index, a side,
+# the last command vetoed)
 _DISTANCE_BITS = bits_for(round(D_MAX_M * 1000))
 FRAME_WIDTHS = {"d_left": _DISTANCE_BITS, "d_front": _DISTANCE_BITS, "d_right": _DISTANCE_BITS,
-                "closest_sonar": bits_for(N_SONARS - 1), "follow": 1}
+                "closest_sonar": bits_for(N_SONARS - 1), "follow": 1, "vetoed": 1}
 RAM_KINDS = ("generic", "ice40")
 MOTOR_BITS = len(T.L5_NAMES)                    # forward, left, right
 COUNT_BITS = isa.IMM_BITS - 1                   # a LOOP count is a positive imm: < 2^19
@@ -130,6 +131,8 @@ class SequencerCore(wiring.Component):
         Frame input, port 3.
     follow : In(1)
         Frame input, port 4.
+    vetoed : In(1)
+        Frame input, port 5.
     rb_addr : In(isa.ADDR_BITS)
         Readback address: a data-memory address (RAM or ROM region, as `isa.Machine.load`).
     busy : Out(1)

@@ -65,7 +65,7 @@ ROM_BASE = 4096
 ROM_DEPTH = 1024
 ADDR_BITS = 13
 MIN_BODY = 2
-IN_PORTS = ("d_left", "d_front", "d_right", "closest_sonar", "follow")
+IN_PORTS = ("d_left", "d_front", "d_right", "closest_sonar", "follow", "vetoed")
 OUT_PORTS = ("motor",)
 
 

@@ -27,7 +27,7 @@ from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
 from model.blocks.selforg import movement_orders
 from model.controller import golden_constants
 from model.fixed import FixedParams
-from model.frame import N_SONARS
+from model.frame import N_FRAME, N_SONARS
 from model.state import DYNAMIC, FIELD, HOLD, Difference, diff
 
 from . import isa
@@ -36,8 +36,9 @@ from .asm import Region
 __all__ = ["Layout", "RAM_ARRAYS"]
 
 N_MOVES = len(T.L5_NAMES)
-# the tick's own values, not golden state: the frame, the receptor spikes, the neuron spikes
-# (each placed first, after the receptor phases, after the traces)
+# the tick's own values, not golden state: the frame's fields that the blocks read from RAM
+# (the first five: `vetoed` is read by IN where it is used), the receptor spikes, the neuron
+# spikes (each placed first, after the receptor phases, after the traces)
 SCRATCH = {"frame": (None, (5,)), "rsp": ("rec_phase", (5,)),
            "spk": ("act", (T.N_NEURONS,))}
 
@@ -115,7 +116,7 @@ class Layout:
             self._table("reset", [int(fx.reset[c]) for c in cls])
         # (13): the turn reward of the closest sonar, by (regime, follow, sonar); with
         # C.turn_from_start its value instead, and the reward of each value
-        frame = np.zeros(5, np.int64)
+        frame = np.zeros(N_FRAME, np.int64)
         values = [int(turn_value(s, f, regime, C.turn_ideal_offset))
                   for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)]
         if C.turn_from_start:

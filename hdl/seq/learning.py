@@ -160,7 +160,8 @@ def _rewards(g, r_fwd, r_turn, reg, e0, v_abs) -> None:
 
 def learning_step(g) -> None:
     """learning.step: winners, the running episode's epoch (TD update (10)-(11), interruption,
-    the cut rules at its end), then a new episode at a layer-4 output spike."""
+    the cut rules at its end; unscored on a vetoed tick), then a new episode at a layer-4
+    output spike."""
     b, R, C = g.b, g.R, g.L.C
     regime, follow, reg, r_fwd, r_turn = b.regs("regime", "follow", "reg", "r_fwd", "r_turn")
     _regime(g, regime)
@@ -192,8 +193,14 @@ def learning_step(g) -> None:
 
 
 def _episode_epoch(g, r_fwd, r_turn) -> None:
+    """The running episode's tick: its epoch scored at its end (TD update (10)-(11); the TD log
+    is not kept), then interrupted, finished or a new epoch marked; on a vetoed tick (the
+    frame's ``vetoed``) ended unscored instead: the movement finished and cut, the latched
+    movement cleared. Either way a finished movement's cut rules (`_finish`) run in one region,
+    on the ASE as it is then."""
     b, R, C = g.b, g.R, g.L.C
     j, m, tk, chg, a, c, mj = b.regs("j", "m", "tick", "changed", "a", "c", "mj")
+    vetoed, fin = b.regs("vetoed", "finished")
     b.ld(j, R["ep"], EP_L4)
     b.ld(m, R["ep"], EP_MOVEMENT)
     b.ld(tk, R["ep"], EP_TICK)
@@ -224,8 +231,13 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.seq(a, m, protocol.FORWARD)
         b.and_(stop, stop, a)
         b.or_(tk, tk, stop)
+    b.in_(vetoed, "vetoed")
+    g.not_(c, vetoed)
+    b.and_(tk, tk, c)                                     # a vetoed epoch is not scored
+    b.mov(fin, vetoed)                                    # or the last epoch scored, below
     b.mul(mj, m, N_L4)
     b.add(mj, mj, j)
+    b.ld(a, R["ase"], 0, mj)
     with b.when(tk):
         t, r, rp, vp, c0, c1, v, d = b.regs("t", "r", "r_prev", "v_prev", "c0", "c1", "v", "delta")
         b.ld(t, R["epoch"], 0, mj)
@@ -243,7 +255,6 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         b.mulc(d, v, g.k_reg(int(C.k_gamma)), int(C.s_gamma))
         b.add(d, d, r)
         b.sub(d, d, vp)                                   # (10)
-        b.ld(a, R["ase"], 0, mj)
         b.mulc(d, d, g.k_reg(int(C.k_eta)), int(C.s_eta))
         b.add(a, a, d)                                    # (11)
         b.max(a, a, 0)
@@ -256,14 +267,11 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
             b.cmov(t, c0, stop)
         b.st(R["epoch"], t, 0, mj)
         g.free_k()
-        b.seq(t, t, int(C.epochs))
-        with b.when(t):
-            _finish(g, j, m, a)
-            b.st(R["ep"], ZERO, EP_RUNNING)
+        b.seq(fin, t, int(C.epochs))
         if stop is not None:
             with b.when(stop):
                 b.st(R["motor"], ZERO, 0)                 # the latched forward does not go on
-        g.not_(t, t)
+        g.not_(t, fin)
         b.and_(rp, t, chg)
         with b.when(rp):
             b.st(R["ep"], ZERO, EP_RUNNING)               # interrupted
@@ -272,7 +280,17 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
         with b.when(t):
             _mark_epoch_start(g)
         b.free(t, r, rp, vp, c0, c1, v, d)
-    b.free(j, m, tk, chg, a, c, mj)
+    with b.when(vetoed):                                  # not scored: finished, and cut
+        b.li(c, int(C.epochs))
+        b.st(R["epoch"], c, 0, mj)
+        b.st(R["motor"], ZERO, 0)                         # the latched movement is cleared
+    with b.when(fin):
+        _finish(g, j, m, a)
+        b.st(R["ep"], ZERO, EP_RUNNING)
+    with b.when(vetoed):                                  # after the turn cut rule's writes
+        b.li(c, 1)
+        b.st(R["cut"], c, 0, mj)
+    b.free(j, m, tk, chg, a, c, mj, vetoed, fin)
     if stop is not None:
         b.free(stop)
 

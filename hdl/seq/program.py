@@ -65,11 +65,12 @@ class _Gen:
 # ---- blocks -----------------------------------------------------------------------------------
 
 def frame_and_receptors(g: _Gen) -> None:
-    """The frame (distances clamped to d_max_mm, as GoldenController.encode) and the five
-    receptors: periods (model.golden.receptors.periods), then receptors.advance each."""
+    """The frame stored (distances clamped to d_max_mm, as GoldenController.encode; the fields
+    the frame region holds) and the five receptors: periods (model.golden.receptors.periods),
+    then receptors.advance each."""
     b, R, fx = g.b, g.R, g.fx
     d = {}
-    for i, port in enumerate(isa.IN_PORTS):
+    for i, port in enumerate(isa.IN_PORTS[:R["frame"].depth]):
         r = b.reg(port)
         b.in_(r, port)
         if i < 3:
