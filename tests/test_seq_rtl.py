@@ -6,7 +6,7 @@ The Verilated model is driven through the C harness of the lane controller's clo
 of 20 000 ticks of 8 000-odd cycles each run in seconds. The streams are those of the lane
 controller's regression (`cocotb_tests.stimulus`): the recorded closed-loop frames of
 exp1 and random frames for the default parameters, random frames for the learning stress
-configuration. Every tick: the motor command and the exact cycle count
+configuration, with and without vetoed frames. Every tick: the motor command and the exact cycle count
 (`SequencerController.cycles_per_tick`); every CHECK_EVERY ticks and at the end, the whole RAM
 through the readback port against every golden state array (`Layout.state`). The cycle-level
 protocol (busy, overrun, a reset mid-tick) is `cocotb_tests/test_seq_controller.py`'s.
@@ -66,17 +66,21 @@ class Harness:
         """Where the RAM's state arrays and the golden model's differ (`Layout.diff`)."""
         return [str(d) for d in self.layout.diff(self.ram(), self.golden.state, self.golden.hold)]
 
-    def stream(self, frames, n_ticks: int) -> dict:
-        ticks, last, errors = 0, 0, []
+    def stream(self, frames, n_ticks: int, *, veto_every: int = 0) -> dict:
+        """The frames against the golden model; with ``veto_every``, every that many frames one
+        that finds a learning movement running is vetoed (on its first tick)."""
+        ticks, last, errors, vetoes = 0, 0, [], 0
         assert self.mismatches() == []
         cycles = set()
-        for step, mm, sonar, follow in frames:
+        for i, (step, mm, sonar, follow) in enumerate(frames):
             step = min(step, n_ticks - ticks)
-            want = self.golden.run_trace(SensorFrame(*(d / 1000.0 for d in mm), sonar, follow),
-                                         step)
+            vetoed = bool(veto_every and i % veto_every == 0 and self.golden.state.ep[0])
+            vetoes += vetoed
+            want = self.golden.run_trace(SensorFrame(*(d / 1000.0 for d in mm), sonar, follow,
+                                                     vetoed), step)
             motor = np.zeros(step, np.uint8)
             cyc = np.zeros(step, np.uint32)
-            rc = self.lib.snn_run(self.h, *mm, sonar, follow, step,
+            rc = self.lib.snn_run(self.h, *mm, sonar, follow, int(vetoed), step,
                                   motor.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8)),
                                   cyc.ctypes.data_as(ctypes.POINTER(ctypes.c_uint32)),
                                   None, 0, None, 10 ** 6)
@@ -100,7 +104,7 @@ class Harness:
         S = self.golden.state
         return {"l3": int(S.cnt3.sum()), "l5": int(S.l5_conn.sum()),
                 "complete": int(S.complete.sum()), "cut": int(S.cut.sum()),
-                "epochs": int(S.log_n[0])}
+                "epochs": int(S.log_n[0]), "vetoes": vetoes}
 
 
 def test_closed_loop_frames():
@@ -118,3 +122,12 @@ def test_learning_stress():
     h = Harness("learning_stress")
     grown = h.stream(random_frames(random.Random(1), h.golden.fixed.d_max_mm), TICKS)
     assert grown["complete"] > 0 and grown["cut"] > 0, grown
+
+
+def test_vetoed_frames():
+    """The learning stress stream with every seventh frame vetoed when a learning movement
+    runs: each such movement ends unscored and cut, in the RAM as in the golden model."""
+    h = Harness("learning_stress")
+    grown = h.stream(random_frames(random.Random(2), h.golden.fixed.d_max_mm), TICKS,
+                     veto_every=7)
+    assert grown["vetoes"] >= 5 and grown["cut"] > 0, grown
