@@ -43,7 +43,7 @@ def encode(g: GoldenController, mm, sonar: int, follow: int) -> SensorFrame:
     """The SensorFrame whose golden encoding is the hardware's frame (distances clamped)."""
     frame = SensorFrame(*(d / 1000.0 for d in mm), sonar, follow)
     enc = g.encode(frame)
-    assert list(enc) == [min(d, g.fixed.d_max_mm) for d in mm] + [sonar, follow], (mm, enc)
+    assert list(enc) == [min(d, g.fixed.d_max_mm) for d in mm] + [sonar, follow, 0], (mm, enc)
     return frame
 
 
