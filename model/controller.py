@@ -11,7 +11,7 @@ import numpy as np
 
 from . import topology as T
 from .fixed import derive, F_ASE, F_MEM, F_TD, ONE
-from .frame import N_FRAME, Move, SensorFrame
+from .frame import N_FRAME, VETOED, Move, SensorFrame
 from .jit import cached_njit
 from .kernel import make_kernel
 from .params import ControllerParams, DEFAULT
@@ -36,7 +36,7 @@ def encode_into(frame, d_left, d_front, d_right, closest_sonar, follow, vetoed, 
         frame[2] = min(np.rint(d_right * 1000.0), mm_max)
     else:
         frame[0], frame[1], frame[2] = d_left, d_front, d_right
-    frame[3], frame[4], frame[5] = closest_sonar, follow, vetoed
+    frame[3], frame[4], frame[VETOED] = closest_sonar, follow, vetoed
 
 
 def check_ticks(n_ticks) -> int:

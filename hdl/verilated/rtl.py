@@ -176,7 +176,8 @@ class RtlController:
         done = 0
         if enc[VETOED]:
             self._call(enc, 0, 1)
-            enc = enc[:VETOED] + [0]
+            enc = list(enc)
+            enc[VETOED] = 0
             done = 1
         stops = self._stops(enc)
         while done < n:
