@@ -4,11 +4,12 @@ Each trial picks a setting from `SPACE` (booleans for the protocol variants of
 `model.params.LearningParams`, a few values for the numeric CHOICE fields, the front laser
 region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety limiter
 at each tuning seed (0-4; a validation seed is refused), and scores it by the worst time in band
-over the last 500 s of those runs less ``--collision-penalty`` per collision. The study lives in
-``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds and a digest of
-`SPACE`, so a later call with the same space continues it; the first trial of a new study is the
-defaults. At the end the best trial is printed as ``--set`` arguments for `make evaluate`, where
-it is then judged on the validation seeds.
+over the last 500 s of those runs less ``--collision-penalty`` per collision; the robot drives at
+``--forward-speed`` and ``--turn-rate`` (the simulator's defaults unless given). The study lives
+in ``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds, a digest of
+`SPACE` and any speeds other than the defaults, so a later call with the same space continues
+it; the first trial of a new study is the defaults. At the end the best trial is printed as
+``--set`` arguments for `make evaluate`, where it is then judged on the validation seeds.
 
     python -m sim.research.search --trials 20 --jobs 2
 """
@@ -25,25 +26,27 @@ from model.params import DEFAULT, ControllerParams
 from sim import cli
 from sim.research.departures import Setting, override
 from sim.research.report import TUNING_SEEDS
-from sim.world.laser import FRONT_OFFSET_M
+from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["SPACE", "assignments", "objective_value", "main"]
 
 # name -> the values a trial may take (the first is the default); "front_offset_m" is the
 # simulator's, every other name a `--set` field
 SPACE: dict[str, tuple] = {
-    "learning.interrupt_on_winner_change": (True, False),
+    "learning.interrupt_on_winner_change": (False, True),
     "learning.regime_from_start": (True, False),
     "learning.regime_from_layer1": (False, True),
     "learning.turn_from_start": (True, False),
     "activity.hysteresis": (2048, 0, 1024, 4096),
-    "activity.decay_shift": (9, 8, 10),
-    "learning.start_hold_ms": (300, 0, 150, 600),
-    "learning.relearn_after_ms": (20000, 0, 10000, 40000),
+    "activity.decay_shift": (8, 9, 10),
+    "learning.start_hold_ms": (0, 150, 300, 600, 1000),
+    "learning.relearn_after_ms": (40000, 0, 10000, 20000),
     "learning.turn_small_difference_na": (1.5, 0.75, 3.0),
-    "receptors.isi_at_zero_ms": (159.0, 160.0),
-    "learning.forward_stop_m": (0.4, 0.0, 0.25, 0.5),
-    "front_offset_m": (FRONT_OFFSET_M, 0.3, 0.4),
+    "receptors.isi_at_zero_ms": (160.0, 159.0),
+    "learning.forward_stop_m": (0.5, 0.0, 0.25, 0.4),
+    "learning.epoch_ms": (4000, 2000, 3000),
+    "front_offset_m": (FRONT_OFFSET_M, FRONT_OF_BODY_M, 0.4),
 }
 # the turn regime bounds follow the layer-1 side classes that the ISI at zero places
 _BOUNDS = {159.0: (0.95, 1.15), 160.0: (0.9, 1.1)}
@@ -79,7 +82,7 @@ def _params(sets: list[str]) -> ControllerParams:
 
 
 def _tuning_runs(params: ControllerParams, seed: int, duration_s: float,
-                 front_offset_m: float) -> list[dict]:
+                 front_offset_m: float, speeds: tuple[float, float]) -> list[dict]:
     """exp1 then exp2 on exp1's network at ``seed``, no limiter, no files: per run the arena,
     in band over the last 500 s, collisions."""
     from model.controller import make_controller
@@ -89,6 +92,7 @@ def _tuning_runs(params: ControllerParams, seed: int, duration_s: float,
     out = []
     for arena in ("exp1", "exp2"):
         s = run_experiment(arena, ctrl, duration_s=duration_s, seed=seed, sensors=sensors,
+                           forward_speed=speeds[0], turn_rate=speeds[1],
                            limiter=False).summary()
         out.append({"seed": seed, "arena": arena,
                     "in_band_last_500s": s["in_band_fraction_last_500s"],
@@ -112,6 +116,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="subtracted from the objective per collision (default 0.02)")
     p.add_argument("--jobs", type=cli.positive_int, default=2,
                    help="seeds run at once, each in its own process (default 2)")
+    p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
+                   help=f"m/s (default {FORWARD_SPEED_M_S}; part of the study's name)")
+    p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
+                   help=f"rad/s (default {TURN_RATE_RAD_S}; part of the study's name)")
     p.add_argument("--out", type=cli.writable_dir, default="out/search")
     p.add_argument("--sampler-seed", type=int, default=0)
     args = p.parse_args(argv)
@@ -122,12 +130,18 @@ def main(argv: list[str] | None = None) -> int:
     if not seeds or len(set(seeds)) != len(seeds) or any(s not in TUNING_SEEDS for s in seeds):
         p.error(f"--seeds: expected distinct tuning seeds ({TUNING_SEEDS[0]}-"
                 f"{TUNING_SEEDS[-1]}), not {args.seeds!r}")
+    for flag, value in (("--forward-speed", args.forward_speed), ("--turn-rate", args.turn_rate)):
+        if value <= 0:
+            p.error(f"{flag}: must be a positive number, not {value!r}")
     _check_defaults()
     import optuna
 
     storage = f"sqlite:///{Path(args.out).resolve() / 'study.db'}"
     space = hashlib.sha256(repr(sorted(SPACE.items())).encode()).hexdigest()[:8]
-    name = f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}-space{space}"
+    speeds = (args.forward_speed, args.turn_rate)
+    name = (f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}-space{space}"
+            + ("" if speeds == (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)
+               else f"-speeds{speeds[0]:g}_{speeds[1]:g}"))
     study = optuna.create_study(study_name=name, storage=storage, direction="maximize",
                                 sampler=optuna.samplers.TPESampler(seed=args.sampler_seed),
                                 load_if_exists=True)
@@ -139,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
             choice = {k: trial.suggest_categorical(k, list(v)) for k, v in SPACE.items()}
             sets, front = assignments(choice)
             params = _params(sets)
-            runs = [r for f in [pool.submit(_tuning_runs, params, s, args.duration, front)
+            runs = [r for f in [pool.submit(_tuning_runs, params, s, args.duration, front,
+                                                    speeds)
                                 for s in seeds] for r in f.result()]
             trial.set_user_attr("runs", runs)
             trial.set_user_attr("sets", sets)
