@@ -47,24 +47,22 @@ def test_the_paper_protocol_restores_every_stated_value():
     assert s.limiter is False
     assert s.noise_scale == 1.0
     assert protocol("defaults") == Setting()
-    assert DEFAULT.receptors.isi_at_zero_ms == 159.0           # the defaults are not touched
+    assert Setting().front_offset_m == pytest.approx(0.3)      # the defaults are not touched
+    assert DEFAULT.learning.turn_from_start is True
 
 
 # each row alone changes exactly these (hand-written from the paper's values)
 ROWS = {
-    "isi": ({"receptors.isi_at_zero_ms"}, 0.192, True),
-    "regime_bounds": ({"learning.turn_near_m", "learning.turn_far_m"}, 0.192, True),
-    "epoch": ({"learning.epoch_ms"}, 0.192, True),
-    "forward_stop": ({"learning.forward_stop_m"}, 0.192, True),
-    "turn_reward": ({"learning.turn_from_start"}, 0.192, True),
-    "regime_timing": ({"learning.regime_from_start"}, 0.192, True),
-    "interruption": ({"learning.interrupt_on_winner_change", "learning.start_hold_ms"}, 0.192,
-                     True),
-    "hysteresis": ({"activity.hysteresis"}, 0.192, True),
-    "relearning": ({"learning.relearn_after_ms"}, 0.192, True),
-    "limiter": (set(), 0.192, False),
+    "front_offset": (set(), 0.192, True),
+    "epoch": ({"learning.epoch_ms"}, 0.3, True),
+    "forward_stop": ({"learning.forward_stop_m"}, 0.3, True),
+    "turn_reward": ({"learning.turn_from_start"}, 0.3, True),
+    "regime_timing": ({"learning.regime_from_start"}, 0.3, True),
+    "hysteresis": ({"activity.hysteresis"}, 0.3, True),
+    "relearning": ({"learning.relearn_after_ms"}, 0.3, True),
+    "limiter": (set(), 0.3, False),
     "decision_gate": ({"synapse.decision_gate.tau_in_ms", "synapse.decision_gate.ase_na"},
-                      0.192, True),
+                      0.3, True),
 }
 
 
@@ -112,7 +110,7 @@ def test_make_sim_protocol_paper_reaches_the_controller_and_the_simulator(monkey
     with pytest.raises(_Stop):
         entry.main(["--backend", "golden"])                       # the defaults: by name
     assert seen["controller"] == "golden" and seen["limiter"] is True
-    assert seen["sensors"].laser.front_offset_m == pytest.approx(0.192)
+    assert seen["sensors"].laser.front_offset_m == pytest.approx(0.3)
 
 
 def test_make_evaluate_protocol_paper_reaches_the_setting(monkeypatch, tmp_path):
@@ -128,12 +126,12 @@ def test_make_evaluate_protocol_paper_reaches_the_setting(monkeypatch, tmp_path)
     assert seen["setting"] == protocol("paper")
     assert seen["out"] == tmp_path / "protocol=paper"
     with pytest.raises(_Stop):     # one row, then a --set on top, then an explicit front offset
-        ev.main(["--restore", "isi", "--set", "activity.hysteresis=0", "--front-offset", "0.3",
+        ev.main(["--restore", "epoch", "--set", "activity.hysteresis=0", "--front-offset", "0.4",
                  "--noise", "0", "--out", str(tmp_path), "--no-progress"])
     s = seen["setting"]
-    assert s.params.receptors.isi_at_zero_ms == 160.0 and s.params.activity.hysteresis == 0
-    assert (s.front_offset_m, s.noise_scale, s.limiter) == (0.3, 0.0, True)
-    assert seen["out"].name == "restore=isi_activity.hysteresis=0_front0.3_noise0"
+    assert s.params.learning.epoch_ms == 1000 and s.params.activity.hysteresis == 0
+    assert (s.front_offset_m, s.noise_scale, s.limiter) == (0.4, 0.0, True)
+    assert seen["out"].name == "restore=epoch_activity.hysteresis=0_front0.4_noise0"
 
 
 def test_the_noise_scale_reaches_the_compiled_scanner():
@@ -178,6 +176,8 @@ def _one_line(proc):
     ("sim.research.noise_sweep", ["--scales", "1,-3"], ["'1,-3'"]),
     ("sim.research.search", ["--trials", "1", "--seeds", "4,5"], ["tuning seeds", "'4,5'"]),
     ("sim.research.search", ["--trials", "0"], ["'0'"]),
+    ("sim.research.search", ["--trials", "1", "--turn-rate", "-0.1"], ["--turn-rate", "-0.1"]),
+    ("sim.research.search", ["--trials", "1", "--forward-speed", "nan"], ["'nan'"]),
 ])
 def test_bad_inputs_are_one_line_and_exit_2(module, args, words, capsys):
     main = importlib.import_module("sim.__main__" if module == "sim" else module).main
@@ -194,3 +194,12 @@ def test_make_refuses_a_bad_protocol():
     proc = subprocess.run(["make", "-s", "--no-print-directory", "evaluate", "PROTOCOL=papr"],
                           cwd=REPO, capture_output=True, text=True, timeout=120)
     assert "unknown protocol 'papr'" in _one_line(proc)
+
+
+def test_a_long_evaluation_label_is_cut_with_a_digest():
+    from sim.research.evaluate import MAX_LABEL, label
+    sets = tuple(f"learning.epoch_ms={1000 + i}" for i in range(12))
+    a = label(Setting(), sets=sets)
+    b = label(Setting(), sets=sets[:-1] + ("learning.epoch_ms=9999",))
+    assert len(a) == MAX_LABEL and a != b and a.startswith("learning.epoch_ms=1000_")
+    assert label(Setting(), sets=sets[:2]) == "learning.epoch_ms=1000_learning.epoch_ms=1001"

@@ -16,7 +16,7 @@ the validation seeds 5-9 (`sim.research.report`). Each run's files go to
     python -m sim.research.evaluate --paper-protocol --set synapse.layer4.ase_na=2.5 --front-offset 0.192
     python -m sim.research.evaluate --forward-speed 0.1 --turn-rate 0.15 --set learning.epoch_ms=2000
     python -m sim.research.evaluate --protocol paper                  # the paper's version
-    python -m sim.research.evaluate --restore isi --no-limiter --noise 3
+    python -m sim.research.evaluate --restore epoch --no-limiter --noise 3
     python -m sim.research.evaluate --backend oracle-l4 --no-limiter   # layer 4's perception allows
 
 ``--protocol paper`` restores every departure of `sim.research.departures` from a value the paper
@@ -30,6 +30,7 @@ parameter classes themselves.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -45,11 +46,11 @@ from tqdm import tqdm
 from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim import cli
 from sim.backends.oracle import REFERENCES
-from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, noisy_sensors, override,
-                                     protocol, restore)
+from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, departure, noisy_sensors,
+                                     override, protocol, restore)
 from sim.research.experiments import run_all
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
-from sim.world.laser import FRONT_OFFSET_M
+from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 __all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS", "BACKENDS"]
@@ -169,6 +170,9 @@ def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 
                     backend=backend)
 
 
+MAX_LABEL = 160   # characters of a label kept whole; a file system allows 255 per name
+
+
 def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = "defaults",
           paper: bool = False,
           speeds: tuple[float, float] = (FORWARD_SPEED_M_S, TURN_RATE_RAD_S),
@@ -178,7 +182,9 @@ def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = 
     parts = ([backend] if backend != "golden" else []) + (["paper"] if paper else []) + (
         [f"protocol={protocol_name}"] if protocol_name != "defaults" else
         [f"restore={n}" for n in setting.restored]) + list(sets)
-    if setting.front_offset_m != FRONT_OFFSET_M:
+    implied = next((departure(n).front_offset_m for n in setting.restored
+                    if departure(n).front_offset_m is not None), FRONT_OFFSET_M)
+    if setting.front_offset_m != implied:
         parts.append(f"front{setting.front_offset_m:g}")
     if speeds != (FORWARD_SPEED_M_S, TURN_RATE_RAD_S):
         parts.append(f"speeds{speeds[0]:g},{speeds[1]:g}")
@@ -186,7 +192,11 @@ def label(setting: Setting, *, sets: tuple[str, ...] = (), protocol_name: str = 
         parts.append(f"noise{setting.noise_scale:g}")
     if not setting.limiter and "limiter" not in setting.restored:
         parts.append("nolimiter")
-    return re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
+    name = re.sub(r"[^A-Za-z0-9_.=-]+", "_", ",".join(parts)) or "defaults"
+    if len(name) > MAX_LABEL:        # a folder name: the start and a digest of the whole
+        digest = hashlib.sha256(name.encode()).hexdigest()[:12]
+        name = f"{name[:MAX_LABEL - 13]}_{digest}"
+    return name
 
 
 def write_report(results: dict[int, dict[str, dict]], out: Path, *, title: str) -> dict:
@@ -233,8 +243,8 @@ def main(argv: list[str] | None = None) -> int:
                         "allow)")
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--front-offset", type=cli.finite, default=None,
-                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:.3f}: from the front of the "
-                        "body)")
+                   help=f"m (sim.world.laser; default {FRONT_OFFSET_M:g}; {FRONT_OF_BODY_M:.3f}: "
+                        "from the front of the body)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
                    help=f"m/s (default {FORWARD_SPEED_M_S})")
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S,
