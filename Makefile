@@ -71,7 +71,7 @@ experiments: $(STAMP)
 # a parameter change judged on make experiments' sequence at several seeds, golden backend
 # (sim/research/evaluate.py): make evaluate SET="learning.relearn_after_ms=0 activity.decay_shift=7"
 SET ?=
-# seeds 0-4 tune, 5-9 validate; JOBS processes (default one per core); RESTORE="isi epoch":
+# seeds 0-4 tune, 5-9 validate; JOBS processes (default one per core); RESTORE="epoch turn_reward":
 # those departures restored (sim/research/departures.py); out/evaluate/<label>/report.json and
 # in_band.png
 SEEDS ?= 0,1,2,3,4,5,6,7,8,9

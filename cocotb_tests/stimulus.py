@@ -16,38 +16,41 @@ from model.controller import GoldenController
 from model.fixed import derive
 from model.frame import N_SONARS, SensorFrame
 from model.params import DEFAULT, paper_protocol
+from sim.world.laser import FRONT_OF_BODY_M
 
 SEED = 0                  # controller seed (movement orders), also the closed-loop run's seed
 FRAME_TICKS = 10          # sim.loop: one sensor frame per 10 ms physics step
 
 # The controller's parameters, and a learning stress test (40-ms epochs, eta = 120 nA) in which
 # neurons complete, every cut rule fires and ASE saturates at 0 and at 255 nA within 15 000
-# ticks (with the real parameters saturation never happens, and in the 40-s closed loop one
-# neuron completes)
+# ticks (with the real parameters saturation never happens, and in the 40-s closed loop no
+# neuron completes: a movement's three epochs take 12 s; one turn pair is cut)
 CONFIGS = {
     "default": DEFAULT,
     # with the variants off (`paper_protocol`), so the RTL without them stays verified too
     "learning_stress": replace(paper_protocol(), learning=replace(paper_protocol().learning,
                                                                   epoch_ms=40, eta_na=120.0)),
 }
-# The protocol variants measured best (docs/learning.md: hysteresis 2048, winner-change
-# interruption, 300-ms hold, regime from the start, relearning, the turn scored on its change),
+# Every protocol variant on (docs/learning.md: hysteresis 2048, winner-change interruption,
+# 300-ms hold, regime from the start, relearning, the turn scored on its change),
 # with 500-ms epochs, eta 120 nA and relearning after 200 ms, so that every variant acts within
-# either stream (golden counts at seed 0 / stimulus seed 1: closed loop, 30 000 ticks, 4
-# winner-change marks, 4 interruptions, 27 delayed starts, 1 relearning (at tick 28 246), 2
-# latched regimes, 9 turns scored from a start value other than 6; random, 25 000 ticks, 6, 3,
-# 13, 1, 2, 14). With 40-ms epochs a layer-4 winner never changes within an episode; longer
-# ones complete no neuron to relearn.
-# (15) and the turn regimes are the paper's (160 ms at zero, 0.9 / 1.1 m): with the defaults'
-# (159 ms, 0.95 / 1.15 m) no turn epoch of the closed-loop stream ends on a regime other than
-# its latched one, in 45 000 ticks.
+# either stream (golden counts at seed 0 / stimulus seed 1: closed loop, 30 000 ticks, 2
+# winner-change marks, 2 interruptions, 14 delayed starts, 2 relearnings, 2 latched regimes, 11
+# turns scored from a start value other than 6; random, 25 000 ticks, 4, 3, 17, 1, 2, 17).
+# With 40-ms epochs a layer-4 winner never changes within an episode; longer ones complete no
+# neuron to relearn.
+# (15) and the turn regimes are pinned at the paper's (160 ms at zero, 0.9 / 1.1 m, also the
+# defaults'): with 159 ms and 0.95 / 1.15 m no turn epoch of the closed-loop stream ends on a
+# regime other than its latched one, in 45 000 ticks. The activity trace (512 ms) and the
+# forward stop (0.4 m) are pinned too: with the defaults' 256 ms and 0.5 m the random stream
+# relearns no neuron and latches no regime other than the tick's.
 CONFIGS["variants"] = replace(
-    DEFAULT, activity=replace(DEFAULT.activity, hysteresis=2048),
+    DEFAULT, activity=replace(DEFAULT.activity, hysteresis=2048, decay_shift=9),
     receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
     learning=replace(DEFAULT.learning, epoch_ms=500, eta_na=120.0,
                      interrupt_on_winner_change=True, start_hold_ms=300, regime_from_start=True,
                      relearn_after_ms=200, turn_from_start=True, turn_near_m=0.9,
-                     turn_far_m=1.1))
+                     turn_far_m=1.1, forward_stop_m=0.4))
 # The same with hysteresis 8: with 2048 a challenger's trace never exceeds the incumbent's by
 # exactly the hysteresis (it passes it by a spike's increment), so the comparison's boundary
 # case is never decided; with 8 it is (3 times in the first 10 000 random ticks at stimulus
@@ -68,19 +71,25 @@ def make_controller(name: str = "default", lanes: int = 1) -> Controller:
     return Controller(fixed=derive(CONFIGS[name]), seed=SEED, clock_bits=CLOCK_BITS, lanes=lanes)
 
 
-# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, twice sim.world.robot's
+# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, four times sim.world.robot's
 # defaults, without the safety limiter (sim.world.limiter): more changes of situation per tick to
-# compare
+# compare; the front is read from the body (the stream the variants' counts above were taken on)
 STIMULUS_SPEEDS = {"forward_speed": 0.2, "turn_rate": 0.3}
+STIMULUS_FRONT_OFFSET_M = FRONT_OF_BODY_M
 
 
 def closed_loop_frames(n_ticks: int, name: str = "default"):
     """exp1, golden backend with configuration ``name``, seed SEED, the robot at
-    STIMULUS_SPEEDS: the recorded per-step sensor frames (mm, as encoded)."""
+    STIMULUS_SPEEDS, the front at STIMULUS_FRONT_OFFSET_M: the recorded per-step sensor frames
+    (mm, as encoded)."""
     from sim.loop import run_experiment
+    from sim.world.laser import Laser
+    from sim.world.sensors import Sensors
     steps = -(-n_ticks // FRAME_TICKS)
     r = run_experiment("exp1", golden(name), duration_s=steps * FRAME_TICKS / 1000.0, seed=SEED,
-                       period_ms=FRAME_TICKS, limiter=False, **STIMULUS_SPEEDS)
+                       period_ms=FRAME_TICKS, limiter=False,
+                       sensors=Sensors(laser=Laser(front_offset_m=STIMULUS_FRONT_OFFSET_M)),
+                       **STIMULUS_SPEEDS)
     g = GoldenController(seed=SEED)
     follow = int(r.arena.follow)
     for k in range(r.steps):

@@ -3,7 +3,7 @@
 cocotb + Verilator, driven through its UART pins at the real baud rate and clock, against the
 golden model: the lane controller at the ULX3S's 25 MHz, and the sequencer
 (`hdl.seq.SequencerController`) at the iCEBreaker's 12 MHz, both at 115200 baud, and the
-sequencer at 3 000 000 baud (`CASES`; the sequencer's ticks are 8 419 cycles, so its schedule
+sequencer at 3 000 000 baud (`CASES`; the sequencer's ticks are 8 412 cycles, so its schedule
 is 48 frames of a few ticks, every injection among them). ``python -m cocotb_tests.test_board``
 (make bench-board) measures the closed loop's pace over the link instead (`bench`).
 

@@ -38,10 +38,11 @@ The golden model runs in a worker process (`golden_worker`, ``GoldenController.r
 per tick), one tick ahead of the simulator on the second core, so that its ticks overlap the
 simulator's.
 
-Environment: SNN_CTRL_LOOP_TICKS (default 40000: the first completed neuron and cut rules come
-after 20.8 s and 36.7 s of exp1), SNN_CTRL_RANDOM_TICKS (default 20000), SNN_CTRL_FULL_TICKS /
-SNN_CTRL_FULL_EVERY (full state every tick for the first FULL_TICKS ticks, then every
-FULL_EVERY-th; defaults: every tick at P = 1, every 4th at P = 4, `BUILDS`).
+Environment: SNN_CTRL_LOOP_TICKS (default 40000: the first cut comes after 21.2 s of exp1; with
+4-s epochs no neuron completes in it, which the learning stress streams cover),
+SNN_CTRL_RANDOM_TICKS (default 20000), SNN_CTRL_FULL_TICKS / SNN_CTRL_FULL_EVERY (full state
+every tick for the first FULL_TICKS ticks, then every FULL_EVERY-th; defaults: every tick at
+P = 1, every 4th at P = 4, `BUILDS`).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ must equal the golden model's and ``done`` must be high, ``busy`` low, exactly
 `SequencerController.cycles_per_tick` cycles after the request; every CHECK_EVERY ticks, at
 the start and at the end, the whole RAM is read from the simulator and compared with every
 golden state array (`Layout.state`), at the start and the end also through the readback port
-``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 419 cycles (counted with a
+``rb_addr`` / ``rb_data``. The streams are short: a tick is 8 412 cycles (counted with a
 Timer, `Run.cycles_later`, so that Python wakes once per tick). They are the first ticks of the
 closed-loop frames of exp1 and of the random frames of `cocotb_tests.stimulus` (every
 VETOED_EVERY-th frame vetoed on its first tick, as a host raises it: no learning movement runs

@@ -24,7 +24,7 @@ class ReceptorBank(wiring.Component):
     """Five phase-accumulator receptors, advanced once per ``tick``.
 
     Time is counted in 1/phase_step ms phase units; the ISI of (15) for a distance of d mm is
-    phase_at_zero + phase_per_mm d units (7950 + d by default), the orientation ISI of (8) is
+    phase_at_zero + phase_per_mm d units (8000 + d by default), the orientation ISI of (8) is
     orient_phase[orientation(sonar, follow)] and the decision ISI (Fig. 11) decision_phase[follow].
     On a tick each receptor adds phase_step; when the phase reaches its period it spikes and
     subtracts the period, and if the remainder still reaches the period (the period shrank a lot)

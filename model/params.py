@@ -111,13 +111,12 @@ class ReceptorParams:
     """Receptors: distance (15), orientation (8), decision (Fig. 11). ISIs in ms. The distances
     they see are clamped at `model.frame.D_MAX_M` (the frame's bound, not a parameter)."""
     isi_per_m: float = 20.0        # (15): ISI = 20 d + 160
-    isi_at_zero_ms: float = 159.0  # CHOICE: (15)'s 160 less 1 ms, so that the layer-1 classes'
-                                   # boundaries lie 5 cm farther out (near < 0.95 m <= target
-                                   # <= 1.15 m < far) against the lag (docs/learning.md)
+    isi_at_zero_ms: float = 160.0  # (15): the layer-1 side classes near < 0.9 m <= target
+                                   # <= 1.1 m < far
     orient_isi_ms: tuple = (160.0, 180.0, 200.0)  # (8): front, wall-follow side, back
     decision_isi_ms: tuple = (160.0, 200.0)       # Fig. 11: follow left, follow right
     # Fixed-point receptors count time in 1/ticks_per_ms_unit ms: the ISI of (15) is then the
-    # exact integer (7950 + d_mm) / 50 ms -> 7950 + d_mm units (see model.fixed).
+    # exact integer (8000 + d_mm) / 50 ms -> 8000 + d_mm units (see model.fixed).
     phase_units_per_ms: int = 50
 
     def __post_init__(self):
@@ -135,7 +134,7 @@ class ActivityParams:
     """CHOICE: "active" = highest output spike frequency in the cluster (Sec. III), measured by
     a leaky spike counter per neuron: a <- a - ceil(a / 2^decay_shift) + increment * spike.
     The active neuron is the cluster's argmax (ties: lowest index) among traces > 0."""
-    decay_shift: int = 9      # time constant 2^9 ms = 512 ms, about three ISIs
+    decay_shift: int = 8      # time constant 2^8 ms = 256 ms, about one and a half ISIs
     increment: int = 4096     # >> 2^decay_shift, so that the decay is exponential
     bits: int = 20            # saturating counter width
     hysteresis: int = 2048    # CHOICE (docs/learning.md): a neuron replaces its cluster's active
@@ -160,23 +159,24 @@ class LearningParams:
     v_coef: tuple = ((5.0, -3.0), (2.0, -1.0), (0.0, 0.0))  # (14): V(St) = a r(St) + b r(St-1)
     ase_init_na: float = 100.0      # Sec. V: all ASE values initialised to 100
     ase_max_na: float = 255.0       # saturation of the stored efficacy
-    epoch_ms: int = 2000            # CHOICE: r(S) every epoch; Sec. III-F's 1 s, doubled to match
-                                    # the robot's slow speed (sim.world.robot; docs/learning.md)
+    epoch_ms: int = 4000            # CHOICE: r(S) every epoch; Sec. III-F's 1 s, four times as
+                                    # long to match the robot's slow speed (sim.world.robot;
+                                    # docs/learning.md)
     epochs: int = 3                 # a movement lasts 3 epochs (Sec. III-F: 3 s)
     front_far_m: float = 0.9        # (12): full reward when dfront >= 0.9 m
     forward_offset: float = 0.1     # (12): r = 0.1 + dfront
-    turn_near_m: float = 0.95       # CHOICE: closer than this -> ideal is facing away
-    turn_far_m: float = 1.15        # CHOICE: farther than this -> ideal is facing toward (both
-                                    # at the layer-1 side classes' boundaries, isi_at_zero_ms)
+    turn_near_m: float = 0.9        # closer than this -> ideal is facing away (Sec. III-F)
+    turn_far_m: float = 1.1         # farther than this -> ideal is facing toward (both at the
+                                    # layer-1 side classes' boundaries, isi_at_zero_ms)
     turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
     # CHOICE (docs/learning.md): protocol variants that start each movement from its own
     # neuron's situation and relearn a situation that keeps the robot out of the band;
     # `paper_protocol` turns them all off (Sec. III-F as written). Each one's effect on the
     # defaults: docs/model.md, "Departures from the paper".
-    interrupt_on_winner_change: bool = True  # an epoch in which the layer-4 winner of the
-                                             # episode's cluster changed interrupts it
-    start_hold_ms: int = 300        # an episode starts/resumes only once the layer-4 winner has
+    interrupt_on_winner_change: bool = False  # an epoch in which the layer-4 winner of the
+                                              # episode's cluster changed interrupts it
+    start_hold_ms: int = 0          # an episode starts/resumes only once the layer-4 winner has
                                     # held this long (a saturating counter per cluster)
     turn_epoch_ms: int = 0          # epoch of the turn movements; 0: epoch_ms
     regime_from_start: bool = True  # turn reward regime (13) latched when the episode starts
@@ -187,10 +187,10 @@ class LearningParams:
                                     # 6 + value now - value at the start, clamped to 0..7, so a
                                     # turn is not scored from where the movement before it
                                     # left the robot
-    relearn_after_ms: int = 20000   # after this long out of the target distance (turn regime
+    relearn_after_ms: int = 40000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
-    forward_stop_m: float = 0.4     # CHOICE (docs/learning.md): a learning forward whose dfront
+    forward_stop_m: float = 0.5     # CHOICE (docs/learning.md): a learning forward whose dfront
                                     # falls to this ends there: its epoch is scored (12) at
                                     # once, the movement is finished (cut or kept as (12) left
                                     # its ASE) and the latched movement cleared, so the robot

@@ -17,7 +17,7 @@ from sim import cli
 from sim.world.arena import known_arenas
 from model.params import DEFAULT
 from sim.research.departures import PROTOCOLS, protocol
-from sim.world.laser import FRONT_OFFSET_M
+from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.loop import BACKENDS, run_experiment
 from sim.output.files import write_run
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -52,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--turn-rate", type=cli.finite, default=TURN_RATE_RAD_S, help="rad/s")
     p.add_argument("--front-offset", type=cli.finite, default=None,
                    help=f"m subtracted from the front laser region (default "
-                        f"{FRONT_OFFSET_M:.3f}: from the front of the body; 0: from the laser)")
+                        f"{FRONT_OFFSET_M:g}; {FRONT_OF_BODY_M:.3f}: from the front of the body; "
+                        f"0: from the laser)")
     p.add_argument("--protocol", default="defaults",
                    help=f"{' or '.join(PROTOCOLS)} (sim.research.departures; default: defaults)")
     p.add_argument("--noise", type=cli.non_negative, default=1.0,

@@ -29,8 +29,8 @@ def test_receptor_period_is_exact_isi():
     fx = derive(DEFAULT)
     for d_mm in range(0, 2001):
         period = fx.phase_at_zero + fx.phase_per_mm * d_mm
-        # (15), with the default's 159 ms at zero for the paper's 160 (ReceptorParams)
-        assert period / fx.phase_step == pytest.approx(159 + 20 * d_mm / 1000, abs=1e-12)
+        # (15): ISI = 20 d + 160 ms
+        assert period / fx.phase_step == pytest.approx(160 + 20 * d_mm / 1000, abs=1e-12)
     assert list(fx.orient_phase // fx.phase_step) == [160, 180, 200]                       # (8)
 
 
@@ -58,13 +58,28 @@ def test_membrane_saturates():
     assert v == MEM_MAX
 
 
-def test_activity_trace_saturates():
+@pytest.mark.parametrize("decay_shift", [8, 9, 12])
+def test_activity_trace_saturates(decay_shift):
+    """A spike every tick: the counter settles at its fixed point (below the width's maximum
+    with the default's 256-ms trace) or saturates there (longer traces), never beyond."""
+    from dataclasses import replace
+
     from model.blocks import activity
-    ctrl = GoldenController()
+    params = replace(DEFAULT, activity=replace(DEFAULT.activity, decay_shift=decay_shift))
+    ctrl = GoldenController(params=params)
     act = np.zeros(1, np.int64)
+    top = 0
     for _ in range(100_000):
         activity.update_trace(act, 0, 1, ctrl.consts)
-    assert act[0] == ctrl.consts.act_max
+        top = max(top, int(act[0]))
+    assert top <= ctrl.consts.act_max
+    # a - ceil(a / 2^s) + inc = a wherever (inc - 1) 2^s < a <= inc 2^s
+    inc = DEFAULT.activity.increment
+    low, high = (inc - 1) << decay_shift, min(inc << decay_shift, ctrl.consts.act_max)
+    if low >= ctrl.consts.act_max:
+        assert act[0] == ctrl.consts.act_max                      # saturated
+    else:
+        assert low < act[0] <= high
 
 
 def test_synapse_state_stays_in_range_under_back_to_back_spikes():

@@ -1,4 +1,4 @@
-"""LearningParams.forward_stop_m (0.4 m by default): a learning forward whose dfront falls to the
+"""LearningParams.forward_stop_m (0.5 m by default): a learning forward whose dfront falls to the
 stop distance ends on that tick. Checked on both models' state after every tick of an open-loop
 stream in which the front distance is sometimes below the stop: no learning forward runs with
 the front at or below it (one that starts there ends on the next tick), each stop scores the

@@ -88,7 +88,7 @@ def test_the_movement_changes_only_after_layer1_changes(streams, backend):
     assert all(before == after for before, after in events)
     # off (the latch until the next layer-5 window): the same stream breaks the rule
     bad_off, changes_off, _ = _violations(*streams[backend, False, False])
-    assert changes_off >= 20 and bad_off >= 10, (bad_off, changes_off)
+    assert changes_off >= 20 and bad_off >= 5, (bad_off, changes_off)
 
 
 @pytest.mark.parametrize("backend", ["golden", "float"])

@@ -138,7 +138,7 @@ def test_lockstep_compares_the_variants_state(rtl_library):
 
 def test_host_log_with_calls_of_any_length(rtl_library):
     """The RTL's host ASE log is read after each harness call, a call stopping before a tick
-    that can end an epoch. Given the frames of an 80-s golden exp1 run replayed open loop in
+    that can end an epoch. Given the frames of a 120-s golden exp1 run replayed open loop in
     calls of 1-37 ticks (each step's 10 ticks cut at random points, every seventh frame held
     for 37), now and then while a forward runs, a frame at the forward stop, and in the last
     quarter, while any learning movement runs, a vetoed frame (vetoed for its first call), the
@@ -147,7 +147,7 @@ def test_host_log_with_calls_of_any_length(rtl_library):
     from model.state import EP_MOVEMENT, EP_RUNNING
     from sim.loop import run_experiment
     from sim.verification.cosim import Lockstep
-    r = run_experiment("exp1", "golden", duration_s=80.0, seed=0)
+    r = run_experiment("exp1", "golden", duration_s=120.0, seed=0)
     lock = Lockstep(seed=0, state_every=100, lanes=4)
     rng = np.random.default_rng(3)
     stop_mm, follow, stops = lock.golden.fixed.forward_stop_mm, int(r.arena.follow), 0
@@ -160,7 +160,7 @@ def test_host_log_with_calls_of_any_length(rtl_library):
             frame = replace(frame, d_front=stop_mm / 1000.0 - 0.05)
         stops += bool(ep[EP_RUNNING] and ep[EP_MOVEMENT] == FORWARD
                       and lock.golden.encode(frame)[1] <= stop_mm)
-        vetoed = bool(ep[EP_RUNNING]) and 4 * k >= 3 * r.x.size and rng.random() < 0.02
+        vetoed = bool(ep[EP_RUNNING]) and 4 * k >= 3 * r.x.size and rng.random() < 0.06
         vetoes += vetoed
         ticks = 37 if k % 7 == 6 else 10
         cuts = sorted(set(rng.integers(1, ticks, size=rng.integers(0, 3)).tolist()))

@@ -17,7 +17,7 @@ def test_override_changes_one_field():
     assert override(DEFAULT, "learning.regime_from_start=false").learning.regime_from_start is False
     assert override(DEFAULT, "synapse.layer4.ase_na=2.5").synapse("layer4").ase_na == 2.5
     assert override(paper_protocol(), "activity.hysteresis=1024").activity.hysteresis == 1024
-    assert DEFAULT.activity.decay_shift == 9          # the defaults are not touched
+    assert DEFAULT.activity.decay_shift == 8          # the defaults are not touched
 
 
 @pytest.mark.parametrize("assignment, message", [

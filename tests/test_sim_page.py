@@ -5,13 +5,16 @@ from __future__ import annotations
 
 import csv
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
 from PIL import Image
 
 from html_links import check_page
+from model.controller import make_controller
 from model.frame import Move
+from model.params import DEFAULT
 from sim.output import animate
 from sim.world.arena import load_arena
 from sim.loop import run_experiment
@@ -21,11 +24,14 @@ from sim.output.files import write_run
 pytestmark = pytest.mark.xdist_group("test_sim_page")
 
 DURATION_S = 60.0
+# 1-s epochs, so that a layer-4 neuron completes its learning within the short run
+PARAMS = replace(DEFAULT, learning=replace(DEFAULT.learning, epoch_ms=1000))
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    r = run_experiment("exp1", "golden", duration_s=DURATION_S, seed=0)
+    r = run_experiment("exp1", make_controller("golden", seed=0, params=PARAMS),
+                       duration_s=DURATION_S, seed=0)
     return write_run(r, tmp_path_factory.mktemp("runs"))
 
 

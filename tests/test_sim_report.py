@@ -86,27 +86,27 @@ def test_evaluate_writes_report_json_and_the_plot(monkeypatch, tmp_path, capsys)
 def test_ablation_and_noise_tables():
     base = report(run_rows({5: {"exp1": _summary(0.90), "exp2": _summary(0.80),
                                 "exp3": _summary(0.70, regions={"A": True, "B": False})}}))
-    isi = report(run_rows({5: {"exp1": _summary(0.95, 3), "exp2": _summary(0.60),
-                               "exp3": _summary(0.70, regions={"A": True, "B": True})}}))
-    text = ablate_markdown({"defaults": base, "isi": isi}, seeds=[5], duration_s=1500)
-    row = next(ln for ln in text.splitlines() if ln.startswith("| isi |"))
+    hyst = report(run_rows({5: {"exp1": _summary(0.95, 3), "exp2": _summary(0.60),
+                                "exp3": _summary(0.70, regions={"A": True, "B": True})}}))
+    text = ablate_markdown({"defaults": base, "hysteresis": hyst}, seeds=[5], duration_s=1500)
+    row = next(ln for ln in text.splitlines() if ln.startswith("| hysteresis |"))
     assert row.endswith("| 95.0% / 95.0% (+5.0), 3 coll. | 60.0% / 60.0% (-20.0), 0 coll. | "
                         "70.0% / 70.0% (+0.0), 0 coll., 2/2 left |")
     assert "| epoch |" in text and "not measured" in text
-    text = noise_markdown({0.0: base, 3.0: isi}, seeds=[5], duration_s=1500)
+    text = noise_markdown({0.0: base, 3.0: hyst}, seeds=[5], duration_s=1500)
     assert "| 3x | 95.0% / 95.0%, 1 of 1 >= 95 %, 3 coll. |" in text
 
 
 def test_search_space_and_objective():
     _check_defaults()                                   # each value list starts at the default
     sets, front = assignments({k: v[0] for k, v in SPACE.items()})
-    assert "learning.turn_near_m=0.95" in sets and "learning.turn_far_m=1.15" in sets
-    assert "learning.forward_stop_m=0.4" in sets
-    assert front == pytest.approx(0.192)                # dfront from the front of the body
-    choice = {k: v[-1] for k, v in SPACE.items()}      # ISI 160: the paper's class bounds
+    assert "learning.turn_near_m=0.9" in sets and "learning.turn_far_m=1.1" in sets
+    assert "learning.forward_stop_m=0.5" in sets and "learning.epoch_ms=4000" in sets
+    assert front == pytest.approx(0.3)
+    choice = {k: v[-1] for k, v in SPACE.items()}      # ISI 159: the class bounds 5 cm out
     sets, front = assignments(choice)
-    assert "receptors.isi_at_zero_ms=160.0" in sets and "learning.turn_near_m=0.9" in sets
-    assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.5" in sets
+    assert "receptors.isi_at_zero_ms=159.0" in sets and "learning.turn_near_m=0.95" in sets
+    assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.4" in sets
     assert "activity.decay_shift=10" in sets and front == 0.4
     runs = [{"in_band_last_500s": 0.97, "collisions": 0},
             {"in_band_last_500s": 0.91, "collisions": 2},
@@ -128,10 +128,11 @@ def test_ablate_runs_each_row_alone_and_writes_partial_rows(monkeypatch, tmp_pat
     import sim.research.ablate as ab
     from sim.research.departures import Setting, restore
     ran = []
-    band = {"nolimiter": 0.90, "restore=isi_nolimiter": 0.80, "restore=epoch_nolimiter": 0.97}
+    band = {"nolimiter": 0.90, "restore=front_offset_nolimiter": 0.80,
+            "restore=epoch_nolimiter": 0.97}
 
     def run_seed(params, seed, duration, front, speeds, limiter, out, noise):
-        ran.append((out.name, seed))
+        ran.append((out.name, seed, front))
         assert limiter is False and noise == 1.0
         return seed, {e: _summary(band[out.name], regions={"A": True} if e == "exp3" else {})
                       for e in ("exp1", "exp2", "exp3")}
@@ -141,17 +142,18 @@ def test_ablate_runs_each_row_alone_and_writes_partial_rows(monkeypatch, tmp_pat
               for e in ("exp1", "exp2", "exp3")}
     monkeypatch.setattr(ab, "_stored", lambda out, seed, d: stored
                         if (out.name, seed) == ("nolimiter", 6) else None)
-    assert ab.main(["--only", "epoch", "--only", "isi", "--seeds", "5,6", "--duration", "10",
-                    "--jobs", "1", "--out", str(tmp_path / "runs"), "--table-dir",
+    assert ab.main(["--only", "epoch", "--only", "front_offset", "--seeds", "5,6", "--duration",
+                    "10", "--jobs", "1", "--out", str(tmp_path / "runs"), "--table-dir",
                     str(tmp_path / "t"), "--no-progress"]) == 0
-    assert ran == [("nolimiter", 5), ("restore=epoch_nolimiter", 5),
-                   ("restore=epoch_nolimiter", 6), ("restore=isi_nolimiter", 5),
-                   ("restore=isi_nolimiter", 6)]
+    front = "restore=front_offset_nolimiter"     # the front of the body (Sec. III-A)
+    assert ran == [("nolimiter", 5, 0.3), ("restore=epoch_nolimiter", 5, 0.3),
+                   ("restore=epoch_nolimiter", 6, 0.3), (front, 5, pytest.approx(0.192)),
+                   (front, 6, pytest.approx(0.192))]
     text = (tmp_path / "t" / "departures.md").read_text()
-    row = next(ln for ln in text.splitlines() if ln.startswith("| isi |"))
+    row = next(ln for ln in text.splitlines() if ln.startswith("| front_offset |"))
     assert "| 80.0% / 80.0% (-10.0), 0 coll. |" in row
     row = next(ln for ln in text.splitlines() if ln.startswith("| epoch |"))
     assert "| 97.0% / 97.0% (+7.0), 0 coll. |" in row
     assert "| relearning |" in text and "not measured" in text
     assert (tmp_path / "t" / "in_band.png").exists()
-    assert restore(Setting(limiter=False), "isi").restored == ("isi",)
+    assert restore(Setting(limiter=False), "hysteresis").restored == ("hysteresis",)

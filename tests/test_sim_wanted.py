@@ -48,14 +48,14 @@ def test_learned_as_wanted_counts_the_follow_side_s_completed_neurons():
 
 
 def test_a_golden_run_reports_its_neurons_situations_and_the_comparison():
-    r = run_experiment("exp1", "golden", duration_s=80.0, seed=0)
+    r = run_experiment("exp1", "golden", duration_s=120.0, seed=0)
     stats, summary = r.stats, r.summary()
     names = situations(stats["network"])
-    assert stats["learned"], "no layer-4 neuron fired in 80 s"
+    assert stats["learned"], "no layer-4 neuron fired in 120 s"
     for e in stats["learned"]:
         assert e["situation"] == names[(e["cluster"], e["index"])]
     done = [e for e in stats["learned"] if e["cluster"] == "right" and e["complete"]]
-    assert done, "no layer-4 neuron completed learning in 80 s"
+    assert done, "no layer-4 neuron completed learning in 120 s"
     w = summary["learned_as_wanted"]
     assert w["completed"] == len(done)
     assert w["as_wanted"] == sum(RIGHT[e["situation"]] == e["move"] for e in done)

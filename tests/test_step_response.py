@@ -56,16 +56,17 @@ def test_steady_spikes_count_each_side_neuron_of_a_held_distance():
     assert counts[0.6][2] == 0 and counts[1.4][0] == 0     # the far end's neuron stays silent
 
 
-def test_a_ramp_names_no_class_before_its_full_rate_boundary():
+def test_a_ramp_names_the_far_class_no_sooner_than_its_full_rate_boundary():
     # model.md's calibration: the target neurons fire on every receptor spike at 178-182 ms, so
-    # a class beyond them is named no sooner than the distance (15) gives those ISIs; the ramp
-    # ends inside the next class, where it must be named
+    # the far class is named no sooner than the distance (15) gives 182 ms; the near class, with
+    # the 256-ms activity trace, up to 6 cm before 178 ms' distance on the way in (0.953 m at
+    # 2 cm/s); each ramp ends inside the next class, where it must be named
     r = DEFAULT.receptors
     at = lambda isi_ms: (isi_ms - r.isi_at_zero_ms) / r.isi_per_m   # noqa: E731
     far, back_from_far, near, back_from_near = ramp_crossings(0.02, grow_s=4.0, hold_s=4.0)
     assert [w for _, _, w in RAMPS] == ["far", "target", "near", "target"]
     assert at(182) <= far <= 1.45 and 1.0 <= back_from_far <= at(183)
-    assert 0.6 <= near <= at(178) and at(177) <= back_from_near <= 1.0
+    assert 0.6 <= near <= at(178) + 0.06 and at(177) <= back_from_near <= 1.0
     with pytest.raises(ValueError, match="rate_m_s must be positive, not 0"):
         ramp_crossings(0)
 

@@ -43,6 +43,7 @@ def test_a_vetoed_learning_movement_is_not_scored(backend):
     for frame in _frames(seed=5, n=120_000):
         running, j, m = bool(S.ep[0]), int(S.ep[1]), int(S.ep[2])
         before = (int(S.log_n[0]), float(S.ase[j, m]), int(S.epoch[j, m]), int(S.cut[j, m]))
+        window_closes = int(S.motor[1]) == 1     # a layer-5 window latching this tick
         move = Move(c.tick(frame))
         if not (frame.vetoed and running):
             continue
@@ -52,7 +53,9 @@ def test_a_vetoed_learning_movement_is_not_scored(backend):
         assert int(S.log_n[0]) == logged and float(S.ase[j, m]) == ase
         assert int(S.epoch[j, m]) == epochs and int(S.cut[j, m]) == 1
         assert not (S.ep[0] and int(S.ep[1]) == j and int(S.ep[2]) == m)
-        assert not Move(1 << m) & move
+        # the episode's latch is cleared; only a layer-5 window closing on this tick, with the
+        # movement's spikes in it from before the cut, can command it again
+        assert window_closes or not Move(1 << m) & move
     assert checked >= 20
 
 

@@ -1,5 +1,5 @@
 """Receptor periods in fixed point: time in 1/50 ms phase units, so the ISI of (15) for a
-distance of d mm is exactly at_zero + d units (7950 + d by default: 159 ms + d/50 ms) and no
+distance of d mm is exactly at_zero + d units (8000 + d by default: 160 ms + d/50 ms) and no
 division is needed; the spike timing itself is `model.blocks.receptors.advance` (one tick =
 50 units)."""
 

@@ -20,7 +20,8 @@ from dataclasses import dataclass, fields, replace
 
 from model.params import DEFAULT, ControllerParams
 from sim.world import pioneer
-from sim.world.laser import FRONT_OFFSET_M, Laser
+from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
+from sim.world.robot import FORWARD_SPEED_M_S
 from sim.world.sensors import Sensors
 from sim.world.sonar import SONAR_NOISE_M, SonarRing
 
@@ -33,7 +34,8 @@ class Departure:
     """One departure of the defaults from a value the paper states.
 
     ``sets``: assignments to the controller's parameters (`override`); ``limiter``: the
-    simulator's safety limiter; each None or empty where the row does not touch it.
+    simulator's safety limiter; ``front_offset_m``: the front laser region's offset (m); each
+    None or empty where the row does not touch it.
     A row with no override at all names a departure that needs a change of the model to
     restore (listed, not ablated)."""
     name: str
@@ -42,31 +44,34 @@ class Departure:
     ours: str
     sets: tuple[str, ...] = ()
     limiter: bool | None = None
+    front_offset_m: float | None = None
 
     @property
     def restorable(self) -> bool:
-        return bool(self.sets) or self.limiter is not None
+        return bool(self.sets) or self.limiter is not None or self.front_offset_m is not None
 
     def overrides(self) -> str:
         """The overrides as command-line words (for the table), or "-"."""
         words = [f"--set {s}" for s in self.sets]
         if self.limiter is False:
             words.append("LIMITER=0")
+        if self.front_offset_m is not None:
+            words.append(f"FRONT_OFFSET={self.front_offset_m:.3f}")
         return " ".join(words) or "-"
 
 
 _L3 = DEFAULT.synapse("layer3")
 
 DEPARTURES: tuple[Departure, ...] = (
-    Departure("isi", "ISI = 20 d + 160 ms", "(15), III-A",
-              "20 d + 159 ms: the layer-1 class boundaries 5 cm farther out",
-              sets=("receptors.isi_at_zero_ms=160",)),
-    Departure("regime_bounds", "too close / target / too far at the layer-1 side classes, "
-              "0.9 / 1.1 m", "III-A, III-F",
-              "0.95 / 1.15 m (the classes of the 159-ms ISI)",
-              sets=("learning.turn_near_m=0.9", "learning.turn_far_m=1.1")),
+    Departure("front_offset", "dfront from the front of the robot: 0.9 m is 'an acceptable "
+              "distance from the front of the robot'", "III-A",
+              f"from {FRONT_OFFSET_M - FRONT_OF_BODY_M:.3f} m ahead of the body's front "
+              f"({FRONT_OFFSET_M:g} m ahead of the laser)",
+              front_offset_m=FRONT_OF_BODY_M),
     Departure("epoch", "r(S) every second; a movement lasts 3 s", "III-F, (14)",
-              "2-s epochs, 6-s movements (the robot at half speed)",
+              f"{DEFAULT.learning.epoch_ms / 1000:g}-s epochs, "
+              f"{3 * DEFAULT.learning.epoch_ms / 1000:g}-s movements (the robot at "
+              f"{FORWARD_SPEED_M_S:g} m/s)",
               sets=("learning.epoch_ms=1000", "learning.turn_epoch_ms=0")),
     Departure("turn_reward", "r = smin / 7 at the end of each second", "(13)",
               "the change since the movement started: (6 + value now - value at start) / 7",
@@ -74,11 +79,6 @@ DEPARTURES: tuple[Departure, ...] = (
     Departure("regime_timing", "the turn regime from the distances when r is computed "
               "(every second)", "III-F", "latched when the learning movement starts",
               sets=("learning.regime_from_start=false", "learning.regime_from_layer1=false")),
-    Departure("interruption", "a movement is interrupted after a second if the environment "
-              "(the active layer-1 neurons) changes", "III-F",
-              "also when the layer-4 winner changes, and a movement starts only after the "
-              "winner held 300 ms",
-              sets=("learning.interrupt_on_winner_change=false", "learning.start_hold_ms=0")),
     Departure("hysteresis", "the active neuron has the highest spike frequency of its "
               "cluster", "III", "a challenger must exceed the incumbent's counter by 2048",
               sets=("activity.hysteresis=0",)),
@@ -88,7 +88,8 @@ DEPARTURES: tuple[Departure, ...] = (
               f"{DEFAULT.learning.forward_stop_m:g} m (the latched forward cleared)",
               sets=("learning.forward_stop_m=0.0",)),
     Departure("relearning", "learning once, for each novel environment", "III-F, V",
-              "a situation out of the target distance for 20 s is learned again",
+              f"a situation out of the target distance for "
+              f"{DEFAULT.learning.relearn_after_ms / 1000:g} s is learned again",
               sets=("learning.relearn_after_ms=0",)),
     Departure("limiter", "none: the SNN's command drives the wheels", "IV",
               "a safety limiter vetoes commands that would touch a wall; a vetoed learning "
@@ -190,6 +191,8 @@ def restore(setting: Setting, name: str) -> Setting:
         params = override(params, assignment)
     return replace(setting, params=params,
                    limiter=setting.limiter if d.limiter is None else d.limiter,
+                   front_offset_m=(setting.front_offset_m if d.front_offset_m is None
+                                   else d.front_offset_m),
                    restored=setting.restored + ((name,) if name not in setting.restored else ()))
 
 

@@ -25,7 +25,7 @@ from model.frame import Move, SensorFrame
 from model.params import DEFAULT, ControllerParams
 from sim.loop import controller_for, run_experiment
 from sim.perceived import PerceivedSituations
-from sim.world.laser import FRONT_OFFSET_M, Laser
+from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
 from sim.world.sensors import Sensors
 
 __all__ = ["PerceptionProbe", "FrameRecorder", "replay", "main"]
@@ -115,7 +115,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="drive with this backend and replay its frames into the golden model")
     p.add_argument("--front-offset", type=float, default=FRONT_OFFSET_M,
                    help=f"metres off the front laser region (sim.world.laser; default "
-                        f"{FRONT_OFFSET_M:.3f}: from the front of the body)")
+                        f"{FRONT_OFFSET_M:g}; {FRONT_OF_BODY_M:.3f}: from the front of the body)")
     args = p.parse_args(argv)
     probe = PerceptionProbe(seed=args.seed, warmup_s=args.warmup)
     sensors = Sensors(laser=Laser(front_offset_m=args.front_offset))

@@ -9,12 +9,15 @@ boundaries; ours are two bearings, by default -30 and +30 degrees::
     dright: [-90, -30)    dfront: [-30, +30]    dleft: (+30, +90]
 
 and each region reports its smallest range, clamped at 2 m (Sec. IV; ``model.frame.D_MAX_M``).
-The front region reports the distance from the front of the body (``front_offset_m``,
-subtracted before the clamp; by default ``FRONT_OF_BODY_M`` = 0.192 m, the laser's distance to
-the body's front): the paper's 0.9 m is "an acceptable distance from the front of the robot"
-(Sec. III-A). 0 gives the distance from the laser.
-With these, a wall 1 m to the side (the band centre) is seen at 2 m or more by the edge beam of
-the front region, so the front region does not see the wall being followed.
+The front region reports its minimum less ``front_offset_m`` (subtracted before the clamp).
+The paper's 0.9 m is "an acceptable distance from the front of the robot" (Sec. III-A), which is
+``FRONT_OF_BODY_M`` = 0.192 m ahead of the laser; the default, ``FRONT_OFFSET_M`` = 0.3 m, reads
+dfront from 0.108 m ahead of the body, so that the robot, whose layer 4 names a new situation
+seconds after layer 1, starts a turn at a wall early enough to come out of it inside the band
+(a departure, with its measured effect in docs/model.md). 0 gives the distance from the laser.
+With these, a wall 1 m to the side (the band centre) is seen 2 m from the laser by the edge beam
+of the front region, 1.7 m less the offset: far, so the front region does not take the wall being
+followed for one ahead.
 """
 
 from __future__ import annotations
@@ -30,7 +33,9 @@ __all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M"
 
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
 FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
-FRONT_OFFSET_M = FRONT_OF_BODY_M   # dfront from the front of the body (Sec. III-A)
+FRONT_OFFSET_M = 0.3   # CHOICE (docs/model.md, the `front_offset` row): dfront from 0.108 m ahead
+                       # of the body's front, so the front-near class begins with a wall 1.215 m
+                       # from the laser
 
 
 def _non_negative(name: str, value) -> float:
@@ -49,8 +54,8 @@ class Laser:
     range_noise_m : half-width of the uniform range noise, default 0.005 (MobileSim).
     angle_noise_rad : half-width of the uniform bearing noise, default 0.0007 (MobileSim).
     front_offset_m : subtracted from the front region's minimum (floored at 0), default
-        ``FRONT_OFFSET_M``; ``FRONT_OF_BODY_M`` gives the distance from the front of the body,
-        0 the distance from the laser."""
+        ``FRONT_OFFSET_M``; ``FRONT_OF_BODY_M`` gives the distance from the front of the body
+        (the paper's), 0 the distance from the laser."""
 
     def __init__(self, *, boundaries_deg: tuple[float, float] = REGION_BOUNDARIES_DEG,
                  range_noise_m: float = pioneer.LASER_RANGE_NOISE_M,

@@ -29,10 +29,12 @@ __all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYP
 
 # The paper drives the wheels at one constant speed but does not give it; these are our choice,
 # well inside MobileSim's limits of 1.0 m/s and 1.74 rad/s. Slow, because a change of the side
-# distance takes the SNN seconds to reach layer 4 (sim.research.step_response); the learning
-# epoch (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation).
-FORWARD_SPEED_M_S = 0.1
-TURN_RATE_RAD_S = 0.15
+# distance takes the SNN seconds to reach layer 4 (sim.research.step_response): at 0.05 m/s the
+# robot moves about 0.1-0.25 m in that time, and the rule-based reference driving the wanted
+# table on the layer-4 winners keeps the band (docs/learning.md). The learning epoch
+# (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation).
+FORWARD_SPEED_M_S = 0.05
+TURN_RATE_RAD_S = 0.075
 ROBOT_COLLISION_TYPE = 1
 
 
