@@ -24,7 +24,7 @@ FRAME_TICKS = 10          # sim.loop: one sensor frame per 10 ms physics step
 # The controller's parameters, and a learning stress test (40-ms epochs, eta = 120 nA) in which
 # neurons complete, every cut rule fires and ASE saturates at 0 and at 255 nA within 15 000
 # ticks (with the real parameters saturation never happens, and in the 40-s closed loop no
-# neuron completes: a movement's three epochs take 12 s; one turn pair is cut)
+# neuron completes: a movement's three epochs take 12 s; one connection is cut)
 CONFIGS = {
     "default": DEFAULT,
     # with the variants off (`paper_protocol`), so the RTL without them stays verified too
@@ -71,9 +71,10 @@ def make_controller(name: str = "default", lanes: int = 1) -> Controller:
     return Controller(fixed=derive(CONFIGS[name]), seed=SEED, clock_bits=CLOCK_BITS, lanes=lanes)
 
 
-# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, four times sim.world.robot's
-# defaults, without the safety limiter (sim.world.limiter): more changes of situation per tick to
-# compare; the front is read from the body (the stream the variants' counts above were taken on)
+# the closed-loop stimulus drives the robot at 0.2 m/s and 0.3 rad/s, four times
+# sim.world.robot's defaults, without the safety limiter (sim.world.limiter): more changes of
+# situation per tick to compare; the front is read from the body (the stream the variants'
+# counts above were taken on)
 STIMULUS_SPEEDS = {"forward_speed": 0.2, "turn_rate": 0.3}
 STIMULUS_FRONT_OFFSET_M = FRONT_OF_BODY_M
 
