@@ -34,8 +34,8 @@ __all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M"
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
 FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
 FRONT_OFFSET_M = 0.3   # CHOICE (docs/model.md, the `front_offset` row): dfront from 0.108 m ahead
-                       # of the body's front, so the front-near class begins with a wall 1.215 m
-                       # from the laser
+                       # of the body's front, so the front-near class (dfront < 0.9 m) begins
+                       # with a wall 1.2 m from the laser
 
 
 def _non_negative(name: str, value) -> float:
