@@ -13,13 +13,16 @@ movement the reward rules keep when it is learned from that situation), read fro
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
   layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
   stands for the situation of layer-3 neuron i; `sim.perceived.PerceivedSituations`).
+
+`PerceivedOracle` also drives another table than the wanted one (``table``: a learned run's,
+`sim.research.final_table`), with the wanted movement for the situations it does not hold.
 """
 
 from __future__ import annotations
 
 from model.blocks.receptors import orientation
 from model.controller import make_controller
-from model.frame import Move, SensorFrame
+from model.frame import Move, SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
 from sim.perceived import PerceivedSituations
 from sim.wanted import (FRONT_FAR, FRONT_NEAR, SIDE_FAR, SIDE_NEAR, SIDE_TARGET, wanted_for,
@@ -56,16 +59,32 @@ class SituationOracle:
         return {"layer_counts": {}, "learned": []}
 
 
+def _is_situation(name, side: Side) -> bool:
+    try:
+        wanted_for(name, side)
+    except ValueError:
+        return False
+    return True
+
+
 class PerceivedOracle:
     """Backends ``oracle-snn`` (layer 1) and ``oracle-l4`` (layer 4): `wanted_move` of the
     situation the golden model's active neurons of that layer stand for, after each period's
     ticks; forward while there is none (no active neuron, or one not yet grown).
 
-    Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1 or 4."""
+    Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1 or 4,
+    ``table``: situation ("IEH") -> the movement to take there instead of the wanted one."""
 
-    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT, layer: int = 1):
+    def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT, layer: int = 1,
+                 table: dict[str, Move] | None = None):
         if layer not in (1, 4):
             raise ValueError(f"layer must be 1 or 4, not {layer!r}")
+        self.table = dict(table or {})
+        for name, move in self.table.items():
+            if not any(_is_situation(name, side) for side in Side):
+                raise ValueError(f"table: not a situation of either side: {name!r}")
+            if not isinstance(move, Move):
+                raise TypeError(f"table[{name!r}] must be a Move, not {move!r}")
         self.golden = make_controller("golden", seed=seed, params=params)
         self.seen = PerceivedSituations(self.golden)
         self.layer = layer
@@ -74,7 +93,9 @@ class PerceivedOracle:
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         self.golden.run(frame, n_ticks)
         name = self.seen.of_layer(self.layer, frame.follow)
-        return Move.FORWARD if name is None else wanted_for(name, frame.follow)
+        if name is None:
+            return Move.FORWARD
+        return self.table[name] if name in self.table else wanted_for(name, frame.follow)
 
     def stats(self) -> dict:
         return self.golden.stats()
