@@ -9,6 +9,8 @@ from sim.backends.oracle import PerceivedOracle, make_oracle
 from sim.loop import run_experiment
 from sim.research import evaluate, final_table
 from sim.research.departures import noisy_sensors
+from sim.world.laser import FRONT_OFFSET_M
+from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
 
 def _summary(follow, learned):
@@ -76,8 +78,9 @@ def test_cells_replaces_one_differing_cell_at_a_time(tmp_path, monkeypatch):
     # a table with one cell off the wanted one (JEG learned forward+left, wanted forward): put
     # back, the table is the wanted one, so the run is the oracle-l4 reference's
     evaluation = {"backend": "golden", "paper_protocol": False, "protocol": "defaults",
-                  "restored": [], "sets": [], "noise_scale": 1.0, "front_offset_m": 0.3,
-                  "duration_s": 3.0, "forward_speed_m_s": 0.05, "turn_rate_rad_s": 0.075}
+                  "restored": [], "sets": [], "noise_scale": 1.0, "front_offset_m": FRONT_OFFSET_M,
+                  "duration_s": 3.0, "forward_speed_m_s": FORWARD_SPEED_M_S,
+                  "turn_rate_rad_s": TURN_RATE_RAD_S}
     learned = {"exp1": _summary("right", [{"cluster": "right", "situation": "JEG",
                                            "move": "forward+left", "complete": True}]),
                "exp2": _summary("left", [])}
@@ -91,6 +94,7 @@ def test_cells_replaces_one_differing_cell_at_a_time(tmp_path, monkeypatch):
     assert [(c["arena"], c["situation"], c["learned"], c["wanted"]) for c in swaps] == [
         ("exp1", "JEG", "forward+left", "forward")]
     ref = run_experiment("exp1", make_oracle("oracle-l4", seed=0), duration_s=3.0, seed=0,
-                         sensors=noisy_sensors(front_offset_m=0.3), limiter=False).summary()
+                         sensors=noisy_sensors(front_offset_m=FRONT_OFFSET_M),
+                         limiter=False).summary()
     assert swaps[0]["in_band_last_500s"] == ref["in_band_fraction_last_500s"]
     assert rows[0]["table_in_band_last_500s"] == swaps[0]["table_in_band_last_500s"]
