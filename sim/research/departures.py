@@ -18,7 +18,7 @@ import json
 import math
 from dataclasses import dataclass, fields, replace
 
-from model.params import DEFAULT, ControllerParams
+from model.params import DEFAULT, ControllerParams, paper_protocol
 from sim.world import pioneer
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M, Laser
 from sim.world.robot import FORWARD_SPEED_M_S
@@ -26,7 +26,7 @@ from sim.world.sensors import Sensors
 from sim.world.sonar import SONAR_NOISE_M, SonarRing
 
 __all__ = ["Departure", "DEPARTURES", "Setting", "PROTOCOLS", "override", "departure",
-           "restore", "protocol", "noisy_sensors"]
+           "setting_for", "restore", "protocol", "noisy_sensors"]
 
 
 @dataclass(frozen=True)
@@ -206,6 +206,17 @@ def protocol(name: str, base: Setting | None = None) -> Setting:
         for d in DEPARTURES:
             if d.restorable:
                 setting = restore(setting, d.name)
+    return setting
+
+
+def setting_for(protocol_name: str = "defaults", *, paper: bool = False,
+                restored=()) -> Setting:
+    """The defaults, or `model.params.paper_protocol` with ``paper``, under the protocol
+    ``protocol_name`` with the departures ``restored`` restored (ValueError naming an unknown
+    protocol or departure)."""
+    setting = protocol(protocol_name, Setting(params=paper_protocol() if paper else DEFAULT))
+    for name in restored:
+        setting = restore(setting, name)
     return setting
 
 

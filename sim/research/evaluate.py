@@ -43,11 +43,11 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from model.params import DEFAULT, ControllerParams, paper_protocol
+from model.params import ControllerParams
 from sim import cli
 from sim.backends.oracle import REFERENCES
 from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, departure, noisy_sensors,
-                                     override, protocol, restore)
+                                     override, setting_for)
 from sim.research.experiments import run_all
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
@@ -260,11 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    base = Setting(params=paper_protocol() if args.paper_protocol else DEFAULT)
     try:
-        setting = protocol(args.protocol, base)
-        for name in args.restore:
-            setting = restore(setting, name)
+        setting = setting_for(args.protocol, paper=args.paper_protocol, restored=args.restore)
     except ValueError as e:
         p.error(f"--{'restore' if args.protocol in PROTOCOLS else 'protocol'}: {e}")
     params = setting.params

@@ -27,9 +27,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from model.frame import Move, Side
-from model.params import DEFAULT, paper_protocol
 from sim import cli
-from sim.research.departures import Setting, override, protocol, restore
+from sim.research.departures import Setting, override, setting_for
 from sim.research.report import TARGET
 
 __all__ = ["table_of", "setting_of", "main"]
@@ -47,11 +46,8 @@ def table_of(summary: dict) -> dict[str, Move]:
 
 def setting_of(evaluation: dict) -> Setting:
     """The `Setting` an ``evaluate.json`` was run with, without the limiter."""
-    base = Setting(params=paper_protocol() if evaluation["paper_protocol"] else DEFAULT)
-    setting = protocol(evaluation["protocol"], base)
-    for name in evaluation["restored"]:
-        if name not in setting.restored:
-            setting = restore(setting, name)
+    setting = setting_for(evaluation["protocol"], paper=evaluation["paper_protocol"],
+                          restored=evaluation["restored"])
     params = setting.params
     for assignment in evaluation["sets"]:
         params = override(params, assignment)
