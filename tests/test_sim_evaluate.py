@@ -52,6 +52,25 @@ def test_evaluate_runs_the_sequence_per_seed(tmp_path):
         evaluate(p, seeds=[1], jobs=0, out=tmp_path)
 
 
+def test_reuse_reads_only_runs_of_the_same_setting(tmp_path):
+    """``reuse`` reads a seed's runs back only when they ran under the same parameters, duration,
+    limiter and backend; a changed default or duration runs the seed again."""
+    first = evaluate(DEFAULT, seeds=[0], duration_s=3.0, jobs=1, out=tmp_path, progress=False)
+    marker = tmp_path / "seed0" / "exp1-golden" / "summary.json"
+    stored = json.loads(marker.read_text())
+    marker.write_text(json.dumps(dict(stored, collisions=-1)))   # so that a read is told apart
+    again = evaluate(DEFAULT, seeds=[0], duration_s=3.0, jobs=1, out=tmp_path, progress=False,
+                     reuse=True)
+    assert again[0]["exp1"]["collisions"] == -1 and again[0]["exp2"] == first[0]["exp2"]
+    changed = override(DEFAULT, "learning.forward_stop_m=0.5")
+    for params, duration, limiter in ((changed, 3.0, True), (DEFAULT, 2.0, True),
+                                      (DEFAULT, 3.0, False)):
+        marker.write_text(json.dumps(dict(stored, collisions=-1)))
+        rerun = evaluate(params, seeds=[0], duration_s=duration, jobs=1, out=tmp_path,
+                         progress=False, reuse=True, limiter=limiter)
+        assert rerun[0]["exp1"]["collisions"] == 0
+
+
 def test_evaluate_drives_the_robot_at_the_given_speeds(tmp_path):
     results = evaluate(DEFAULT, seeds=[0], duration_s=6.0, forward_speed=0.2, turn_rate=0.3,
                        jobs=1, out=tmp_path, progress=False)

@@ -140,8 +140,8 @@ def test_ablate_runs_each_row_alone_and_writes_partial_rows(monkeypatch, tmp_pat
     # seed 6 of the base is already there, run earlier at this duration
     stored = {e: _summary(0.90, regions={"A": True} if e == "exp3" else {})
               for e in ("exp1", "exp2", "exp3")}
-    monkeypatch.setattr(ab, "_stored", lambda out, seed, d: stored
-                        if (out.name, seed) == ("nolimiter", 6) else None)
+    monkeypatch.setattr(ab, "_stored", lambda *a: stored
+                        if (a[6].name, a[1]) == ("nolimiter", 6) else None)
     assert ab.main(["--only", "epoch", "--only", "front_offset", "--seeds", "5,6", "--duration",
                     "10", "--jobs", "1", "--out", str(tmp_path / "runs"), "--table-dir",
                     str(tmp_path / "t"), "--no-progress"]) == 0

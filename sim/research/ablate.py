@@ -4,8 +4,8 @@ The base is the defaults without the safety limiter (no headline figure may depe
 restorable row of `sim.research.departures.DEPARTURES` but the limiter's (which the base already
 removes) is restored alone, and every setting runs `make experiments`' sequence (exp1, exp2
 continuing exp1's network, exp3) at the validation seeds 5-9, golden backend. Each setting's
-runs go to ``<out>/<label>/`` as `make evaluate` writes them (a seed already finished there at
-this duration is read, not run again, so an interrupted ablation resumes and shares the base
+runs go to ``<out>/<label>/`` as `make evaluate` writes them (a seed already finished there under
+the same setting is read, not run again, so an interrupted ablation resumes and shares the base
 with ``make evaluate LIMITER=0``). Every (setting, seed) run is queued in one pool of ``--jobs``
 processes, in the table's order. The table (``departures.md``: the paper's value, ours, median
 and worst in band per experiment, collisions) and its figures (``ablate.json``, ``in_band.png``)
@@ -137,13 +137,13 @@ def main(argv: list[str] | None = None) -> int:
     for name, setting in todo.items():
         out = args.out / label(setting)
         for seed in seeds:
-            found = _stored(out, seed, float(args.duration))
+            a = (setting.params, seed, args.duration, setting.front_offset_m, SPEEDS,
+                 setting.limiter, out, setting.noise_scale)
+            found = _stored(*a)
             if found is not None:
                 results[name][seed] = found
             else:
-                tasks.append((name, seed, (setting.params, seed, args.duration,
-                                           setting.front_offset_m, SPEEDS, setting.limiter, out,
-                                           setting.noise_scale)))
+                tasks.append((name, seed, a))
     table = _write(results, seeds, args)
     jobs = args.jobs or os.cpu_count() or 1
     bar = tqdm(total=len(tasks), desc="runs of 3 experiments", unit="seed",

@@ -61,29 +61,48 @@ BACKENDS = ("golden", "float") + REFERENCES   # what `evaluate` runs; the RTL's 
 SEEDS = "0,1,2,3,4,5,6,7,8,9"   # 0-4: the seeds a setting is tuned on; 5-9: judged on
 
 
-def _stored(out: Path, seed: int, duration_s: float, backend: str = "golden") -> dict | None:
-    """The summaries a finished run of this seed left under ``out`` (all three experiments, of
-    this seed, duration and backend), or None."""
+def _key(params: ControllerParams, duration_s: float, front_offset_m: float,
+         speeds: tuple[float, float], limiter: bool, noise_scale: float, backend: str) -> str:
+    """What a seed's runs depend on but the seed, as a digest."""
+    text = repr((params, float(duration_s), float(front_offset_m), tuple(map(float, speeds)),
+                 bool(limiter), float(noise_scale), backend))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _stored(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
+            speeds: tuple[float, float], limiter: bool, out: Path,
+            noise_scale: float = 1.0, backend: str = "golden") -> dict | None:
+    """The summaries by experiment that `_run_seed` with these arguments left under ``out``, or
+    None: runs of this seed under any other parameters, duration, offset, speeds, limiter,
+    noise or backend (a changed default too) are not reused."""
+    key = _key(params, duration_s, front_offset_m, speeds, limiter, noise_scale, backend)
+    try:
+        if json.loads((out / f"seed{seed}" / "run.json").read_text()).get("key") != key:
+            return None
+    except (OSError, ValueError, AttributeError):
+        return None
     found = {}
     for name in EXPERIMENTS:
-        path = out / f"seed{seed}" / f"{name}-{backend}" / "summary.json"
         try:
-            s = json.loads(path.read_text())
+            found[name] = json.loads(
+                (out / f"seed{seed}" / f"{name}-{backend}" / "summary.json").read_text())
         except (OSError, ValueError):
             return None
-        if s.get("seed") != seed or s.get("model_seconds") != duration_s:
-            return None
-        found[name] = s
     return found
 
 
 def _run_seed(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
               speeds: tuple[float, float], limiter: bool, out: Path,
               noise_scale: float = 1.0, backend: str = "golden") -> tuple[int, dict]:
+    """The three experiments at one seed, under ``out/seed<n>/``; ``run.json`` there records
+    what they ran under, for `_stored`."""
     sensors = noisy_sensors(front_offset_m=front_offset_m, noise_scale=noise_scale)
-    return seed, run_all(backend, duration_s, seed, out / f"seed{seed}", progress=False,
-                         params=params, sensors=sensors, forward_speed=speeds[0],
-                         turn_rate=speeds[1], limiter=limiter, animate=False)
+    runs = run_all(backend, duration_s, seed, out / f"seed{seed}", progress=False,
+                   params=params, sensors=sensors, forward_speed=speeds[0],
+                   turn_rate=speeds[1], limiter=limiter, animate=False)
+    key = _key(params, duration_s, front_offset_m, speeds, limiter, noise_scale, backend)
+    (out / f"seed{seed}" / "run.json").write_text(json.dumps({"key": key}) + "\n")
+    return seed, runs
 
 
 def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 1500.0,
@@ -96,7 +115,7 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
     robot at ``forward_speed`` m/s and ``turn_rate`` rad/s, the safety limiter on unless ``limiter``
     is False, the sensor noise ``noise_scale`` times the simulator's); ``jobs`` seeds at a time,
     each in its own process (None: one per core; 1: in this one). ``reuse``: a seed whose
-    three runs of this duration are already under ``out`` is read, not run again."""
+    three runs under these same arguments are already under ``out`` is read, not run again."""
     if not seeds or len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds must be distinct and at least one, not {seeds!r}")
     if backend not in BACKENDS:
@@ -108,13 +127,14 @@ def evaluate(params: ControllerParams, *, seeds: list[int], duration_s: float = 
     noisy_sensors(noise_scale=noise_scale)            # refuses a bad scale before any run
     speeds = (forward_speed, turn_rate)
     results = {}
-    if reuse:
-        for s in seeds:
-            found = _stored(out, s, float(duration_s), backend)
-            if found is not None:
-                results[s] = found
     args = [(params, s, duration_s, front_offset_m, speeds, limiter, out, noise_scale, backend)
-            for s in seeds if s not in results]
+            for s in seeds]
+    if reuse:
+        for a in args:
+            found = _stored(*a)
+            if found is not None:
+                results[a[1]] = found
+    args = [a for a in args if a[1] not in results]
     bar = tqdm(total=len(args), desc="seeds", unit="seed", disable=not progress or not args)
     if jobs == 1:
         for a in args:
@@ -256,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=cli.positive_int, default=None,
                    help="seeds run at once, each in its own process (default: one per core)")
     p.add_argument("--reuse", action="store_true",
-                   help="read a seed's runs of the same duration already in the output folder")
+                   help="read a seed's runs already in the output folder under the same setting")
     p.add_argument("--out", type=cli.writable_dir, default="out/evaluate")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)

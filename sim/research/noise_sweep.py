@@ -4,8 +4,9 @@ The paper (Sec. V) says the controller copes with noisy sensors. This runs `make
 sequence with the defaults, without the safety limiter, at the validation seeds 5-9 and at 0x,
 1x, 3x and 10x the noise of `sim.world.laser` (range +-5 mm, bearing +-0.7 mrad, uniform) and
 `sim.world.sonar` (+-1 cm), and plots in band over the last 500 s against the scale. Each level's
-runs go to ``<out>/<label>/`` as `make evaluate` writes them (finished seeds are read again, so
-1x shares ``make evaluate LIMITER=0``'s runs); the table, figures and plot to ``--table-dir``.
+runs go to ``<out>/<label>/`` as `make evaluate` writes them (seeds finished under the same
+setting are read again, so 1x shares ``make evaluate LIMITER=0``'s runs); the table, figures and
+plot to ``--table-dir``.
 
     python -m sim.research.noise_sweep                         # 0, 1, 3, 10; seeds 5-9; 1500 s
     python -m sim.research.noise_sweep --scales 0,1 --seeds 5 --duration 100
