@@ -190,11 +190,12 @@ class LearningParams:
     relearn_after_ms: int = 40000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
-    forward_stop_m: float = 0.5     # CHOICE (docs/learning.md): a learning forward whose dfront
+    forward_stop_m: float = 0.7     # CHOICE (docs/learning.md): a learning forward whose dfront
                                     # falls to this ends there: its epoch is scored (12) at
-                                    # once, the movement is finished (cut or kept as (12) left
-                                    # its ASE) and the latched movement cleared, so the robot
-                                    # stops with room to turn in place; 0: off (Sec. III-F)
+                                    # once, the movement is finished and cut (kept on, it would
+                                    # run into the wall ahead) and the latched movement
+                                    # cleared, so the robot stops with room to turn in place;
+                                    # 0: off (Sec. III-F)
 
     def __post_init__(self):
         for name in ("eta_na", "v0", "ase_init_na", "ase_max_na", "front_far_m",

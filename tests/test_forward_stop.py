@@ -1,9 +1,9 @@
-"""LearningParams.forward_stop_m (0.5 m by default): a learning forward whose dfront falls to the
-stop distance ends on that tick. Checked on both models' state after every tick of an open-loop
+"""LearningParams.forward_stop_m (0.7 m by default): a learning forward whose dfront falls to the
+stop distance ends on that tick, cut. Checked on both models' state after every tick of an open-loop
 stream in which the front distance is sometimes below the stop: no learning forward runs with
 the front at or below it (one that starts there ends on the next tick), each stop scores the
 epoch (one TD log entry on that tick), leaves the movement finished (its epoch count at
-`epochs`) and the command not forward; without the stop the same stream has learning forwards
+`epochs`) and cut, and the command not forward; without the stop the same stream has learning forwards
 there (the check can fail)."""
 
 import random
@@ -40,7 +40,7 @@ def _run(backend: str, stop_m: float, n: int = 120_000):
     """Over the ticks with the front at or below STOP_M: how many a learning forward ran through
     (running before and after it: one that starts on such a tick ends on the next), and per
     learning forward that ended on one (its epoch count at `epochs`, TD entries logged on that
-    tick, the command forward)."""
+    tick, the command forward, its forward connection cut)."""
     c = make_controller(backend, params=_params(stop_m), seed=1)
     S, epochs = c.state, FAST.learning.epochs
     running_forward, stops = 0, []
@@ -55,7 +55,7 @@ def _run(backend: str, stop_m: float, n: int = 120_000):
                 running_forward += now and was
                 if was and not now:
                     stops.append((int(S.epoch[j, 0]) == epochs, int(S.log_n[0]) - logged,
-                                  Move.FORWARD in Move(move)))
+                                  Move.FORWARD in Move(move), int(S.cut[j, 0]) == 1))
     return running_forward, stops
 
 
@@ -64,7 +64,8 @@ def test_no_learning_forward_at_the_stop(backend):
     running, stops = _run(backend, STOP_M)
     assert running == 0
     assert len(stops) >= 5
-    assert all(finished and logged == 1 and not forward for finished, logged, forward in stops)
+    assert all(finished and logged == 1 and not forward and cut
+               for finished, logged, forward, cut in stops)
 
 
 @pytest.mark.parametrize("backend", ["golden", "float"])

@@ -101,12 +101,12 @@ def test_search_space_and_objective():
     _check_defaults()                                   # each value list starts at the default
     sets, front = assignments({k: v[0] for k, v in SPACE.items()})
     assert "learning.turn_near_m=0.9" in sets and "learning.turn_far_m=1.1" in sets
-    assert "learning.forward_stop_m=0.5" in sets and "learning.epoch_ms=4000" in sets
+    assert "learning.forward_stop_m=0.7" in sets and "learning.epoch_ms=4000" in sets
     assert front == pytest.approx(0.3)
     choice = {k: v[-1] for k, v in SPACE.items()}      # ISI 159: the class bounds 5 cm out
     sets, front = assignments(choice)
     assert "receptors.isi_at_zero_ms=159.0" in sets and "learning.turn_near_m=0.95" in sets
-    assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.4" in sets
+    assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.6" in sets
     assert "activity.decay_shift=10" in sets and front == 0.4
     runs = [{"in_band_last_500s": 0.97, "collisions": 0},
             {"in_band_last_500s": 0.91, "collisions": 2},

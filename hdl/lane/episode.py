@@ -10,8 +10,9 @@ variants' state H (`model.controller.new_hold`), over the control steps:
            cleared; its ASE items in CTRL1-3)
     CTRL4  the epoch committed: epoch[j, m] = t, and at the movement's end the cut rules
            (`golden.td.forward_cut`, `golden.td.turn_cut`) and complete[j]; an interrupted
-           episode stops, else the next epoch starts. A vetoed movement: epoch[j, m] = epochs,
-           no TD write, the cut rules on the ASE as they are, then cut[j, m]
+           episode stops, else the next epoch starts. A stopped forward is cut. A vetoed
+           movement: epoch[j, m] = epochs, no TD write, the cut rules on the ASE as they are,
+           then cut[j, m]
     CTRL5  no episode running: a layer-4 winner that fires, is connected to layer 5 and is not
            complete (and has held C.start_hold_ticks) starts the first movement of its order whose
            epochs are not done
@@ -221,7 +222,10 @@ class Episode(wiring.Component):
                                              Mux(a_l < a_r, 1, 2)))
                     m.d.sync += complete.bit_select(ep_j, 1).eq(done_all)
                     with m.If(ep_m == LP.FORWARD):
-                        with m.If(a_new[LP.FORWARD] < fx.ase_init):          # forward_cut
+                        f_cut = a_new[LP.FORWARD] < fx.ase_init                # forward_cut
+                        if fx.forward_stop_mm:
+                            f_cut = f_cut | q_stop          # a stopped forward is cut
+                        with m.If(f_cut):
                             m.d.sync += cut_at[ep_j][LP.FORWARD].eq(1)
                     with m.Elif((e_new[LP.LEFT] == fx.epochs) & (e_new[LP.RIGHT] == fx.epochs)):
                         m.d.sync += [cut_at[ep_j][LP.LEFT].eq(which[0]),

@@ -197,7 +197,7 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
     is not kept), then interrupted, finished or a new epoch marked; on a vetoed tick (the
     frame's ``vetoed``) ended unscored instead: the movement finished and cut, the latched
     movement cleared. Either way a finished movement's cut rules (`_finish`) run in one region,
-    on the ASE as it is then."""
+    on the ASE as it is then; a forward ended by the forward stop is cut after them."""
     b, R, C = g.b, g.R, g.L.C
     j, m, tk, chg, a, c, mj = b.regs("j", "m", "tick", "changed", "a", "c", "mj")
     vetoed, fin = b.regs("vetoed", "finished")
@@ -287,7 +287,9 @@ def _episode_epoch(g, r_fwd, r_turn) -> None:
     with b.when(fin):
         _finish(g, j, m, a)
         b.st(R["ep"], ZERO, EP_RUNNING)
-    with b.when(vetoed):                                  # after the turn cut rule's writes
+    if stop is not None:
+        b.or_(vetoed, vetoed, stop)                       # a stopped forward is cut too
+    with b.when(vetoed):                                  # after the cut rules' writes
         b.li(c, 1)
         b.st(R["cut"], c, 0, mj)
     b.free(j, m, tk, chg, a, c, mj, vetoed, fin)

@@ -25,7 +25,7 @@ target distance for C.relearn_ticks with no episode running, the completed follo
 is learned again; a turn epoch is scored on the change of (13)'s value since its movement
 started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start); a
 learning forward whose frame's dfront is at or below C.forward_stop ends on that tick, its epoch
-scored, the movement finished and the latched forward cleared (0: off).
+scored, the movement finished and cut, and the latched forward cleared (0: off).
 
 A vetoed learning movement (the frame's ``vetoed``: the host's safety layer did not drive the
 last command, which while a movement is learned is that movement) is not scored: its epoch ends
@@ -194,8 +194,9 @@ def step(S, H, C, frame, sonar, follow, regime, vetoed, td_epoch, td_start, forw
             if stop or t == C.epochs:
                 _finish(S, j, m, forward_cut, turn_cut, C)
                 S.ep[EP_RUNNING] = 0
-                if stop:
-                    S.motor[0] = 0    # C.forward_stop: the latched forward does not go on
+                if stop:            # C.forward_stop: it would have run into the wall
+                    S.cut[j, FORWARD] = 1
+                    S.motor[0] = 0    # and the latched forward does not go on
             elif S.ep[EP_CHANGED]:
                 S.ep[EP_RUNNING] = 0       # interrupted: resumed at this neuron's next output spike
             else:

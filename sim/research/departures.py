@@ -84,7 +84,7 @@ DEPARTURES: tuple[Departure, ...] = (
               sets=("activity.hysteresis=0",)),
     Departure("forward_stop", "a learning movement lasts three epochs, interrupted only after "
               "an epoch in which the active layer-1 neurons changed", "III-F",
-              f"a learning forward also ends, scored, when dfront falls to "
+              f"a learning forward also ends, scored and cut, when dfront falls to "
               f"{DEFAULT.learning.forward_stop_m:g} m (the latched forward cleared)",
               sets=("learning.forward_stop_m=0.0",)),
     Departure("relearning", "learning once, for each novel environment", "III-F, V",

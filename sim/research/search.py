@@ -44,7 +44,7 @@ SPACE: dict[str, tuple] = {
     "learning.relearn_after_ms": (40000, 0, 10000, 20000),
     "learning.turn_small_difference_na": (1.5, 0.75, 3.0),
     "receptors.isi_at_zero_ms": (160.0, 159.0),
-    "learning.forward_stop_m": (0.5, 0.0, 0.25, 0.4),
+    "learning.forward_stop_m": (0.7, 0.0, 0.5, 0.6),
     "learning.epoch_ms": (4000, 2000, 3000),
     "front_offset_m": (FRONT_OFFSET_M, FRONT_OF_BODY_M, 0.4),
 }
