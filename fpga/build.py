@@ -17,6 +17,7 @@ import json
 import os
 import re
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -24,10 +25,10 @@ from pathlib import Path
 from hdl.schedule import check_lanes
 from sim import cli
 from .boards import BOARDS, board as get_board
-from .fit import ABC9_MAX_LANES, ECP5_ABC_SYNTH
+from .fit import ABC9_MAX_LANES, ECP5_ABC9_PREPARE, ECP5_ABC_SYNTH
 from .top import BoardTop
 
-__all__ = ["build", "main"]
+__all__ = ["build", "synthesize", "main"]
 
 REPO = Path(__file__).resolve().parent.parent
 BUILD_ROOT = REPO / "fpga" / "build"
@@ -94,13 +95,37 @@ def _resources(spec, nextpnr: dict | None, packed: dict, cells: dict[str, int]) 
 
 
 def _synth_options(family: str, lanes: int) -> dict:
-    """The ECP5 flow maps LUTs as `fpga.fit` does: synth_ecp5's ABC9 up to P = ABC9_MAX_LANES,
-    ABC between synth_ecp5's steps beyond (`fpga.fit.ECP5_ABC_SYNTH`)."""
-    if family != "ecp5" or lanes <= ABC9_MAX_LANES:
+    """The ECP5 flow maps LUTs as `fpga.fit` does: synth_ecp5's ABC9 up to P = ABC9_MAX_LANES
+    (after `fpga.fit.ECP5_ABC9_PREPARE`), ABC between synth_ecp5's steps beyond
+    (`fpga.fit.ECP5_ABC_SYNTH`)."""
+    if family != "ecp5":
         return {}
+    if lanes <= ABC9_MAX_LANES:
+        return {"script_after_read": "\n".join(ECP5_ABC9_PREPARE)}
     first, *rest = ECP5_ABC_SYNTH
     return {"synth_opts": first.removeprefix("synth_ecp5 -top top "),
             "script_after_synth": "\n".join(rest)}
+
+
+def _plan(spec, seed: int, lanes: int, report_name: str):
+    """The platform's build plan for the board top (`BoardTop`), with this flow's options."""
+    options = dict(spec.build_options) | _synth_options(spec.family, lanes)
+    options["nextpnr_opts"] = f"--report {report_name} --timing-allow-fail"
+    top = BoardTop(board=spec, design=spec.design(seed=seed, lanes=lanes))
+    return spec.platform().build(top, name=NAME, do_build=False, **options)
+
+
+def synthesize(board_name: str, out_dir: Path, *, seed: int = 0) -> dict[str, int]:
+    """Only the synthesis step of the board's build (its Yosys script, in ``out_dir``): the cell
+    counts of the synthesised netlist, or RuntimeError naming the log when Yosys fails."""
+    spec = get_board(board_name)
+    _plan(spec, seed, spec.lanes, f"{NAME}.nextpnr.json").extract(str(out_dir))
+    yosys = _tool_env()["YOSYS"]
+    r = subprocess.run([yosys, "-q", "-l", f"{NAME}.rpt", f"{NAME}.ys"], cwd=out_dir,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    if r.returncode != 0:
+        raise RuntimeError(f"yosys failed for {board_name}: see {out_dir / (NAME + '.rpt')}")
+    return _yosys_cells(out_dir / f"{NAME}.rpt")
 
 
 def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
@@ -109,19 +134,15 @@ def build(board_name: str, *, seed: int = 0, lanes: int | None = None) -> dict:
     lanes = spec.lanes if lanes is None else check_lanes(lanes)
     out_dir = BUILD_ROOT / spec.name
     out_dir.mkdir(parents=True, exist_ok=True)
-    platform = spec.platform()
-    report_path = out_dir / f"{NAME}.nextpnr.json"
     # the last build's outputs: a tool that fails must not leave them to be reported as this one's
     for suffix in (".nextpnr.json", ".tim", ".json", ".config", ".bit", ".svf", ".asc", ".bin"):
         (out_dir / f"{NAME}{suffix}").unlink(missing_ok=True)
-    options = dict(spec.build_options) | _synth_options(spec.family, lanes)
-    options["nextpnr_opts"] = f"--report {report_path.name} --timing-allow-fail"
     os.environ.update(_tool_env())
-    top = BoardTop(board=spec, design=spec.design(seed=seed, lanes=lanes))
     start = time.perf_counter()
+    plan = _plan(spec, seed, lanes, f"{NAME}.nextpnr.json")
     error = None
     try:
-        platform.build(top, name=NAME, build_dir=str(out_dir), do_program=False, **options)
+        plan.execute_local(str(out_dir))
     except Exception as e:          # a failed tool run: report it, do not pretend
         error = f"{type(e).__name__}: {e}"
     return write_report(spec, error=error, seconds=time.perf_counter() - start, seed=seed,

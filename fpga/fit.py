@@ -50,6 +50,10 @@ class Device:
 ABC9_MAX_LANES = 2
 ECP5_ABC_SYNTH = ("synth_ecp5 -top top -run begin:map_luts", "abc -lut 4:7", "clean",
                   "synth_ecp5 -top top -run map_cells:")
+# ABC9's reintegration also stops on "count_id(wire->name) == 0" (rtlil.cc) for the ULX3S top at
+# P = 2 unless the multi-bit wires are split to bits first (YosysHQ/yosys#4349, whose workaround
+# this is): the board build runs these before synth_ecp5 when ABC9 maps
+ECP5_ABC9_PREPARE = ("hierarchy -top top", "proc", "flatten", "splitnets")
 
 ICE40UP5K = Device(
     "iCE40UP5K", "synth_ice40 -dsp -top top",
