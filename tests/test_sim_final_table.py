@@ -36,6 +36,22 @@ def test_a_table_entry_replaces_the_wanted_movement(monkeypatch):
     assert o.run(frame, 1) == Move.FORWARD | Move.RIGHT      # not in the table: the wanted one
 
 
+def test_a_cell_with_no_movement_continues_the_command_before_it(monkeypatch):
+    # a learned neuron with every connection cut sends layer 5 no spike: the latched movement
+    # goes on, and the robot does not stand still
+    o = PerceivedOracle(layer=4, table={"KDG": Move.NONE})
+    frame = SensorFrame(2.0, 0.5, 1.0, 3, Side.RIGHT)
+    monkeypatch.setattr(o.seen, "of_layer", lambda layer, follow: None)
+    assert o.run(frame, 1) == Move.FORWARD                   # no winner: forward
+    monkeypatch.setattr(o.seen, "of_layer", lambda layer, follow: "KDG")
+    assert o.run(frame, 1) == Move.FORWARD
+    monkeypatch.setattr(o.seen, "of_layer", lambda layer, follow: "JEH")
+    assert o.run(frame, 1) == Move.FORWARD | Move.RIGHT
+    monkeypatch.setattr(o.seen, "of_layer", lambda layer, follow: "KDG")
+    assert o.run(frame, 1) == Move.FORWARD | Move.RIGHT
+    assert o.run(frame, 1) == Move.FORWARD | Move.RIGHT
+
+
 @pytest.mark.parametrize("table, error, message", [
     ({"IEX": Move.FORWARD}, ValueError, "'IEX'"),
     ({"IEH": "forward"}, TypeError, "table\\['IEH'\\]"),

@@ -15,7 +15,11 @@ movement the reward rules keep when it is learned from that situation), read fro
   stands for the situation of layer-3 neuron i; `sim.perceived.PerceivedSituations`).
 
 `PerceivedOracle` also drives another table than the wanted one (``table``: a learned run's,
-`sim.research.final_table`), with the wanted movement for the situations it does not hold.
+`sim.research.final_table`), with the wanted movement for the situations it does not hold. A cell
+with no movement (`Move.NONE`: a learned neuron with every connection cut) continues the command
+before it, as the network does: such a winner sends layer 5 no spike, so the latched movement
+goes on (`model.blocks.motor`). Read as "stand still", it would stop the robot where it is and
+keep it in the band without following the wall.
 """
 
 from __future__ import annotations
@@ -73,7 +77,8 @@ class PerceivedOracle:
     ticks; forward while there is none (no active neuron, or one not yet grown).
 
     Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1 or 4,
-    ``table``: situation ("IEH") -> the movement to take there instead of the wanted one."""
+    ``table``: situation ("IEH") -> the movement to take there instead of the wanted one
+    (`Move.NONE`: the command before it goes on)."""
 
     def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT, layer: int = 1,
                  table: dict[str, Move] | None = None):
@@ -89,13 +94,18 @@ class PerceivedOracle:
         self.seen = PerceivedSituations(self.golden)
         self.layer = layer
         self.backend = "oracle-snn" if layer == 1 else "oracle-l4"
+        self.command = Move.FORWARD
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         self.golden.run(frame, n_ticks)
         name = self.seen.of_layer(self.layer, frame.follow)
         if name is None:
-            return Move.FORWARD
-        return self.table[name] if name in self.table else wanted_for(name, frame.follow)
+            self.command = Move.FORWARD
+        elif name not in self.table:
+            self.command = wanted_for(name, frame.follow)
+        elif self.table[name] != Move.NONE:
+            self.command = self.table[name]
+        return self.command
 
     def stats(self) -> dict:
         return self.golden.stats()

@@ -5,7 +5,8 @@ same sequence again at each seed (exp1, then exp2 on exp1's network) with the `o
 reference (`sim.backends.oracle.PerceivedOracle`) driving that run's final learned table
 (``summary.json``: the completed follow-side neurons' movements) instead of the wanted one, on
 the follow side's layer-4 winners of a golden model grown along the way; a neuron not completed
-in the learned run takes its wanted movement. The setting (parameters, front offset, speeds,
+in the learned run takes its wanted movement, and one with every connection cut continues the
+command before it, as the network's latch does. The setting (parameters, front offset, speeds,
 noise, duration) is the evaluation's (``evaluate.json``), without the limiter. Set beside the
 learned runs, it separates what the learned table allows from what learning it costs: the
 learned runs' band and collisions come from the table and from the learning on the way to it.
