@@ -9,7 +9,7 @@ import sim.research.evaluate as ev
 from sim.research.ablate import markdown as ablate_markdown
 from sim.research.noise_sweep import markdown as noise_markdown
 from sim.research.report import report, run_rows, split_of, table
-from sim.research.search import SPACE, _check_defaults, assignments, objective_value
+from sim.research.search import SPACE, _check_defaults, assignments, measured_before, objective_value
 
 
 def _summary(band, collisions=0, vetoed=0, regions=None):
@@ -113,6 +113,29 @@ def test_search_space_and_objective():
             {"in_band_last_500s": 0.99, "collisions": 1}]
     assert objective_value(runs, collision_penalty=0.02) == pytest.approx(0.91 - 0.06)
     assert objective_value(runs, collision_penalty=0.0) == 0.91
+
+
+def test_search_answers_a_setting_measured_before_from_its_trial():
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = optuna.create_study(direction="maximize")
+    space = {"a": [1, 2], "b": [True, False]}
+
+    def ask(a, b, runs=None, value=None):
+        study.enqueue_trial({"a": a, "b": b})
+        t = study.ask()
+        choice = {k: t.suggest_categorical(k, v) for k, v in space.items()}
+        if runs is not None:
+            t.set_user_attr("runs", runs)
+            study.tell(t, value)
+        return t, choice
+
+    first, _ = ask(1, True, runs=[{"in_band_last_500s": 0.9, "collisions": 0}], value=0.9)
+    ask(2, True, runs=[{"in_band_last_500s": 0.5, "collisions": 0}], value=0.5)
+    _, choice = ask(1, True)
+    assert measured_before(study.get_trials(deepcopy=False), choice).number == first.number
+    _, other = ask(1, False)
+    assert measured_before(study.get_trials(deepcopy=False), other) is None   # never completed
 
 
 def test_make_experiments_keeps_the_figures_across_seeds():

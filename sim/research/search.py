@@ -8,7 +8,9 @@ over the last 500 s of those runs less ``--collision-penalty`` per collision; th
 ``--forward-speed`` and ``--turn-rate`` (the simulator's defaults unless given). The study lives
 in ``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds, a digest of
 `SPACE` and any speeds other than the defaults, so a later call with the same space continues
-it; the first trial of a new study is the defaults. At the end the best trial is printed as
+it; the first trial of a new study is the defaults. The space is discrete and the runs are
+deterministic, so a trial that draws a setting already measured in the study is answered from
+that trial's runs, not run again. At the end the best trial is printed as
 ``--set`` arguments for `make evaluate`, where it is then judged on the validation seeds.
 
     python -m sim.research.search --trials 20 --jobs 2
@@ -29,7 +31,7 @@ from sim.research.report import TUNING_SEEDS
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
-__all__ = ["SPACE", "assignments", "objective_value", "main"]
+__all__ = ["SPACE", "assignments", "objective_value", "measured_before", "main"]
 
 # name -> the values a trial may take (the first is the default); "front_offset_m" is the
 # simulator's, every other name a `--set` field
@@ -106,6 +108,17 @@ def objective_value(runs: list[dict], *, collision_penalty: float) -> float:
             - collision_penalty * sum(r["collisions"] for r in runs))
 
 
+def measured_before(trials, choice: dict):
+    """The first completed trial of ``trials`` (Optuna's) that ran the setting ``choice``, or
+    None."""
+    import optuna
+    for t in trials:
+        if t.state == optuna.trial.TrialState.COMPLETE and t.params == choice \
+                and "runs" in t.user_attrs:
+            return t
+    return None
+
+
 def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.research.search", description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=cli.positive_int, required=True, help="trials to add")
@@ -152,10 +165,15 @@ def main(argv: list[str] | None = None) -> int:
         def objective(trial: optuna.Trial) -> float:
             choice = {k: trial.suggest_categorical(k, list(v)) for k, v in SPACE.items()}
             sets, front = assignments(choice)
-            params = _params(sets)
-            runs = [r for f in [pool.submit(_tuning_runs, params, s, args.duration, front,
-                                                    speeds)
-                                for s in seeds] for r in f.result()]
+            earlier = measured_before(trial.study.get_trials(deepcopy=False), choice)
+            if earlier is not None:
+                trial.set_user_attr("repeat_of", earlier.number)
+                runs = earlier.user_attrs["runs"]
+            else:
+                params = _params(sets)
+                futures = [pool.submit(_tuning_runs, params, s, args.duration, front, speeds)
+                           for s in seeds]
+                runs = [r for f in futures for r in f.result()]
             trial.set_user_attr("runs", runs)
             trial.set_user_attr("sets", sets)
             trial.set_user_attr("front_offset_m", front)
