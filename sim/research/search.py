@@ -113,8 +113,7 @@ def measured_before(trials, choice: dict):
     None."""
     import optuna
     for t in trials:
-        if t.state == optuna.trial.TrialState.COMPLETE and t.params == choice \
-                and "runs" in t.user_attrs:
+        if t.state == optuna.trial.TrialState.COMPLETE and t.params == choice:
             return t
     return None
 
