@@ -23,8 +23,8 @@ from tqdm import tqdm
 
 from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
-from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions, path_length,
-                         region_visit)
+from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions,
+                         out_of_band_fractions, path_length, region_visit)
 from sim.probe import learning_probe
 from sim.step import CompiledStep
 from sim.wanted import learned_as_wanted
@@ -147,6 +147,7 @@ class RunResult:
             "band_m": list(BAND_M),
             "in_band_fraction": in_band_fraction(self.d_follow),
             "in_band_fraction_last_500s": in_band_fraction(self.d_follow[last]),
+            "out_of_band_last_500s": out_of_band_fractions(self.d_follow[last]),
             "collisions": self.collisions,
             "limiter": {"on": self.limiter,
                         "vetoed_steps": int(np.count_nonzero(self.move != self.driven)),

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.frame import Move
+from model.frame import D_MAX_M, Move
 
-__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "path_length", "move_fractions",
-           "region_visit"]
+__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "out_of_band_fractions", "path_length",
+           "move_fractions", "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
@@ -24,6 +24,20 @@ def in_band_fraction(distance_m: np.ndarray, *, band: tuple[float, float] = BAND
     if d.size == 0:
         return float("nan")
     return float(np.mean((d >= band[0]) & (d <= band[1])))
+
+
+def out_of_band_fractions(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M
+                          ) -> dict[str, float]:
+    """Where the samples outside the band lie, as fractions of all samples: "near" (below it),
+    "far" (above it, a wall sensed) and "lost" (at the 2-m clamp: no wall in the follow-side
+    region, as when the robot turns round a wall's end and the end falls behind the laser's
+    -90/+90 degree field); NaN each for no samples."""
+    d = np.asarray(distance_m, dtype=float)
+    if d.size == 0:
+        return {"near": float("nan"), "far": float("nan"), "lost": float("nan")}
+    return {"near": float(np.mean(d < band[0])),
+            "far": float(np.mean((d > band[1]) & (d < D_MAX_M))),
+            "lost": float(np.mean(d >= D_MAX_M))}
 
 
 def path_length(x: np.ndarray, y: np.ndarray) -> float:

@@ -13,6 +13,7 @@ from model.frame import Move, Side
 from sim.__main__ import main
 from sim.world.limiter import CLEARANCE_M, HORIZON_S
 from sim.loop import run_experiment
+from sim.metrics import in_band_fraction, out_of_band_fractions
 from sim.world.sonar import SONAR_NOISE_M
 from sim.output.files import write_run
 from sim.world.robot import FORWARD_SPEED_M_S
@@ -113,14 +114,22 @@ def test_closed_loop_wall_following_stays_in_band():
     np.testing.assert_array_equal(r.d_follow, r.d_right)
 
 
+def test_out_of_band_splits_near_far_and_the_wall_lost():
+    d = np.array([0.5, 0.79, 0.8, 1.0, 1.2, 1.21, 1.99, 2.0, 2.0, 2.0])
+    assert out_of_band_fractions(d) == {"near": 0.2, "far": 0.2, "lost": 0.3}
+    assert in_band_fraction(d) == pytest.approx(0.3)     # the four shares cover every sample
+    assert all(np.isnan(v) for v in out_of_band_fractions(np.array([])).values())
+    assert out_of_band_fractions(d, band=(0.4, 1.995)) == {"near": 0.0, "far": 0.0, "lost": 0.3}
+
+
 def test_run_files(tmp_path):
     r = run_experiment("exp2", BangBang(), duration_s=10.0, seed=3)
     run_dir = write_run(r, tmp_path)
     assert run_dir == tmp_path / "exp2-BangBang"
     summary = json.loads((run_dir / "summary.json").read_text())
     for key in ("arena", "backend", "seed", "model_seconds", "wall_seconds", "in_band_fraction",
-                "in_band_fraction_last_500s", "collisions", "min_clearance_m", "layer_counts",
-                "learned"):
+                "in_band_fraction_last_500s", "out_of_band_last_500s", "collisions",
+                "min_clearance_m", "layer_counts", "learned"):
         assert key in summary
     assert summary["arena"] == "exp2" and summary["follow"] == "left" and summary["seed"] == 3
     with (run_dir / "trajectory.csv").open() as f:

@@ -14,6 +14,7 @@ from sim.research.search import SPACE, _check_defaults, assignments, measured_be
 
 def _summary(band, collisions=0, vetoed=0, regions=None):
     return {"in_band_fraction_last_500s": band, "collisions": collisions,
+            "out_of_band_last_500s": {"near": 0.0, "far": round(1.0 - band, 2), "lost": 0.0},
             "limiter": {"vetoed_steps": vetoed, "vetoed_steps_last_500s": vetoed // 2},
             "regions": {k: {"escaped": v, "entered": True} for k, v in (regions or {}).items()},
             "learned_as_wanted": {"as_wanted": 1, "completed": 2}}
@@ -80,7 +81,11 @@ def test_evaluate_writes_report_json_and_the_plot(monkeypatch, tmp_path, capsys)
     assert fig["collisions"] == 10 and fig["escaped"] == 8 and fig["limiter"] is False
     assert fig["mean_in_band_last_500s"] == pytest.approx(
         (0.96 + 0.80 + 0.95 + 0.99 + 0.50 + 0.20 + 0.90 + 0.70 + 0.99 + 0.60 + 0.97 + 0.10) / 12)
-    assert "| exp1 | validation (5-7) | 95.0% |" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "| exp1 | validation (5-7) | 95.0% |" in printed
+    # 1 - the mean in band above: (12 - 8.66) / 12, all of it farther
+    assert ("out of band over the last 500 s (means): 0.0% nearer, 27.8% farther, 0.0% with the "
+            "wall lost") in printed
 
 
 def test_ablation_and_noise_tables():

@@ -156,6 +156,7 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
     vetoed, learned as wanted."""
     runs = [{"seed": seed, "arena": name,
              "in_band_last_500s": s["in_band_fraction_last_500s"],
+             "out_of_band_last_500s": s["out_of_band_last_500s"],
              "collisions": s["collisions"],
              "vetoed_steps": s["limiter"]["vetoed_steps"],
              "vetoed_steps_last_500s": s["limiter"]["vetoed_steps_last_500s"],
@@ -167,6 +168,9 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
     n = len(runs)
     return {"runs": runs,
             "mean_in_band_last_500s": sum(r["in_band_last_500s"] for r in runs) / n,
+            "mean_out_of_band_last_500s": {
+                k: sum(r["out_of_band_last_500s"][k] for r in runs) / n
+                for k in ("near", "far", "lost")},
             "collisions": sum(r["collisions"] for r in runs),
             "vetoed_steps": sum(r["vetoed_steps"] for r in runs),
             "vetoed_steps_last_500s": sum(r["vetoed_steps_last_500s"] for r in runs),
@@ -337,6 +341,10 @@ def main(argv: list[str] | None = None) -> int:
           f"({fig['vetoed_steps_last_500s']} in the last 500 s); "
           f"{fig['as_wanted']} of {fig['completed']} as wanted; "
           f"{fig['escaped']} of {fig['regions']} cul-de-sacs left; {out / 'evaluate.json'}")
+    away = fig["mean_out_of_band_last_500s"]
+    print(f"out of band over the last 500 s (means): {away['near']:.1%} nearer, {away['far']:.1%} "
+          f"farther, {away['lost']:.1%} with the wall lost (no wall within 2 m on the follow "
+          "side)")
     print(table(rep))
     print(f"{out / 'report.json'}, {out / 'in_band.png'}")
     print(f"{len(fig['runs'])} runs of {args.duration:g} model s in {wall_s:.0f} s wall "
