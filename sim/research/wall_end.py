@@ -1,0 +1,134 @@
+"""The turn round the middle wall's end of exp1 and exp2: ``python -m sim.research.wall_end``.
+
+exp1 and exp2's room (`sim/world/arenas/exp1.json`) takes a wall-following robot through a
+180-degree turn round the free end of its middle wall. There the followed wall ends: the
+follow-side laser region (-90 to -30 degrees, or 30 to 90) loses it whenever the end falls
+behind the robot's side, and reads 2 m, and the robot must keep turning to find it again. A
+controller that perceives with a lag drives on between its turns, so a pass costs time out of the
+0.8-1.2 m band however well the walls are followed elsewhere; whether the last 500 s hold a pass
+depends on where the robot is on its lap, that is on how long it spent learning.
+
+For each exp1 and exp2 run of the given evaluations (``<evaluation>/seed<n>/exp1-<backend>/``),
+or for run directories themselves, this reads ``trajectory.csv`` and reports each pass (the
+robot's centre within `RADIUS_M` of the end, on the end's side of it, for at least `MIN_PASS_S`):
+when, how long, and the time out of band during it. Per evaluation: the passes after the
+first `SETTLED_S` (the first pass comes while the network is still learning), their median time
+out of band, and how many runs reach the target, and would with no time out of band at the end
+in their last 500 s.
+
+    python -m sim.research.wall_end out/evaluate/nolimiter out/evaluate/oracle-l4_nolimiter
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import statistics
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from sim.metrics import BAND_M, LAST_WINDOW_S
+from sim.research.report import TARGET
+
+__all__ = ["END_M", "Pass", "at_the_end", "passes", "run_passes", "main"]
+
+END_M = (6.0, 3.0)   # the middle wall's end: the midpoint of its 0.1-m end face (exp1.json)
+RADIUS_M = 1.8       # CHOICE: the band's outer edge, 1.2 m, and room for the swing out round it
+SOUTH_M = 0.5        # CHOICE: only points at most this far south of the end (y >= 2.5 m), so
+                     # that driving along the middle wall's sides is not counted
+MIN_PASS_S = 20.0    # CHOICE: a whole turn takes 80-150 s at the defaults' speeds; a shorter
+                     # stay is a graze
+SETTLED_S = 500.0
+
+
+@dataclass(frozen=True)
+class Pass:
+    start_s: float
+    end_s: float
+    out_of_band_s: float
+
+
+def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Whether the robot's centre is within `RADIUS_M` of `END_M`, at most `SOUTH_M` south of
+    it."""
+    return (np.hypot(x - END_M[0], y - END_M[1]) < RADIUS_M) & (y >= END_M[1] - SOUTH_M)
+
+
+def out_of_band(d_follow: np.ndarray) -> np.ndarray:
+    return ~((d_follow >= BAND_M[0]) & (d_follow <= BAND_M[1]))
+
+
+def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarray, *,
+           period_s: float) -> list[Pass]:
+    """The passes round `END_M` in a trajectory sampled every ``period_s``: each stay
+    `at_the_end` of `MIN_PASS_S` or more, with its time out of `BAND_M` on the follow side."""
+    near = at_the_end(x, y)
+    out = out_of_band(d_follow)
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(np.int8), [0]))))
+    found = []
+    for first, stop in zip(edges[::2], edges[1::2]):
+        if time_s[stop - 1] - time_s[first] >= MIN_PASS_S:
+            found.append(Pass(float(time_s[first]), float(time_s[stop - 1]),
+                              float(np.count_nonzero(out[first:stop]) * period_s)))
+    return found
+
+
+def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
+    """The passes of the run in directory ``run`` (`sim.output.files`), the fraction of its last
+    500 s out of band `at_the_end`, and its summary."""
+    summary = json.loads((run / "summary.json").read_text())
+    key = "d_right_m" if summary["follow"] == "right" else "d_left_m"
+    with (run / "trajectory.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    t, x, y, d = (np.array([float(r[k]) for r in rows]) for k in ("time_s", "x_m", "y_m", key))
+    last = t >= summary["model_seconds"] - LAST_WINDOW_S
+    lost_there = float(np.mean((at_the_end(x, y) & out_of_band(d))[last])) if last.any() else 0.0
+    return passes(t, x, y, d, period_s=summary["period_ms"] / 1000.0), lost_there, summary
+
+
+def _runs(path: Path) -> list[Path]:
+    if (path / "trajectory.csv").exists():
+        return [path]
+    runs = [r for r in path.glob("seed*/exp[12]-*") if (r / "trajectory.csv").exists()]
+    return sorted(runs, key=lambda r: (r.name.split("-")[0], int(r.parent.name[4:])))
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m sim.research.wall_end",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("paths", nargs="+", type=Path,
+                   help="evaluation directories (seed<n>/exp1-<backend>/...) or run directories")
+    args = p.parse_args(argv)
+    for path in args.paths:
+        runs = _runs(path)
+        if not runs:
+            print(f"error: {path}: no exp1 or exp2 run with a trajectory.csv", file=sys.stderr)
+            return 2
+        print(f"{path}: passes round the middle wall's end (start-end s: time out of band)")
+        settled, there, reach, reach_without = [], 0, 0, 0
+        for run in runs:
+            found, lost_there, s = run_passes(run)
+            band = s["in_band_fraction_last_500s"]
+            there += lost_there > 0
+            reach += band >= TARGET
+            reach_without += band + lost_there >= TARGET
+            settled += [q.out_of_band_s for q in found if q.start_s >= SETTLED_S]
+            print(f"  {run.parent.name}/{run.name}: in band {band:.1%} of the last 500 s, "
+                  f"{lost_there:.1%} out of it at the end; "
+                  + (" ".join(f"{q.start_s:.0f}-{q.end_s:.0f}: {q.out_of_band_s:.1f} s"
+                              for q in found) or "no pass"))
+        if settled:
+            print(f"  {len(settled)} passes after {SETTLED_S:g} s: a median of "
+                  f"{statistics.median(settled):.1f} s out of band each "
+                  f"({min(settled):.1f}-{max(settled):.1f} s)")
+        print(f"  {there} of {len(runs)} runs are out of band at the end in their last 500 s; "
+              f"{reach} reach {TARGET:.0%}, {reach_without} would with no time out of band there")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,76 @@
+"""sim.research.wall_end: the passes round the middle wall's end, from hand-made trajectories (every
+expected figure below is worked out by hand from the inputs)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from sim.research import wall_end
+from sim.world.arena import load_arena
+
+PERIOD_S = 0.01
+
+
+def test_the_end_is_the_middle_walls_end_face_in_both_rooms():
+    for name in ("exp1", "exp2"):
+        seg = load_arena(name).walls.segments
+        assert [5.95, 3.0, 6.05, 3.0] in seg.tolist()          # its 0.1-m end face
+    assert wall_end.END_M == (6.0, 3.0)
+
+
+def _trajectory(seconds, stays, readings):
+    """Samples every PERIOD_S: far from the end but during ``stays`` ((from, to) s, 1 m north
+    of it), 1.0 m from the wall but for ``readings`` ((from, to, d) s, m)."""
+    t = np.arange(round(seconds / PERIOD_S)) * PERIOD_S
+    x, y, d = np.zeros_like(t), np.zeros_like(t), np.ones_like(t)
+    for a, b in stays:
+        x[(t >= a) & (t < b)], y[(t >= a) & (t < b)] = 6.0, 4.0
+    for a, b, v in readings:
+        d[(t >= a) & (t < b)] = v
+    return t, x, y, d
+
+
+def test_a_pass_is_a_stay_at_the_end_of_20_s_or_more_and_counts_its_time_out_of_band():
+    t, x, y, d = _trajectory(200.0, [(50.0, 100.0), (150.0, 160.0)],
+                             [(60.0, 70.0, 2.0), (120.0, 125.0, 1.3), (152.0, 154.0, 0.7)])
+    found = wall_end.passes(t, x, y, d, period_s=PERIOD_S)
+    assert len(found) == 1                 # the 10-s stay is a graze
+    assert found[0].start_s == pytest.approx(50.0) and found[0].end_s == pytest.approx(99.99)
+    assert found[0].out_of_band_s == pytest.approx(10.0)    # not the 5 s away from the end
+    # south of the end by more than 0.5 m (beside the middle wall) is not at the end
+    assert not wall_end.at_the_end(np.array([6.0]), np.array([2.4]))[0]
+    assert wall_end.at_the_end(np.array([6.0]), np.array([2.6]))[0]
+
+
+def _write_run(run, seconds, stays, readings):
+    run.mkdir(parents=True)
+    t, x, y, d = _trajectory(seconds, stays, readings)
+    run.joinpath("summary.json").write_text(json.dumps({
+        "follow": "right", "period_ms": 10, "model_seconds": seconds,
+        "in_band_fraction_last_500s": float(np.mean(((d >= 0.8) & (d <= 1.2))[t >= seconds - 500]))}))
+    rows = ["time_s,x_m,y_m,d_left_m,d_right_m"] + [
+        f"{a:.3f},{b:.4f},{c:.4f},2.0000,{e:.4f}" for a, b, c, e in zip(t, x, y, d)]
+    run.joinpath("trajectory.csv").write_text("\n".join(rows) + "\n")
+
+
+def test_the_report_separates_the_time_lost_at_the_end(tmp_path, capsys):
+    # the last 500 s (100-600 s): 10 + 5 s out at the end (3 %), 20 s elsewhere (4 %): 93 % in
+    # band, 96 % without the end's share
+    _write_run(tmp_path / "seed0" / "exp1-golden", 600.0, [(150.0, 250.0), (520.0, 560.0)],
+               [(150.0, 160.0, 2.0), (300.0, 320.0, 1.3), (520.0, 525.0, 2.0)])
+    found, lost_there, _ = wall_end.run_passes(tmp_path / "seed0" / "exp1-golden")
+    assert [q.out_of_band_s for q in found] == pytest.approx([10.0, 5.0])
+    assert lost_there == pytest.approx(0.03)
+    assert wall_end.main([str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "seed0/exp1-golden: in band 93.0% of the last 500 s, 3.0% out of it at the end" in out
+    assert "1 passes after 500 s: a median of 5.0 s out of band each (5.0-5.0 s)" in out
+    assert ("1 of 1 runs are out of band at the end in their last 500 s; 0 reach 95%, 1 would "
+            "with no time out of band there") in out
+
+
+def test_a_folder_without_runs_is_refused(tmp_path, capsys):
+    assert wall_end.main([str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: {tmp_path}: no exp1 or exp2 run with a trajectory.csv"
