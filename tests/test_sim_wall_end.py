@@ -46,9 +46,10 @@ def test_a_pass_is_a_stay_at_the_end_of_20_s_or_more_and_counts_its_time_out_of_
 def _write_run(run, seconds, stays, readings):
     run.mkdir(parents=True)
     t, x, y, d = _trajectory(seconds, stays, readings)
+    in_band = ((d >= 0.8) & (d <= 1.2))[t >= seconds - 500]
     run.joinpath("summary.json").write_text(json.dumps({
         "follow": "right", "period_ms": 10, "model_seconds": seconds,
-        "in_band_fraction_last_500s": float(np.mean(((d >= 0.8) & (d <= 1.2))[t >= seconds - 500]))}))
+        "in_band_fraction_last_500s": float(np.mean(in_band))}))
     rows = ["time_s,x_m,y_m,d_left_m,d_right_m"] + [
         f"{a:.3f},{b:.4f},{c:.4f},2.0000,{e:.4f}" for a, b, c, e in zip(t, x, y, d)]
     run.joinpath("trajectory.csv").write_text("\n".join(rows) + "\n")
@@ -65,12 +66,23 @@ def test_the_report_separates_the_time_lost_at_the_end(tmp_path, capsys):
     assert wall_end.main([str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "seed0/exp1-golden: in band 93.0% of the last 500 s, 3.0% out of it at the end" in out
-    assert "1 passes after 500 s: a median of 5.0 s out of band each (5.0-5.0 s)" in out
+    assert "1 pass after 500 s: a median of 5.0 s out of band each (5.0-5.0 s)" in out
     assert ("1 of 1 runs are out of band at the end in their last 500 s; 0 reach 95%, 1 would "
             "with no time out of band there") in out
 
 
-def test_a_folder_without_runs_is_refused(tmp_path, capsys):
-    assert wall_end.main([str(tmp_path)]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == f"error: {tmp_path}: no exp1 or exp2 run with a trajectory.csv"
+def test_a_folder_without_runs_or_a_broken_run_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as e:
+        wall_end.main([str(tmp_path)])
+    assert e.value.code == 2
+    assert capsys.readouterr().err.strip() == (f"python -m sim.research.wall_end: error: "
+                                               f"{tmp_path}: no exp1 or exp2 run with a "
+                                               "trajectory.csv")
+    run = tmp_path / "seed0" / "exp2-golden"
+    run.mkdir(parents=True)
+    run.joinpath("trajectory.csv").write_text("time_s,x_m,y_m\n0.0,1.0,1.0\n")
+    run.joinpath("summary.json").write_text("{}")
+    with pytest.raises(SystemExit) as e:
+        wall_end.main([str(tmp_path)])
+    assert e.value.code == 2
+    assert "exp2-golden: not a readable run (KeyError: 'follow')" in capsys.readouterr().err

@@ -21,7 +21,6 @@ in their last 500 s.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import statistics
@@ -31,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim import cli
 from sim.metrics import BAND_M, LAST_WINDOW_S
 from sim.research.report import TARGET
 
@@ -47,6 +47,8 @@ SETTLED_S = 500.0
 
 @dataclass(frozen=True)
 class Pass:
+    """One pass round the end: the times of its first and last samples, its time out of the
+    band (s)."""
     start_s: float
     end_s: float
     out_of_band_s: float
@@ -58,7 +60,7 @@ def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (np.hypot(x - END_M[0], y - END_M[1]) < RADIUS_M) & (y >= END_M[1] - SOUTH_M)
 
 
-def out_of_band(d_follow: np.ndarray) -> np.ndarray:
+def _out_of_band(d_follow: np.ndarray) -> np.ndarray:
     return ~((d_follow >= BAND_M[0]) & (d_follow <= BAND_M[1]))
 
 
@@ -67,7 +69,7 @@ def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarra
     """The passes round `END_M` in a trajectory sampled every ``period_s``: each stay
     `at_the_end` of `MIN_PASS_S` or more, with its time out of `BAND_M` on the follow side."""
     near = at_the_end(x, y)
-    out = out_of_band(d_follow)
+    out = _out_of_band(d_follow)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(np.int8), [0]))))
     found = []
     for first, stop in zip(edges[::2], edges[1::2]):
@@ -86,7 +88,7 @@ def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
         rows = list(csv.DictReader(f))
     t, x, y, d = (np.array([float(r[k]) for r in rows]) for k in ("time_s", "x_m", "y_m", key))
     last = t >= summary["model_seconds"] - LAST_WINDOW_S
-    lost_there = float(np.mean((at_the_end(x, y) & out_of_band(d))[last])) if last.any() else 0.0
+    lost_there = float(np.mean((at_the_end(x, y) & _out_of_band(d))[last])) if last.any() else 0.0
     return passes(t, x, y, d, period_s=summary["period_ms"] / 1000.0), lost_there, summary
 
 
@@ -98,20 +100,21 @@ def _runs(path: Path) -> list[Path]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m sim.research.wall_end",
-                                description=__doc__.split("\n\n")[0])
+    p = cli.Parser(prog="python -m sim.research.wall_end", description=__doc__.split("\n\n")[0])
     p.add_argument("paths", nargs="+", type=Path,
                    help="evaluation directories (seed<n>/exp1-<backend>/...) or run directories")
     args = p.parse_args(argv)
     for path in args.paths:
         runs = _runs(path)
         if not runs:
-            print(f"error: {path}: no exp1 or exp2 run with a trajectory.csv", file=sys.stderr)
-            return 2
+            p.error(f"{path}: no exp1 or exp2 run with a trajectory.csv")
         print(f"{path}: passes round the middle wall's end (start-end s: time out of band)")
         settled, there, reach, reach_without = [], 0, 0, 0
         for run in runs:
-            found, lost_there, s = run_passes(run)
+            try:
+                found, lost_there, s = run_passes(run)
+            except (OSError, ValueError, KeyError) as e:
+                p.error(f"{run}: not a readable run ({e.__class__.__name__}: {e})")
             band = s["in_band_fraction_last_500s"]
             there += lost_there > 0
             reach += band >= TARGET
@@ -122,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
                   + (" ".join(f"{q.start_s:.0f}-{q.end_s:.0f}: {q.out_of_band_s:.1f} s"
                               for q in found) or "no pass"))
         if settled:
-            print(f"  {len(settled)} passes after {SETTLED_S:g} s: a median of "
+            noun = "pass" if len(settled) == 1 else "passes"
+            print(f"  {len(settled)} {noun} after {SETTLED_S:g} s: a median of "
                   f"{statistics.median(settled):.1f} s out of band each "
                   f"({min(settled):.1f}-{max(settled):.1f} s)")
         print(f"  {there} of {len(runs)} runs are out of band at the end in their last 500 s; "
