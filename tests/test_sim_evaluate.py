@@ -69,6 +69,12 @@ def test_reuse_reads_only_runs_of_the_same_setting(tmp_path):
         rerun = evaluate(params, seeds=[0], duration_s=duration, jobs=1, out=tmp_path,
                          progress=False, reuse=True, limiter=limiter)
         assert rerun[0]["exp1"]["collisions"] == 0
+    evaluate(DEFAULT, seeds=[0], duration_s=3.0, jobs=1, out=tmp_path, progress=False)
+    older = {k: v for k, v in stored.items() if k != "out_of_band_last_500s"}
+    marker.write_text(json.dumps(dict(older, collisions=-1)))    # a summary from before the split
+    rerun = evaluate(DEFAULT, seeds=[0], duration_s=3.0, jobs=1, out=tmp_path, progress=False,
+                     reuse=True)
+    assert rerun[0]["exp1"]["collisions"] == 0 and "out_of_band_last_500s" in rerun[0]["exp1"]
 
 
 def test_evaluate_drives_the_robot_at_the_given_speeds(tmp_path):

@@ -69,12 +69,18 @@ def _key(params: ControllerParams, duration_s: float, front_offset_m: float,
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+# the summary fields `figures` and `sim.research.report.run_rows` read
+_READ = ("in_band_fraction_last_500s", "out_of_band_last_500s", "collisions", "limiter",
+         "learned_as_wanted", "regions")
+
+
 def _stored(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,
             speeds: tuple[float, float], limiter: bool, out: Path,
             noise_scale: float = 1.0, backend: str = "golden") -> dict | None:
     """The summaries by experiment that `_run_seed` with these arguments left under ``out``, or
     None: runs of this seed under any other parameters, duration, offset, speeds, limiter,
-    noise or backend (a changed default too) are not reused."""
+    noise or backend (a changed default too), or whose summaries lack a field read here, are not
+    reused."""
     key = _key(params, duration_s, front_offset_m, speeds, limiter, noise_scale, backend)
     try:
         if json.loads((out / f"seed{seed}" / "run.json").read_text()).get("key") != key:
@@ -87,6 +93,8 @@ def _stored(params: ControllerParams, seed: int, duration_s: float, front_offset
             found[name] = json.loads(
                 (out / f"seed{seed}" / f"{name}-{backend}" / "summary.json").read_text())
         except (OSError, ValueError):
+            return None
+        if not all(k in found[name] for k in _READ):     # written before a measure was added
             return None
     return found
 
