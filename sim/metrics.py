@@ -11,19 +11,25 @@ import numpy as np
 
 from model.frame import D_MAX_M, Move
 
-__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band_fraction", "out_of_band_fractions", "path_length",
-           "move_fractions", "region_visit"]
+__all__ = ["BAND_M", "LAST_WINDOW_S", "in_band", "in_band_fraction", "out_of_band_fractions",
+           "path_length", "move_fractions", "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
 
 
+def in_band(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M) -> np.ndarray:
+    """Per sample: ``band[0] <= distance <= band[1]``."""
+    d = np.asarray(distance_m, dtype=float)
+    return (d >= band[0]) & (d <= band[1])
+
+
 def in_band_fraction(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M) -> float:
-    """Fraction of samples with ``band[0] <= distance <= band[1]``; NaN for no samples."""
+    """Fraction of samples `in_band`; NaN for no samples."""
     d = np.asarray(distance_m, dtype=float)
     if d.size == 0:
         return float("nan")
-    return float(np.mean((d >= band[0]) & (d <= band[1])))
+    return float(np.mean(in_band(d, band=band)))
 
 
 def out_of_band_fractions(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from sim import cli
-from sim.metrics import BAND_M, LAST_WINDOW_S
+from sim.metrics import LAST_WINDOW_S, in_band
 from sim.research.report import TARGET
 
 __all__ = ["END_M", "Pass", "at_the_end", "passes", "run_passes", "main"]
@@ -60,16 +60,13 @@ def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (np.hypot(x - END_M[0], y - END_M[1]) < RADIUS_M) & (y >= END_M[1] - SOUTH_M)
 
 
-def _out_of_band(d_follow: np.ndarray) -> np.ndarray:
-    return ~((d_follow >= BAND_M[0]) & (d_follow <= BAND_M[1]))
-
-
 def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarray, *,
            period_s: float) -> list[Pass]:
     """The passes round `END_M` in a trajectory sampled every ``period_s``: each stay
-    `at_the_end` of `MIN_PASS_S` or more, with its time out of `BAND_M` on the follow side."""
+    `at_the_end` of `MIN_PASS_S` or more, with its time out of the band (`sim.metrics.in_band`)
+    on the follow side."""
     near = at_the_end(x, y)
-    out = _out_of_band(d_follow)
+    out = ~in_band(d_follow)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(np.int8), [0]))))
     found = []
     for first, stop in zip(edges[::2], edges[1::2]):
@@ -88,7 +85,7 @@ def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
         rows = list(csv.DictReader(f))
     t, x, y, d = (np.array([float(r[k]) for r in rows]) for k in ("time_s", "x_m", "y_m", key))
     last = t >= summary["model_seconds"] - LAST_WINDOW_S
-    lost_there = float(np.mean((at_the_end(x, y) & _out_of_band(d))[last])) if last.any() else 0.0
+    lost_there = float(np.mean((at_the_end(x, y) & ~in_band(d))[last])) if last.any() else 0.0
     return passes(t, x, y, d, period_s=summary["period_ms"] / 1000.0), lost_there, summary
 
 
