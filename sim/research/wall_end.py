@@ -40,9 +40,9 @@ END_M = (6.0, 3.0)   # the middle wall's end: the midpoint of its 0.1-m end face
 RADIUS_M = 1.8       # CHOICE: the band's outer edge, 1.2 m, and room for the swing out round it
 SOUTH_M = 0.5        # CHOICE: only points at most this far south of the end (y >= 2.5 m), so
                      # that driving along the middle wall's sides is not counted
-MIN_PASS_S = 20.0    # CHOICE: a whole turn takes 80-150 s at the defaults' speeds; a shorter
-                     # stay is a graze
-SETTLED_S = 500.0
+MIN_PASS_S = 20.0    # CHOICE: a whole turn takes 85-195 s at the defaults' speeds (measured on
+                     # the references and the learned runs); a shorter stay is a graze
+SETTLED_S = 500.0    # passes that start later are the learned network's, not the first lap's
 
 
 @dataclass(frozen=True)
