@@ -99,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     s = result.summary()
     print(f"{run_dir}: {s['model_seconds']:.0f} model s in {s['wall_seconds']:.1f} s; "
           f"in band {s['in_band_fraction']:.1%} "
-          f"(last 500 s {s['in_band_fraction_last_500s']:.1%}); "
+          f"(last 500 s {s['in_band_fraction_last_500s']:.1%}, "
+          f"all round {s['in_band_fraction_last_500s_all_round']:.1%}); "
           f"collisions {s['collisions']} (limiter vetoed {s['limiter']['vetoed_steps']} steps); "
           f"min clearance {s['min_clearance_m']:.3f} m"
           + ("; learned as wanted {as_wanted} of {completed}".format(**s["learned_as_wanted"])

@@ -30,6 +30,7 @@ from sim.step import CompiledStep
 from sim.wanted import learned_as_wanted
 from sim.world.arena import Arena, load_arena
 from sim.world.clearance import MinClearance
+from sim.world.laser import side_all_round
 from sim.world.limiter import Limiter
 from sim.world.physics import World
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
@@ -40,6 +41,8 @@ __all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "senso
 
 _PROGRESS_EVERY = 1000   # steps between progress-bar updates
 DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped at 2 m"
+DISTANCE_ALL_ROUND = ("nearest wall point on the follow side from the laser, -180 to -30 degrees "
+                      "(behind the laser's field too), by the arena's geometry, clamped at 2 m")
 BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l4")
 
 
@@ -128,6 +131,13 @@ class RunResult:
         """Distance to the wall: the laser region minimum on the follow side (m, <= 2)."""
         return self.d_left if self.arena.follow == Side.LEFT else self.d_right
 
+    @property
+    def d_follow_all_round(self) -> np.ndarray:
+        """Distance to the wall with the sector behind the laser's field counted
+        (`sim.world.laser.side_all_round`: m, <= 2)."""
+        return side_all_round(self.arena.walls, self.x, self.y, self.heading_rad,
+                              self.arena.follow)
+
     def summary(self) -> dict:
         """The measures written to ``summary.json``."""
         last = self.time_s >= self.model_seconds - LAST_WINDOW_S
@@ -148,6 +158,9 @@ class RunResult:
             "in_band_fraction": in_band_fraction(self.d_follow),
             "in_band_fraction_last_500s": in_band_fraction(self.d_follow[last]),
             "out_of_band_last_500s": out_of_band_fractions(self.d_follow[last]),
+            "distance_to_wall_all_round": DISTANCE_ALL_ROUND,
+            "in_band_fraction_last_500s_all_round": in_band_fraction(
+                self.d_follow_all_round[last]),
             "collisions": self.collisions,
             "limiter": {"on": self.limiter,
                         "vetoed_steps": int(np.count_nonzero(self.move != self.driven)),

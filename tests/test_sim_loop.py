@@ -11,9 +11,10 @@ import sim.__main__
 import sim.loop
 from model.frame import Move, Side
 from sim.__main__ import main
+from sim.world import pioneer
 from sim.world.limiter import CLEARANCE_M, HORIZON_S
 from sim.loop import run_experiment
-from sim.metrics import in_band_fraction, out_of_band_fractions
+from sim.metrics import in_band, in_band_fraction, out_of_band_fractions
 from sim.world.sonar import SONAR_NOISE_M
 from sim.output.files import write_run
 from sim.world.robot import FORWARD_SPEED_M_S
@@ -112,6 +113,15 @@ def test_closed_loop_wall_following_stays_in_band():
     assert s["path_length_m"] > 15.0
     assert set(s["move_fractions"]) <= {"forward", "left", "right", "forward+left", "forward+right"}
     np.testing.assert_array_equal(r.d_follow, r.d_right)
+    # all round the sector is the side region's and more, without noise: never farther than
+    # the sensed distance but for the 5-mm range noise; round the middle wall's end, the steps
+    # where the side region lost the wall were all inside the band all round
+    all_round = r.d_follow_all_round
+    assert np.all(all_round <= r.d_follow + pioneer.LASER_RANGE_NOISE_M + 1e-6)
+    lost = r.d_follow >= 2.0
+    assert lost.any() and np.all(in_band(all_round[lost]))
+    assert s["in_band_fraction_last_500s_all_round"] == pytest.approx(in_band_fraction(all_round))
+    assert s["in_band_fraction_last_500s_all_round"] > s["in_band_fraction_last_500s"]
 
 
 def test_out_of_band_splits_near_far_and_the_wall_lost():
@@ -128,7 +138,8 @@ def test_run_files(tmp_path):
     assert run_dir == tmp_path / "exp2-BangBang"
     summary = json.loads((run_dir / "summary.json").read_text())
     for key in ("arena", "backend", "seed", "model_seconds", "wall_seconds", "in_band_fraction",
-                "in_band_fraction_last_500s", "out_of_band_last_500s", "collisions",
+                "in_band_fraction_last_500s", "out_of_band_last_500s",
+                "in_band_fraction_last_500s_all_round", "collisions",
                 "min_clearance_m", "layer_counts", "learned"):
         assert key in summary
     assert summary["arena"] == "exp2" and summary["follow"] == "left" and summary["seed"] == 3

@@ -68,6 +68,8 @@ def _measures(s: dict) -> str:
     rows = [["in the 0.8-1.2 m band, whole run", f"{s['in_band_fraction']:.1%}", "-"],
             ["in the band, last 500 s", f"{s['in_band_fraction_last_500s']:.1%}",
              _e(paper.get("band", "-"))],
+            ["in the band all round (the wall behind the laser's field counted), last 500 s",
+             f"{s['in_band_fraction_last_500s_all_round']:.1%}", "-"],
             ["collisions", _e(s["collisions"]), _e(paper.get("collisions", "-"))],
             ["safety limiter vetoes", _e(vetoes), "-"],
             ["smallest clearance to a wall", f"{s['min_clearance_m']:.3f} m", "-"],

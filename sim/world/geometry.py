@@ -13,7 +13,7 @@ import numpy as np
 
 from model.jit import cached_njit
 
-__all__ = ["Walls", "cast_rays", "segment_distance"]
+__all__ = ["Walls", "cast_rays", "segment_distance", "sector_distance"]
 
 
 @cached_njit("geometry")
@@ -79,3 +79,40 @@ def cast_rays(walls: Walls, origins: np.ndarray, directions: np.ndarray,
     miss |= np.isnan(u)
     t[miss] = np.inf
     return np.minimum(t.min(axis=0), max_range)
+
+
+def _cross(p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    return p[..., 0] * q[..., 1] - p[..., 1] * q[..., 0]
+
+
+def sector_distance(walls: Walls, origins: np.ndarray, first: np.ndarray,
+                    width: float) -> np.ndarray:
+    """Distance from each origin to the nearest wall point whose bearing from it lies in the
+    sector from ``first`` counterclockwise through ``width`` (radians, 0 < width < pi); inf where
+    no wall point does. ``origins`` is (N, 2), ``first`` (N,).
+
+    The nearest such point is never hidden (a wall in front of it would be nearer and in the
+    sector), so this is the minimum a noise-free scan of the sector reads. A convex sector cuts
+    each segment in one interval, and along it the distance grows away from the segment's nearest
+    point: it is least at that point if the sector holds it, otherwise at the interval's end on
+    its side, where one of the sector's two edges crosses the segment."""
+    if not 0.0 < width < math.pi:
+        raise ValueError(f"width must be in (0, pi) radians, not {width!r}")
+    o = np.asarray(origins, dtype=float)[:, None, :]                     # (N, 1, 2)
+    first = np.asarray(first, dtype=float)[:, None]                      # (N, 1)
+    edges = [np.stack([np.cos(b), np.sin(b)], axis=-1) for b in (first, first + width)]
+    a, e = walls.a[None], walls.e[None]                                   # (1, S, 2)
+
+    def inside(v):
+        return (_cross(edges[0], v) >= 0.0) & (_cross(v, edges[1]) >= 0.0)
+
+    u = np.clip(np.sum((o - a) * e, axis=-1) / np.sum(e * e, axis=-1), 0.0, 1.0)
+    v = a + u[..., None] * e - o                                          # to the nearest point
+    best = np.where(inside(v), np.hypot(v[..., 0], v[..., 1]), np.inf)
+    for d in edges:                                                       # the sector's edges
+        den = _cross(d, e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = _cross(a - o, e) / den
+            s = _cross(a - o, d) / den
+        best = np.minimum(best, np.where((t >= 0.0) & (s >= 0.0) & (s <= 1.0), t, np.inf))
+    return best.min(axis=1)

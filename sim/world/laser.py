@@ -26,12 +26,15 @@ import math
 
 import numpy as np
 
-from model.frame import D_MAX_M
+from model.frame import D_MAX_M, Side
 from sim.world import pioneer
+from sim.world.geometry import Walls, sector_distance
 
-__all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M"]
+__all__ = ["Laser", "REGION_BOUNDARIES_DEG", "FRONT_OF_BODY_M", "FRONT_OFFSET_M",
+           "side_all_round"]
 
 REGION_BOUNDARIES_DEG = (-30.0, 30.0)
+_POSES_AT_ONCE = 50_000   # side_all_round's arrays are poses x walls: bounded for long runs
 FRONT_OF_BODY_M = pioneer.BODY_FRONT_M - pioneer.LASER_X_M   # laser to the front of the body
 FRONT_OFFSET_M = 0.3   # CHOICE (docs/model.md, the `front_offset` row): dfront from 0.108 m ahead
                        # of the body's front, so the front-near class (dfront < 0.9 m) begins
@@ -108,3 +111,23 @@ class Laser:
         return (min(float(ranges[self._left].min()), D_MAX_M),
                 min(front, D_MAX_M),
                 min(float(ranges[self._right].min()), D_MAX_M))
+
+
+def side_all_round(walls: Walls, x: np.ndarray, y: np.ndarray, heading_rad: np.ndarray,
+                   follow: Side) -> np.ndarray:
+    """The follow side's region as a noise-free laser that also saw behind its field would read
+    it, per pose: the nearest wall point from the mount at bearings -180 to -30 degrees
+    (following right; 30 to 180 following left), clamped at 2 m. Round a wall's end the end falls
+    behind the -90-degree beam, and the side region reads 2 m while the robot may be inside the
+    band; this says where it was."""
+    h = np.asarray(heading_rad, dtype=float)
+    origins = np.column_stack([x + pioneer.LASER_X_M * np.cos(h),
+                               y + pioneer.LASER_X_M * np.sin(h)])
+    edge = math.radians(REGION_BOUNDARIES_DEG[1] if follow == Side.LEFT
+                        else -REGION_BOUNDARIES_DEG[0])
+    first = h + edge if follow == Side.LEFT else h - math.pi
+    d = np.empty(h.shape)
+    for i in range(0, h.size, _POSES_AT_ONCE):
+        part = slice(i, i + _POSES_AT_ONCE)
+        d[part] = sector_distance(walls, origins[part], first[part], math.pi - edge)
+    return np.minimum(d, D_MAX_M)
