@@ -9,7 +9,8 @@ from sim.research.side_by_side import main, read_reports
 
 
 def _summary(band, collisions=0):
-    return {"in_band_fraction_last_500s": band, "collisions": collisions, "regions": {},
+    return {"in_band_fraction_last_500s": band, "in_band_fraction_last_500s_all_round": band,
+            "collisions": collisions, "regions": {},
             "limiter": {"vetoed_steps": 0, "vetoed_steps_last_500s": 0}}
 
 

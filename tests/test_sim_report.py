@@ -12,8 +12,9 @@ from sim.research.report import report, run_rows, split_of, table
 from sim.research.search import SPACE, _check_defaults, assignments, measured_before, objective_value
 
 
-def _summary(band, collisions=0, vetoed=0, regions=None):
+def _summary(band, collisions=0, vetoed=0, regions=None, all_round=None):
     return {"in_band_fraction_last_500s": band, "collisions": collisions,
+            "in_band_fraction_last_500s_all_round": band if all_round is None else all_round,
             "out_of_band_last_500s": {"near": 0.0, "far": round(1.0 - band, 2), "lost": 0.0},
             "limiter": {"vetoed_steps": vetoed, "vetoed_steps_last_500s": vetoed // 2},
             "regions": {k: {"escaped": v, "entered": True} for k, v in (regions or {}).items()},
@@ -23,10 +24,10 @@ def _summary(band, collisions=0, vetoed=0, regions=None):
 # seeds 0, 1 tune; 5, 6, 7 validate; 12 is held out
 RESULTS = {
     0: {"exp1": _summary(0.96), "exp3": _summary(0.90, regions={"A": True, "B": True})},
-    1: {"exp1": _summary(0.80, 2, 10), "exp3": _summary(0.70, regions={"A": True, "B": False})},
+    1: {"exp1": _summary(0.80, 2, 10, all_round=0.97), "exp3": _summary(0.70, regions={"A": True, "B": False})},
     5: {"exp1": _summary(0.95), "exp3": _summary(0.99, regions={"A": False, "B": False})},
     6: {"exp1": _summary(0.99), "exp3": _summary(0.60, 1, regions={"A": True, "B": True})},
-    7: {"exp1": _summary(0.50, 7, 100), "exp3": _summary(0.97, regions={"A": True, "B": True})},
+    7: {"exp1": _summary(0.50, 7, 100, all_round=0.96), "exp3": _summary(0.97, regions={"A": True, "B": True})},
     12: {"exp1": _summary(0.20), "exp3": _summary(0.10, regions={"A": False, "B": True})},
 }
 
@@ -54,6 +55,12 @@ def test_report_figures_by_hand():
     assert e1["validation"]["at_or_above_target"] == 2
     assert (e1["validation"]["collisions"], e1["validation"]["runs_with_collisions"]) == (7, 1)
     assert e1["held-out"]["seeds"] == [12]
+    # all round: exp1 0.96, 0.97 (tuning), 0.95, 0.99, 0.96 (validation), 0.20 (held out)
+    assert e1["tuning"]["median_in_band_all_round"] == pytest.approx(0.965)
+    assert (e1["tuning"]["at_or_above_target_all_round"],
+            e1["validation"]["at_or_above_target_all_round"],
+            e1["all"]["at_or_above_target_all_round"]) == (2, 3, 5)
+    assert e1["validation"]["median_in_band_all_round"] == 0.96
     # exp3: left 2 + 1 + 0 + 2 + 2 + 1 of 12; all left in 3 runs (seeds 0, 6, 7)
     assert (e3["all"]["escaped"], e3["all"]["regions"], e3["all"]["runs_all_escaped"]) == \
         (8, 12, 3)
@@ -64,8 +71,13 @@ def test_report_figures_by_hand():
     runs = {(r["seed"], r["arena"]): r for r in rep["runs"]}
     assert runs[(1, "exp3")]["escaped"] == ["A"] and runs[(7, "exp1")]["split"] == "validation"
     lines = table(rep).splitlines()
-    assert "| exp1 | validation (5-7) | 95.0% | 50.0% (7) | 2 of 3 | 7 (1) | - |" in lines
-    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 |" in lines
+    assert "| exp1 | validation (5-7) | 95.0% | 50.0% (7) | 2 of 3 | 7 (1) | - | 3 of 3 |" in lines
+    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | 0 of 2 |" in lines
+    for by_split in rep["experiments"].values():         # a report written before "all round"
+        for f in by_split.values():
+            del f["at_or_above_target_all_round"]
+    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | - |" in \
+        table(rep).splitlines()
 
 
 def test_evaluate_writes_report_json_and_the_plot(monkeypatch, tmp_path, capsys):

@@ -70,8 +70,9 @@ def _key(params: ControllerParams, duration_s: float, front_offset_m: float,
 
 
 # the summary fields `figures` and `sim.research.report.run_rows` read
-_READ = ("in_band_fraction_last_500s", "out_of_band_last_500s", "collisions", "limiter",
-         "learned_as_wanted", "regions")
+_READ = ("in_band_fraction_last_500s", "out_of_band_last_500s",
+         "in_band_fraction_last_500s_all_round", "collisions", "limiter", "learned_as_wanted",
+         "regions")
 
 
 def _stored(params: ControllerParams, seed: int, duration_s: float, front_offset_m: float,

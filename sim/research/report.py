@@ -4,7 +4,10 @@ Seeds 0-4 are the tuning seeds (a setting is tuned on them), 5-9 the validation 
 setting is adopted on them); any other seed is "held-out". Per run: time in band over the last
 500 s, collisions, steps the limiter vetoed, cul-de-sacs left. Per experiment, over all runs
 and over each split: median and worst in band, runs at or above the 95 % target, collisions and
-the runs with any, cul-de-sacs left of those entered or not.
+the runs with any, cul-de-sacs left of those entered or not. The band is the sensed one (the
+quantity the paper plots); beside it, how many runs reach the target with the follow side's wall
+behind the laser's field counted ("all round", `sim.world.laser.side_all_round`), which tells
+time the robot was out of the band from time its laser did not see the wall it was following.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ def run_rows(results: dict[int, dict[str, dict]]) -> list[dict]:
     (`sim.research.evaluate.evaluate`)."""
     return [{"seed": seed, "arena": name, "split": split_of(seed),
              "in_band_last_500s": s["in_band_fraction_last_500s"],
+             "in_band_all_round_last_500s": s["in_band_fraction_last_500s_all_round"],
              "collisions": s["collisions"],
              "vetoed_steps": s["limiter"]["vetoed_steps"],
              "vetoed_steps_last_500s": s["limiter"]["vetoed_steps_last_500s"],
@@ -52,6 +56,10 @@ def experiment_figures(rows: list[dict]) -> dict | None:
             "worst_in_band": min(band),
             "worst_seed": min(rows, key=lambda r: (r["in_band_last_500s"], r["seed"]))["seed"],
             "at_or_above_target": sum(b >= TARGET for b in band),
+            "median_in_band_all_round": statistics.median(
+                r["in_band_all_round_last_500s"] for r in rows),
+            "at_or_above_target_all_round": sum(
+                r["in_band_all_round_last_500s"] >= TARGET for r in rows),
             "collisions": sum(r["collisions"] for r in rows),
             "runs_with_collisions": sum(r["collisions"] > 0 for r in rows),
             "vetoed_steps": sum(r["vetoed_steps"] for r in rows),
@@ -81,14 +89,19 @@ def report(rows: list[dict]) -> dict:
 def table(rep: dict) -> str:
     """The per-experiment figures as a markdown table, one row per experiment and split."""
     lines = ["| experiment | seeds | median in band | worst (seed) | runs >= 95 % | collisions "
-             "(runs with any) | cul-de-sacs left |", "|---|---|---|---|---|---|---|"]
+             "(runs with any) | cul-de-sacs left | runs >= 95 % all round |",
+             "|---|---|---|---|---|---|---|---|"]
     for arena, by_split in rep["experiments"].items():
         for split, f in by_split.items():
             left = f"{f['escaped']} of {f['regions']}" if f["regions"] else "-"
+            # "-" for a report written before the all-round count
+            all_round = (f"{f['at_or_above_target_all_round']} of {f['runs']}"
+                         if "at_or_above_target_all_round" in f else "-")
             lines.append(f"| {arena} | {split} ({_seeds(f['seeds'])}) | "
                          f"{f['median_in_band']:.1%} | {f['worst_in_band']:.1%} "
                          f"({f['worst_seed']}) | {f['at_or_above_target']} of {f['runs']} | "
-                         f"{f['collisions']} ({f['runs_with_collisions']}) | {left} |")
+                         f"{f['collisions']} ({f['runs_with_collisions']}) | {left} | "
+                         f"{all_round} |")
     return "\n".join(lines)
 
 
