@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sim.research import wall_end
-from sim.world.arena import load_arena
+from sim.world.arena import ARENA_DIR, load_arena
 
 PERIOD_S = 0.01
 
@@ -34,10 +34,12 @@ def _trajectory(seconds, stays, readings):
 def test_a_pass_is_a_stay_at_the_end_of_20_s_or_more_and_counts_its_time_out_of_band():
     t, x, y, d = _trajectory(200.0, [(50.0, 100.0), (150.0, 160.0)],
                              [(60.0, 70.0, 2.0), (120.0, 125.0, 1.3), (152.0, 154.0, 0.7)])
-    found = wall_end.passes(t, x, y, d, period_s=PERIOD_S)
+    all_round = np.where((t >= 60.0) & (t < 66.0), 1.0, d)   # 6 s of the 10 seen all round
+    found = wall_end.passes(t, x, y, d, all_round, period_s=PERIOD_S)
     assert len(found) == 1                 # the 10-s stay is a graze
     assert found[0].start_s == pytest.approx(50.0) and found[0].end_s == pytest.approx(99.99)
     assert found[0].out_of_band_s == pytest.approx(10.0)    # not the 5 s away from the end
+    assert found[0].out_of_band_all_round_s == pytest.approx(4.0)
     # south of the end by more than 0.5 m (beside the middle wall) is not at the end
     assert not wall_end.at_the_end(np.array([6.0]), np.array([2.4]))[0]
     assert wall_end.at_the_end(np.array([6.0]), np.array([2.6]))[0]
@@ -50,23 +52,28 @@ def _write_run(run, seconds, stays, readings):
     run.joinpath("summary.json").write_text(json.dumps({
         "follow": "right", "period_ms": 10, "model_seconds": seconds,
         "in_band_fraction_last_500s": float(np.mean(in_band))}))
-    rows = ["time_s,x_m,y_m,d_left_m,d_right_m"] + [
-        f"{a:.3f},{b:.4f},{c:.4f},2.0000,{e:.4f}" for a, b, c, e in zip(t, x, y, d)]
+    rows = ["time_s,x_m,y_m,heading_deg,d_left_m,d_right_m"] + [
+        f"{a:.3f},{b:.4f},{c:.4f},0.00,2.0000,{e:.4f}" for a, b, c, e in zip(t, x, y, d)]
     run.joinpath("trajectory.csv").write_text("\n".join(rows) + "\n")
+    run.joinpath("arena.json").write_text((ARENA_DIR / "exp1.json").read_text())
 
 
 def test_the_report_separates_the_time_lost_at_the_end(tmp_path, capsys):
     # the last 500 s (100-600 s): 10 + 5 s out at the end (3 %), 20 s elsewhere (4 %): 93 % in
-    # band, 96 % without the end's share
+    # band, 96 % without the end's share. At the end the robot stands 1 m north of it heading
+    # east, so all round it is 1.0 m from the end face: in band
     _write_run(tmp_path / "seed0" / "exp1-golden", 600.0, [(150.0, 250.0), (520.0, 560.0)],
                [(150.0, 160.0, 2.0), (300.0, 320.0, 1.3), (520.0, 525.0, 2.0)])
     found, lost_there, _ = wall_end.run_passes(tmp_path / "seed0" / "exp1-golden")
     assert [q.out_of_band_s for q in found] == pytest.approx([10.0, 5.0])
+    assert [q.out_of_band_all_round_s for q in found] == [0.0, 0.0]
     assert lost_there == pytest.approx(0.03)
     assert wall_end.main([str(tmp_path)]) == 0
     out = capsys.readouterr().out
     assert "seed0/exp1-golden: in band 93.0% of the last 500 s, 3.0% out of it at the end" in out
-    assert "1 pass after 500 s: a median of 5.0 s out of band each (5.0-5.0 s)" in out
+    assert ("1 pass after 500 s: a median of 5.0 s out of band each (5.0-5.0 s), all round "
+            "0.0 s (0.0-0.0 s)") in out
+    assert "150-250: 10.0 s (0.0 s all round)" in out
     assert ("1 of 1 runs are out of band at the end in their last 500 s; 0 reach 95%, 1 would "
             "with no time out of band there") in out
 

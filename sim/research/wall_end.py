@@ -11,10 +11,12 @@ depends on where the robot is on its lap, that is on how long it spent learning.
 For each exp1 and exp2 run of the given evaluations (``<evaluation>/seed<n>/exp1-<backend>/``),
 or for run directories themselves, this reads ``trajectory.csv`` and reports each pass (the
 robot's centre within `RADIUS_M` of the end, on the end's side of it, for at least `MIN_PASS_S`):
-when, how long, and the time out of band during it. Per evaluation: the passes after the
-first `SETTLED_S` (the first pass comes while the network is still learning), their median time
-out of band, and how many runs reach the target, and would with no time out of band at the end
-in their last 500 s.
+when, how long, and the time out of band during it, as sensed and all round (the wall behind the
+laser's field counted, `sim.world.laser.side_all_round`: how much of it the robot was inside the
+band while its laser did not see the end). Per evaluation: the passes after the first
+`SETTLED_S` (the first pass comes while the network is still learning), their median time out of
+band, and how many runs reach the target, and would with no time out of band at the end in their
+last 500 s.
 
     python -m sim.research.wall_end out/evaluate/nolimiter out/evaluate/oracle-l4_nolimiter
 """
@@ -33,6 +35,8 @@ import numpy as np
 from sim import cli
 from sim.metrics import LAST_WINDOW_S, in_band
 from sim.research.report import TARGET
+from sim.world.arena import load_arena
+from sim.world.laser import side_all_round
 
 __all__ = ["END_M", "Pass", "at_the_end", "passes", "run_passes", "main"]
 
@@ -48,10 +52,11 @@ SETTLED_S = 500.0    # passes that start later are the learned network's, not th
 @dataclass(frozen=True)
 class Pass:
     """One pass round the end: the times of its first and last samples, its time out of the
-    band (s)."""
+    band (s), as sensed and all round."""
     start_s: float
     end_s: float
     out_of_band_s: float
+    out_of_band_all_round_s: float
 
 
 def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -60,19 +65,20 @@ def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return (np.hypot(x - END_M[0], y - END_M[1]) < RADIUS_M) & (y >= END_M[1] - SOUTH_M)
 
 
-def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarray, *,
-           period_s: float) -> list[Pass]:
+def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarray,
+           d_all_round: np.ndarray, *, period_s: float) -> list[Pass]:
     """The passes round `END_M` in a trajectory sampled every ``period_s``: each stay
     `at_the_end` of `MIN_PASS_S` or more, with its time out of the band (`sim.metrics.in_band`)
-    on the follow side."""
+    on the follow side, sensed (``d_follow``) and all round (``d_all_round``)."""
     near = at_the_end(x, y)
-    out = ~in_band(d_follow)
+    out, out_all_round = ~in_band(d_follow), ~in_band(d_all_round)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(np.int8), [0]))))
     found = []
     for first, stop in zip(edges[::2], edges[1::2]):
         if time_s[stop - 1] - time_s[first] >= MIN_PASS_S:
             found.append(Pass(float(time_s[first]), float(time_s[stop - 1]),
-                              float(np.count_nonzero(out[first:stop]) * period_s)))
+                              float(np.count_nonzero(out[first:stop]) * period_s),
+                              float(np.count_nonzero(out_all_round[first:stop]) * period_s)))
     return found
 
 
@@ -81,12 +87,16 @@ def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
     500 s out of band `at_the_end`, and its summary."""
     summary = json.loads((run / "summary.json").read_text())
     key = "d_right_m" if summary["follow"] == "right" else "d_left_m"
+    arena = load_arena(run / "arena.json")
     with (run / "trajectory.csv").open() as f:
         rows = list(csv.DictReader(f))
-    t, x, y, d = (np.array([float(r[k]) for r in rows]) for k in ("time_s", "x_m", "y_m", key))
+    t, x, y, h, d = (np.array([float(r[k]) for r in rows])
+                     for k in ("time_s", "x_m", "y_m", "heading_deg", key))
+    d_all_round = side_all_round(arena.walls, x, y, np.radians(h), arena.follow)
     last = t >= summary["model_seconds"] - LAST_WINDOW_S
     lost_there = float(np.mean((at_the_end(x, y) & ~in_band(d))[last])) if last.any() else 0.0
-    return passes(t, x, y, d, period_s=summary["period_ms"] / 1000.0), lost_there, summary
+    return (passes(t, x, y, d, d_all_round, period_s=summary["period_ms"] / 1000.0), lost_there,
+            summary)
 
 
 def _runs(path: Path) -> list[Path]:
@@ -106,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         if not runs:
             p.error(f"{path}: no exp1 or exp2 run with a trajectory.csv")
         print(f"{path}: passes round the middle wall's end (start-end s: time out of band)")
-        settled, there, reach, reach_without = [], 0, 0, 0
+        settled, settled_all_round, there, reach, reach_without = [], [], 0, 0, 0
         for run in runs:
             try:
                 found, lost_there, s = run_passes(run)
@@ -117,15 +127,20 @@ def main(argv: list[str] | None = None) -> int:
             reach += band >= TARGET
             reach_without += band + lost_there >= TARGET
             settled += [q.out_of_band_s for q in found if q.start_s >= SETTLED_S]
+            settled_all_round += [q.out_of_band_all_round_s for q in found
+                                  if q.start_s >= SETTLED_S]
             print(f"  {run.parent.name}/{run.name}: in band {band:.1%} of the last 500 s, "
                   f"{lost_there:.1%} out of it at the end; "
-                  + (" ".join(f"{q.start_s:.0f}-{q.end_s:.0f}: {q.out_of_band_s:.1f} s"
+                  + (" ".join(f"{q.start_s:.0f}-{q.end_s:.0f}: {q.out_of_band_s:.1f} s "
+                              f"({q.out_of_band_all_round_s:.1f} s all round)"
                               for q in found) or "no pass"))
         if settled:
             noun = "pass" if len(settled) == 1 else "passes"
             print(f"  {len(settled)} {noun} after {SETTLED_S:g} s: a median of "
                   f"{statistics.median(settled):.1f} s out of band each "
-                  f"({min(settled):.1f}-{max(settled):.1f} s)")
+                  f"({min(settled):.1f}-{max(settled):.1f} s), all round "
+                  f"{statistics.median(settled_all_round):.1f} s "
+                  f"({min(settled_all_round):.1f}-{max(settled_all_round):.1f} s)")
         print(f"  {there} of {len(runs)} runs are out of band at the end in their last 500 s; "
               f"{reach} reach {TARGET:.0%}, {reach_without} would with no time out of band there")
     return 0
