@@ -3,10 +3,10 @@
 exp1 and exp2's room (`sim/world/arenas/exp1.json`) takes a wall-following robot through a
 180-degree turn round the free end of its middle wall. There the followed wall ends: the
 follow-side laser region (-90 to -30 degrees, or 30 to 90) loses it whenever the end falls
-behind the robot's side, and reads 2 m, and the robot must keep turning to find it again. A
-controller that perceives with a lag drives on between its turns, so a pass costs time out of the
-0.8-1.2 m band however well the walls are followed elsewhere; whether the last 500 s hold a pass
-depends on where the robot is on its lap, that is on how long it spent learning.
+behind the robot's side, and reads 2 m, and the robot must keep turning to find it again. So a
+pass costs time out of the sensed 0.8-1.2 m band however well the walls are followed, even while
+the robot circles the end inside the band; whether the last 500 s hold a pass depends on where
+the robot is on its lap, that is on how long it spent learning.
 
 For each exp1 and exp2 run of the given evaluations (``<evaluation>/seed<n>/exp1-<backend>/``),
 or for run directories themselves, this reads ``trajectory.csv`` and reports each pass (the
