@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from dataclasses import replace
 
 import numpy as np
@@ -16,6 +17,7 @@ from model.controller import make_controller
 from model.frame import Move
 from model.params import DEFAULT
 from sim.output import animate
+from sim.output.page import write_page
 from sim.world.arena import load_arena
 from sim.loop import run_experiment
 from sim.output.files import write_run
@@ -57,6 +59,8 @@ def test_the_page_reports_the_measures_and_the_paper(run_dir):
     text = (run_dir / "index.html").read_text()
     assert f"{s['in_band_fraction']:.1%}" in text
     assert f"{s['in_band_fraction_last_500s']:.1%}" in text
+    row = "counted), last 500 s</td><td>{}</td>"
+    assert row.format(f"{s['in_band_fraction_last_500s_all_round']:.1%}") in text
     assert "23 (10 left, 13 right)" in text              # the paper's exp1 layer 3
     fired = [e for e in s["learned"] if e["cluster"] == "right"]
     assert fired and s["learned_as_wanted"]["completed"]
@@ -103,6 +107,15 @@ def test_the_first_and_last_frames_show_the_robot_inside_the_arena(run_dir):
         down = (rows.mean() - wall_rows.min()) / (wall_rows.max() - wall_rows.min())
         assert across == pytest.approx((tr["x_m"][k] - x0) / (x1 - x0), abs=0.03)
         assert down == pytest.approx((y1 - tr["y_m"][k]) / (y1 - y0), abs=0.05)
+
+
+def test_a_run_written_before_the_all_round_band_gets_a_dash(run_dir, tmp_path):
+    old = tmp_path / run_dir.name
+    shutil.copytree(run_dir, old)
+    s = json.loads((old / "summary.json").read_text())
+    del s["in_band_fraction_last_500s_all_round"]
+    (old / "summary.json").write_text(json.dumps(s))
+    assert "counted), last 500 s</td><td>-</td>" in write_page(old).read_text()
 
 
 def test_make_animate_remakes_the_gif_and_the_page(run_dir, capsys):

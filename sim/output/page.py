@@ -60,6 +60,12 @@ def _e(value) -> str:
     return html.escape(str(value))
 
 
+def _all_round(s: dict) -> str:
+    """The all-round band, "-" for a run written before it was measured."""
+    v = s.get("in_band_fraction_last_500s_all_round")
+    return "-" if v is None else f"{v:.1%}"
+
+
 def _measures(s: dict) -> str:
     lim = s["limiter"]
     vetoes = (f"{lim['vetoed_steps']} steps ({lim['vetoed_steps_last_500s']} in the last 500 s)"
@@ -69,7 +75,7 @@ def _measures(s: dict) -> str:
             ["in the band, last 500 s", f"{s['in_band_fraction_last_500s']:.1%}",
              _e(paper.get("band", "-"))],
             ["in the band all round (the wall behind the laser's field counted), last 500 s",
-             f"{s['in_band_fraction_last_500s_all_round']:.1%}", "-"],
+             _all_round(s), "-"],
             ["collisions", _e(s["collisions"]), _e(paper.get("collisions", "-"))],
             ["safety limiter vetoes", _e(vetoes), "-"],
             ["smallest clearance to a wall", f"{s['min_clearance_m']:.3f} m", "-"],
