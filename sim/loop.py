@@ -42,7 +42,8 @@ __all__ = ["Controller", "RunResult", "run_experiment", "controller_for", "senso
 _PROGRESS_EVERY = 1000   # steps between progress-bar updates
 DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped at 2 m"
 DISTANCE_ALL_ROUND = ("nearest wall point on the follow side from the laser, -180 to -30 degrees "
-                      "(behind the laser's field too), by the arena's geometry, clamped at 2 m")
+                      "following right, 30 to 180 following left (behind the laser's field "
+                      "too), by the arena's geometry, clamped at 2 m")
 BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l4")
 
 
