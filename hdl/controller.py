@@ -37,7 +37,7 @@ After reset an INIT sweep rewrites every memory word with its initial value (``b
 Every width and constant comes from `model.fixed.FixedParams`, `model.topology` and the golden
 functions themselves (the turn-reward ROM is filled by evaluating `model.golden.td.reward` with
 `model.blocks.receptors.turn_value`); the movement orders are a ROM of
-`model.blocks.selforg.movement_orders(seed, 36)`.
+`model.blocks.selforg.movement_orders(seed, away_first=...)`.
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ assert T.L5_BASE + N_MOVES == T.N_NEURONS
 
 
 # the golden state after reset: its live items are the always-live ones (the first slots)
-_INITIAL = initial(np.int64, ONE, 0)
+_INITIAL = initial(np.int64, ONE, 0, away_first=False)   # (its movement orders unused)
 FIXED_TERMINALS = tuple(int(k) for k in np.flatnonzero(_INITIAL.t_live))
 # the always-live neurons take the first neuron slots: the three layer-5 neurons (so that their
 # input sums, complete after the L5 pass, reach them at a fixed position), then layer 1 and L, M
@@ -242,8 +242,8 @@ class Controller(wiring.Component):
         `model.fixed.derive(params)`. Every protocol variant but turn_epoch_ticks and the
         movement held until layer 1 changes (persist_l1, stop_l1) is accepted.
     seed : int
-        The controller seed: the movement orders are `movement_orders(seed, 36)` (a ROM), as in
-        `model.controller.GoldenController(seed=seed)`.
+        The controller seed: the movement orders are `movement_orders(seed, away_first=...)`
+        (a ROM), as in `model.controller.GoldenController(seed=seed)`.
     clock_bits : int
         Width of the tick counter (``clock``), which wraps.
     lanes : int
@@ -294,7 +294,7 @@ class Controller(wiring.Component):
         self._seed = seed
         self._clock_bits = clock_bits
         self._td = td_ranges(fixed)
-        self._orders = tuple(movement_orders(seed, T.N_L4))
+        self._orders = tuple(movement_orders(seed, away_first=bool(fixed.away_first)))
         self._tables = _TABLES
         self._rb_width = self.readback_width(fixed, clock_bits)
         self._distance_bits = bits_for(fixed.d_max_mm)          # as ReceptorBank's ports

@@ -199,7 +199,8 @@ class Controller:
 
     def _reset_state(self, num, one) -> None:
         """The state after reset and the flat arrays the kernel is handed."""
-        self.state, self._buffers = allocate(num, one, self.seed)
+        self.state, self._buffers = allocate(num, one, self.seed,
+                                             away_first=bool(self.fixed.away_first))
         self._const_ints, self._const_nums = flatten_constants(self.consts)
 
     def tick(self, frame: SensorFrame) -> Move:

@@ -123,6 +123,7 @@ class FixedParams:
     regime_from_layer1: int
     relearn_ticks: int
     turn_from_start: int
+    away_first: int        # LearningParams.away_first: the movement orders (selforg)
     forward_stop_mm: int   # LearningParams.forward_stop_m; 0: off
     # activity and motor
     act_shift: int
@@ -215,7 +216,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,
         regime_from_start=int(lp.regime_from_start),
         regime_from_layer1=int(lp.regime_from_layer1), relearn_ticks=lp.relearn_after_ms,
-        turn_from_start=int(lp.turn_from_start),
+        turn_from_start=int(lp.turn_from_start), away_first=int(lp.away_first),
         forward_stop_mm=round(lp.forward_stop_m * 1000),
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,
         act_hysteresis=act.hysteresis,

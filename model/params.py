@@ -190,6 +190,12 @@ class LearningParams:
     relearn_after_ms: int = 40000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
+    away_first: bool = True         # each layer-4 neuron learns forward, then the turn away
+                                    # from its cluster's side, then the turn toward it, so that
+                                    # the turn toward the wall, which brings the robot back, is
+                                    # the one learned from where the turn away left it; False:
+                                    # Sec. V's random order, drawn per neuron from the seed
+                                    # (model.blocks.selforg.movement_orders)
     forward_stop_m: float = 0.7     # CHOICE (docs/learning.md): a learning forward whose dfront
                                     # falls to this ends there: its epoch is scored (12) at
                                     # once, the movement is finished and cut (kept on, it would
@@ -216,6 +222,9 @@ class LearningParams:
                 or not 0.0 <= stop <= self.front_far_m:
             raise ValueError(f"LearningParams.forward_stop_m must be 0 (off) to front_far_m "
                              f"({self.front_far_m} m), not {self.forward_stop_m!r}")
+        if not isinstance(self.away_first, bool):
+            raise ValueError(f"LearningParams.away_first must be true or false, "
+                             f"not {self.away_first!r}")
         for name in ("start_hold_ms", "turn_epoch_ms", "relearn_after_ms"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 65535:
@@ -280,10 +289,11 @@ DEFAULT = ControllerParams()
 
 def paper_protocol(p: ControllerParams = DEFAULT) -> ControllerParams:
     """p with every protocol variant off: the learning protocol of Sec. III-F as written, but
-    for its epoch, which stays p's (by default 2 s, the paper's 1 s scaled with our robot's
+    for its epoch, which stays p's (by default 4 s, the paper's 1 s scaled with our robot's
     speed; LearningParams.epoch_ms)."""
     return replace(p, activity=replace(p.activity, hysteresis=0),
                    learning=replace(p.learning, interrupt_on_winner_change=False, start_hold_ms=0,
                                     turn_epoch_ms=0, regime_from_start=False,
                                     regime_from_layer1=False, relearn_after_ms=0,
-                                    turn_from_start=False, forward_stop_m=0.0))
+                                    turn_from_start=False, forward_stop_m=0.0,
+                                    away_first=False))

@@ -89,7 +89,7 @@ FIELDS = (
     Field("cnt3", (2,), INT),
     Field("l5_conn", (T.N_L4,), INT),              # layer 4 -> 5 connected
     Field("complete", (T.N_L4,), INT),             # learning complete
-    Field("order", (T.N_L4,), INT, WIRING),        # movement order (learning.PERMUTATIONS)
+    Field("order", (T.N_L4,), INT, WIRING),        # movement order (selforg.PERMUTATIONS)
     Field("ase", (T.N_L4, N_MOVES), NUM, items=True),     # layer 4 -> 5 efficacy (11)
     Field("epoch", (T.N_L4, N_MOVES), INT, items=True),   # TD updates done per movement
     Field("cut", (T.N_L4, N_MOVES), INT, items=True),
@@ -154,9 +154,9 @@ def views(buffers: Buffers) -> State:
     return State(*(source[f.kind][slice(*OFFSETS[f.name])].reshape(f.shape) for f in FIELDS))
 
 
-def allocate(num, one, seed: int) -> tuple[State, Buffers]:
+def allocate(num, one, seed: int, *, away_first: bool) -> tuple[State, Buffers]:
     """The state after reset, ``num`` the model's number type and ``one`` its 1.0; the
-    movement orders drawn from ``seed``."""
+    movement orders `movement_orders(seed, away_first=away_first)`."""
     buffers = Buffers(np.zeros(_SIZES[NUM], num), np.zeros(_SIZES[INT], np.int64),
                       np.zeros(_SIZES[LOG], np.float64))
     S = views(buffers)
@@ -171,14 +171,14 @@ def allocate(num, one, seed: int) -> tuple[State, Buffers]:
     S.active[:] = -1
     S.map2[...] = -1
     S.map3[...] = -1
-    S.order[:] = movement_orders(seed, T.N_L4)
+    S.order[:] = movement_orders(seed, away_first=away_first)
     return S, buffers
 
 
-def initial(num, one, seed: int) -> State:
+def initial(num, one, seed: int, *, away_first: bool) -> State:
     """The state after reset (`allocate`) with arrays of ``num`` (int64 for the golden model,
     float64 for the float reference), ``one`` the value 1.0 in them."""
-    return allocate(num, one, seed)[0]
+    return allocate(num, one, seed, away_first=away_first)[0]
 
 
 def filled_log(state, columns=LOG_COLUMNS) -> np.ndarray:

@@ -38,7 +38,7 @@ def test_the_paper_protocol_restores_every_stated_value():
     learning = replace(DEFAULT.learning, epoch_ms=1000, turn_near_m=0.9, turn_far_m=1.1,
                        turn_from_start=False, regime_from_start=False,
                        interrupt_on_winner_change=False, start_hold_ms=0, relearn_after_ms=0,
-                       forward_stop_m=0.0)
+                       forward_stop_m=0.0, away_first=False)
     expected = replace(DEFAULT, receptors=replace(DEFAULT.receptors, isi_at_zero_ms=160.0),
                        activity=replace(DEFAULT.activity, hysteresis=0), learning=learning)
     expected = expected.with_synapse("decision_gate", tau_in_ms=3.0, ase_na=15.83)
@@ -60,6 +60,7 @@ ROWS = {
     "regime_timing": ({"learning.regime_from_start"}, 0.3, True),
     "hysteresis": ({"activity.hysteresis"}, 0.3, True),
     "relearning": ({"learning.relearn_after_ms"}, 0.3, True),
+    "movement_order": ({"learning.away_first"}, 0.3, True),
     "limiter": (set(), 0.3, False),
     "decision_gate": ({"synapse.decision_gate.tau_in_ms", "synapse.decision_gate.ase_na"},
                       0.3, True),

@@ -10,7 +10,7 @@ from model.state import FIELDS, INT, LOG, NUM, allocate, views
 
 
 def test_every_field_is_a_view_of_its_buffer_and_none_overlap():
-    S, buffers = allocate(np.int64, 1 << 26, seed=3)
+    S, buffers = allocate(np.int64, 1 << 26, seed=3, away_first=False)
     owner = {NUM: buffers.nums, INT: buffers.ints, LOG: buffers.log}
     for f in FIELDS:
         a = getattr(S, f.name)

@@ -81,7 +81,7 @@ def test_diff_names_the_first_differences_and_shapes():
 
 def test_initial_is_the_golden_state_after_reset():
     g = GoldenController(seed=5)
-    assert diff(initial(np.int64, ONE, 5), g.state) == []
+    assert diff(initial(np.int64, ONE, 5, away_first=True), g.state) == []
     assert initial_state is initial
     assert list(new_hold()) == [-1, -1, 0, 0, 0, 0, 0]
     assert list(g.hold) == list(new_hold(g.fixed))

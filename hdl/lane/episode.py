@@ -28,6 +28,7 @@ from amaranth.lib.wiring import In, Out
 
 from model import topology as T
 from model.blocks import learning as LP
+from model.blocks.selforg import PERMUTATIONS
 from model.fixed import ASE_BITS, FixedParams
 
 from ..consts import bits_for, check_fixed, rom
@@ -56,7 +57,7 @@ class Episode(wiring.Component):
         start_hold_ticks, relearn_ticks, regime_from_start, turn_from_start, ...
     orders : sequence of int
         Each layer-4 neuron's movement order (`model.blocks.selforg.movement_orders`; an index
-        of `model.blocks.learning.PERMUTATIONS`): a ROM.
+        of `model.blocks.selforg.PERMUTATIONS`): a ROM.
     hold : bool
         Whether the variants' state H is held (`hdl.controller.has_hold`).
     geometry : Geometry
@@ -286,7 +287,7 @@ class Episode(wiring.Component):
                                          mem.ase_wr[b].en.eq(1)]
 
         # -- CTRL5: start (or resume) a learning movement -------------------------------------
-        perms = [LP.PERMUTATIONS[o] for o in self._orders]
+        perms = [PERMUTATIONS[o] for o in self._orders]
         cand = []
         for side in range(2):
             n = winner[side]

@@ -24,7 +24,7 @@ from model import golden
 from model import topology as T
 from model.blocks import learning as protocol
 from model.blocks.receptors import TURN_VALUE_MAX, orientation, turn_value
-from model.blocks.selforg import movement_orders
+from model.blocks.selforg import PERMUTATIONS, movement_orders
 from model.controller import golden_constants
 from model.fixed import FixedParams
 from model.frame import N_FRAME, N_SONARS
@@ -126,9 +126,9 @@ class Layout:
         else:
             self._table("turn_reward", [int(golden.td.reward(protocol.LEFT, frame, v, C))
                                         for v in values])
-        orders = movement_orders(self.seed, T.N_L4)
+        orders = movement_orders(self.seed, away_first=bool(fx.away_first))
         self._table("order", orders)
-        self._table("permutations", [m for perm in protocol.PERMUTATIONS for m in perm])
+        self._table("permutations", [m for perm in PERMUTATIONS for m in perm])
         self._table("bit", [1 << m for m in range(N_MOVES)])
         # the receptor-driven terminals (layer 1, decision) in one loop: their classes' (k, s)
         # at one shift per product, k << (S - s), which leaves mulc exact

@@ -1,10 +1,11 @@
 """The TD learning protocol of Sec. III-F (the arithmetic of (9)-(14) is passed in).
 
-A layer-4 neuron connected to layer 5 learns its three movements one at a time, in a random
-order drawn when it connected (`order`). A learning movement starts at one of its output
-spikes, lasts up to three epochs (the paper's 1 s; ours 2 s, LearningParams.epoch_ms), and runs
-one TD update (10)-(11) at the end of each; it is interrupted after an epoch in which the active
-layer-1 neurons changed, and resumed at the neuron's next output spike. At the end of the
+A layer-4 neuron connected to layer 5 learns its three movements one at a time, in the order
+fixed for it at reset (`order`, `selforg.movement_orders`). A learning movement starts at one
+of its output spikes, lasts up to three epochs (the paper's 1 s; ours 4 s,
+LearningParams.epoch_ms), and runs one TD update (10)-(11) at the end of each; it is
+interrupted after an epoch in which the active layer-1 neurons changed, and resumed at the
+neuron's next output spike. At the end of the
 forward movement the forward connection is cut if its ASE ended below its initial value; once
 both turns are learned the weaker one is cut, or both if they differ by less than the "small
 difference". Only one movement is learned at a time; while it runs, only its own connection
@@ -41,8 +42,8 @@ from .. import topology as T
 from ..state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
+from .selforg import PERMUTATIONS
 
-PERMUTATIONS = ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0))
 FORWARD, LEFT, RIGHT = 0, 1, 2
 HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
 TURN_KEPT = 6   # C.turn_from_start: the value of a turn that leaves the closest sonar where it was

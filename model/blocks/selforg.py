@@ -2,13 +2,20 @@
 inputs are active together, and a layer-4 neuron is fully connected to layer 5 at its first
 output spike.
 
-The random order in which a layer-4 neuron learns its three movements is drawn per neuron at
-reset (`movement_orders`), from a seeded 16-bit LFSR, so that it does not depend on the order in
-which neurons happen to connect."""
+The order in which a layer-4 neuron learns its three movements is fixed per neuron at reset
+(`movement_orders`), so that it does not depend on the order in which neurons happen to connect:
+by default forward, the turn away from the neuron's cluster's side, then the turn toward it;
+or Sec. V's random order, drawn independently and uniformly for each neuron from the seed."""
 
+from itertools import permutations
+
+import numpy as np
 from numba import njit
 
 from .. import topology as T
+
+# the six orders of layer 5's movements (T.L5_NAMES: forward, left, right), as indices
+PERMUTATIONS = tuple(permutations(range(len(T.L5_NAMES))))
 
 
 @njit(inline="always")
@@ -75,16 +82,15 @@ def connect_layer5(S, ase0):
 
 
 
-def lfsr_step(s: int) -> int:
-    """16-bit Galois LFSR, taps 0xB400 (maximal length)."""
-    return (s >> 1) ^ (0xB400 if s & 1 else 0)
-
-
-def movement_orders(seed: int, n: int) -> list[int]:
-    """Index into learning.PERMUTATIONS for each of n layer-4 neurons: the LFSR, started at
-    seed mod 65535 + 1, advanced once per neuron, mapped to 0-5 by (state * 6) >> 16."""
-    s, out = seed % 65535 + 1, []
-    for _ in range(n):
-        s = lfsr_step(s)
-        out.append((s * 6) >> 16)
-    return out
+def movement_orders(seed: int, *, away_first: bool) -> list[int]:
+    """The index into `PERMUTATIONS` of each layer-4 neuron (the left cluster's, then the
+    right's; LearningParams.away_first): forward, away, toward for every neuron, or each drawn
+    uniformly from numpy's PCG64 generator seeded with ``seed``, independently of the other
+    neurons (the RTLs hold the same list as a ROM)."""
+    if away_first:
+        forward, left, right = (T.L5_NAMES.index(m) for m in ("forward", "left", "right"))
+        # following left, the turn away is right
+        per_side = [PERMUTATIONS.index((forward, right, left)),
+                    PERMUTATIONS.index((forward, left, right))]
+        return [per_side[j // T.N_L3] for j in range(T.N_L4)]
+    return [int(k) for k in np.random.default_rng(seed).integers(len(PERMUTATIONS), size=T.N_L4)]

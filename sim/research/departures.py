@@ -87,6 +87,9 @@ DEPARTURES: tuple[Departure, ...] = (
               f"a learning forward also ends, scored and cut, when dfront falls to "
               f"{DEFAULT.learning.forward_stop_m:g} m (the latched forward cleared)",
               sets=("learning.forward_stop_m=0.0",)),
+    Departure("movement_order", "the three movements of a layer-4 neuron 'selected in a random "
+              "order'", "V", "forward, then the turn away from the neuron's side, then the "
+              "turn toward it", sets=("learning.away_first=false",)),
     Departure("relearning", "learning once, for each novel environment", "III-F, V",
               f"a situation out of the target distance for "
               f"{DEFAULT.learning.relearn_after_ms / 1000:g} s is learned again",

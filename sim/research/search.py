@@ -40,6 +40,7 @@ SPACE: dict[str, tuple] = {
     "learning.regime_from_start": (True, False),
     "learning.regime_from_layer1": (False, True),
     "learning.turn_from_start": (True, False),
+    "learning.away_first": (True, False),
     "activity.hysteresis": (2048, 0, 1024, 4096),
     "activity.decay_shift": (8, 9, 10),
     "learning.start_hold_ms": (0, 150, 300, 600, 1000),
