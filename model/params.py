@@ -191,10 +191,10 @@ class LearningParams:
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
     away_first: bool = True         # each layer-4 neuron learns forward, then the turn away
-                                    # from its cluster's side, then the turn toward it, so that
-                                    # the turn toward the wall, which brings the robot back, is
-                                    # the one learned from where the turn away left it; False:
-                                    # Sec. V's random order, drawn per neuron from the seed
+                                    # from its cluster's side, then the turn toward it, the
+                                    # order with the best worst runs (docs/learning.md, "The
+                                    # order of the three movements"); False: Sec. V's random
+                                    # order, drawn per neuron from the seed
                                     # (model.blocks.selforg.movement_orders)
     forward_stop_m: float = 0.7     # CHOICE (docs/learning.md): a learning forward whose dfront
                                     # falls to this ends there: its epoch is scored (12) at

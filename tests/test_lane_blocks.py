@@ -386,7 +386,8 @@ def test_td_random_epochs(name, lanes):
                           int(rng.integers(3))))
 
         async def bench(ctx):
-            S = initial_state(np.int64, ONE, SEED)    # a State: the TD steps are compiled
+            S = initial_state(np.int64, ONE, SEED,    # a State: the TD steps are compiled
+                              away_first=bool(fx.away_first))
             S.ase[...], S.r_prev[...], S.v_prev[...] = ase, r_prev, v_prev
             for j, mv, t, frame, value, j2, m2 in cases:
                 before = S.ase[j].copy()
@@ -554,7 +555,7 @@ def test_growth_random_ticks(lanes):
     m = Module()
     m.submodules.growth, m.submodules.memories = dut, mems
     join(m, dut.mem, mems.growth)
-    S = initial_state(np.int64, ONE, 0)
+    S = initial_state(np.int64, ONE, 0, away_first=bool(fx.away_first))
     rng = np.random.default_rng(SEED)
     P = lanes
     bad = []
@@ -773,7 +774,7 @@ def test_control_steps_random_ticks(name, lanes, TICKS=3000):
     (and relearned one, with the variants)."""
     fx = derive(CONTROL_CONFIGS[name])
     C = golden_constants(fx)
-    S = initial_state(np.int64, ONE, 0)
+    S = initial_state(np.int64, ONE, 0, away_first=bool(fx.away_first))
     H = new_hold(fx)
     h = _ControlHarness(fx, lanes, list(S.order))
     ep, mot = h.episode, h.motor
@@ -1106,7 +1107,7 @@ def test_l5_pass_random_connections(lanes):
 
     async def bench(ctx):
         for trial in range(8):
-            S = initial_state(np.int64, ONE, 0)
+            S = initial_state(np.int64, ONE, 0, away_first=bool(fx.away_first))
             conn = [int(j) for j in rng.permutation(T.N_L4)[:int(rng.integers(1, T.N_L4 + 1))]]
             S.l5_conn[conn] = 1
             S.cut[:] = rng.random((T.N_L4, 3)) < 0.3

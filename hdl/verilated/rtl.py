@@ -93,7 +93,8 @@ class RtlController:
         self.library = build_library(design=design)
         self._lib = _load(self.library.path)
         self._h = ctypes.c_void_p(self._lib.snn_new())
-        self._template = initial_state(np.int64, ONE, self.seed)   # shapes of the golden state
+        self._template = initial_state(np.int64, ONE, self.seed,     # shapes of the golden state
+                                       away_first=bool(self.fixed.away_first))
         # read after every harness call (`build.WATCH`): the episode fields, and for
         # `sim.probe` the active neuron of both layer-4 clusters
         self._watch_addrs = np.array([design.rb_address(name, i) for name, i in WATCH],

@@ -5,11 +5,10 @@ fixed for it at reset (`order`, `selforg.movement_orders`). A learning movement 
 of its output spikes, lasts up to three epochs (the paper's 1 s; ours 4 s,
 LearningParams.epoch_ms), and runs one TD update (10)-(11) at the end of each; it is
 interrupted after an epoch in which the active layer-1 neurons changed, and resumed at the
-neuron's next output spike. At the end of the
-forward movement the forward connection is cut if its ASE ended below its initial value; once
-both turns are learned the weaker one is cut, or both if they differ by less than the "small
-difference". Only one movement is learned at a time; while it runs, only its own connection
-transmits.
+neuron's next output spike. At the end of the forward movement the forward connection is cut
+if its ASE ended below its initial value; once both turns are learned the weaker one is cut,
+or both if they differ by less than the "small difference". Only one movement is learned at a
+time; while it runs, only its own connection transmits.
 
 Episode state S.ep, by the names of `model.state.EP_FIELDS` (constants EP_*): running, l4 index,
 movement, tick in epoch, changed, then the active layer-1 neurons (front, left, right, orient)
