@@ -41,9 +41,7 @@ from .. import topology as T
 from ..state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
 from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
-from .selforg import PERMUTATIONS
-
-FORWARD, LEFT, RIGHT = 0, 1, 2
+from .selforg import FORWARD, LEFT, PERMUTATIONS, RIGHT
 HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
 TURN_KEPT = 6   # C.turn_from_start: the value of a turn that leaves the closest sonar where it was
 

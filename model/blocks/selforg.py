@@ -14,7 +14,8 @@ from numba import njit
 
 from .. import topology as T
 
-# the six orders of layer 5's movements (T.L5_NAMES: forward, left, right), as indices
+# layer 5's movements as indices (T.L5_NAMES), and their six orders
+FORWARD, LEFT, RIGHT = (T.L5_NAMES.index(m) for m in ("forward", "left", "right"))
 PERMUTATIONS = tuple(permutations(range(len(T.L5_NAMES))))
 
 
@@ -88,9 +89,8 @@ def movement_orders(seed: int, *, away_first: bool) -> list[int]:
     uniformly from numpy's PCG64 generator seeded with ``seed``, independently of the other
     neurons (the RTLs hold the same list as a ROM)."""
     if away_first:
-        forward, left, right = (T.L5_NAMES.index(m) for m in ("forward", "left", "right"))
         # following left, the turn away is right
-        per_side = [PERMUTATIONS.index((forward, right, left)),
-                    PERMUTATIONS.index((forward, left, right))]
+        per_side = [PERMUTATIONS.index((FORWARD, RIGHT, LEFT)),
+                    PERMUTATIONS.index((FORWARD, LEFT, RIGHT))]
         return [per_side[j // T.N_L3] for j in range(T.N_L4)]
     return [int(k) for k in np.random.default_rng(seed).integers(len(PERMUTATIONS), size=T.N_L4)]
