@@ -125,11 +125,18 @@ def test_search_space_and_objective():
     assert "receptors.isi_at_zero_ms=159.0" in sets and "learning.turn_near_m=0.95" in sets
     assert "learning.turn_from_start=false" in sets and "learning.forward_stop_m=0.6" in sets
     assert "activity.decay_shift=10" in sets and front == 0.4
-    runs = [{"in_band_last_500s": 0.97, "collisions": 0},
-            {"in_band_last_500s": 0.91, "collisions": 2},
-            {"in_band_last_500s": 0.99, "collisions": 1}]
-    assert objective_value(runs, collision_penalty=0.02) == pytest.approx(0.91 - 0.06)
-    assert objective_value(runs, collision_penalty=0.0) == 0.91
+    def run(arena, band, collisions, regions=0, escaped=0):
+        return {"arena": arena, "in_band_last_500s": band, "collisions": collisions,
+                "regions": regions, "escaped": escaped}
+    runs = [run("exp1", 0.97, 0), run("exp2", 0.91, 2), run("exp1", 0.99, 1),
+            run("exp3", 0.50, 0, regions=2, escaped=1)]    # exp3's band is not scored
+    assert objective_value(runs, collision_penalty=0.02, cul_de_sac_penalty=0.0) == \
+        pytest.approx(0.91 - 0.06)
+    assert objective_value(runs, collision_penalty=0.0, cul_de_sac_penalty=0.05) == \
+        pytest.approx(0.91 - 0.05)
+    runs.append(run("exp3", 0.99, 1, regions=2, escaped=0))
+    assert objective_value(runs, collision_penalty=0.02, cul_de_sac_penalty=0.05) == \
+        pytest.approx(0.91 - 0.08 - 0.15)
 
 
 def test_search_answers_a_setting_measured_before_from_its_trial():

@@ -3,11 +3,14 @@
 Each trial picks a setting from `SPACE` (booleans for the protocol variants of
 `model.params.LearningParams`, a few values for the numeric CHOICE fields, the front laser
 region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety limiter
-at each tuning seed (0-4; a validation seed is refused), and scores it by the worst time in band
-over the last 500 s of those runs less ``--collision-penalty`` per collision; the robot drives at
+and exp3 (a new network) at each tuning seed (0-4; a validation seed is refused), and scores it
+as item 2's target reads: the worst time in band over the last 500 s of the exp1 and exp2 runs,
+less ``--collision-penalty`` per collision in any run and ``--cul-de-sac-penalty`` per
+cul-de-sac an exp3 run does not leave (exp3's band is not scored); the robot drives at
 ``--forward-speed`` and ``--turn-rate`` (the simulator's defaults unless given). The study lives
-in ``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds, a digest of
-`SPACE` and any speeds other than the defaults, so a later call with the same space continues
+in ``out/search/study.db`` (SQLite) under a name that holds the duration, the seeds, the two
+penalties, a digest of `SPACE` and any speeds other than the defaults, so a later call with the
+same space and objective continues
 it; the first trial of a new study is the defaults. The space is discrete and the runs are
 deterministic, so a trial that draws a setting already measured in the study is answered from
 that trial's runs, not run again. At the end the best trial is printed as
@@ -86,27 +89,34 @@ def _params(sets: list[str]) -> ControllerParams:
 
 def _tuning_runs(params: ControllerParams, seed: int, duration_s: float,
                  front_offset_m: float, speeds: tuple[float, float]) -> list[dict]:
-    """exp1 then exp2 on exp1's network at ``seed``, no limiter, no files: per run the arena,
-    in band over the last 500 s, collisions."""
+    """exp1 then exp2 on exp1's network, then exp3 on a new one, at ``seed``, no limiter, no
+    files: per run the arena, in band over the last 500 s, collisions, the cul-de-sacs it has
+    and those it left."""
     from model.controller import make_controller
     from sim.loop import run_experiment
-    ctrl = make_controller("golden", seed=seed, params=params)
     sensors = Setting(front_offset_m=front_offset_m).sensors()
     out = []
-    for arena in ("exp1", "exp2"):
+    for arena in ("exp1", "exp2", "exp3"):
+        if arena != "exp2":
+            ctrl = make_controller("golden", seed=seed, params=params)
         s = run_experiment(arena, ctrl, duration_s=duration_s, seed=seed, sensors=sensors,
                            forward_speed=speeds[0], turn_rate=speeds[1],
                            limiter=False).summary()
         out.append({"seed": seed, "arena": arena,
                     "in_band_last_500s": s["in_band_fraction_last_500s"],
-                    "collisions": s["collisions"]})
+                    "collisions": s["collisions"],
+                    "regions": len(s["regions"]),
+                    "escaped": sum(v["escaped"] for v in s["regions"].values())})
     return out
 
 
-def objective_value(runs: list[dict], *, collision_penalty: float) -> float:
-    """The worst in band over ``runs`` less ``collision_penalty`` per collision."""
-    return (min(r["in_band_last_500s"] for r in runs)
-            - collision_penalty * sum(r["collisions"] for r in runs))
+def objective_value(runs: list[dict], *, collision_penalty: float,
+                    cul_de_sac_penalty: float) -> float:
+    """The worst in band over the exp1 and exp2 ``runs``, less ``collision_penalty`` per
+    collision in any run and ``cul_de_sac_penalty`` per cul-de-sac not left."""
+    return (min(r["in_band_last_500s"] for r in runs if r["arena"] in ("exp1", "exp2"))
+            - collision_penalty * sum(r["collisions"] for r in runs)
+            - cul_de_sac_penalty * sum(r["regions"] - r["escaped"] for r in runs))
 
 
 def measured_before(trials, choice: dict):
@@ -127,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--duration", type=cli.duration, default=1500.0, help="model s per run")
     p.add_argument("--collision-penalty", type=cli.non_negative, default=0.02,
                    help="subtracted from the objective per collision (default 0.02)")
+    p.add_argument("--cul-de-sac-penalty", type=cli.non_negative, default=0.05,
+                   help="subtracted per cul-de-sac an exp3 run does not leave (default 0.05)")
     p.add_argument("--jobs", type=cli.positive_int, default=2,
                    help="seeds run at once, each in its own process (default 2)")
     p.add_argument("--forward-speed", type=cli.finite, default=FORWARD_SPEED_M_S,
@@ -152,7 +164,8 @@ def main(argv: list[str] | None = None) -> int:
     storage = f"sqlite:///{Path(args.out).resolve() / 'study.db'}"
     space = hashlib.sha256(repr(sorted(SPACE.items())).encode()).hexdigest()[:8]
     speeds = (args.forward_speed, args.turn_rate)
-    name = (f"worst-tuning-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}-space{space}"
+    name = (f"worst-tuning-exp123-{args.duration:g}s-seeds{'_'.join(map(str, seeds))}"
+            f"-penalties{args.collision_penalty:g}_{args.cul_de_sac_penalty:g}-space{space}"
             + ("" if speeds == (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)
                else f"-speeds{speeds[0]:g}_{speeds[1]:g}"))
     study = optuna.create_study(study_name=name, storage=storage, direction="maximize",
@@ -177,16 +190,19 @@ def main(argv: list[str] | None = None) -> int:
             trial.set_user_attr("runs", runs)
             trial.set_user_attr("sets", sets)
             trial.set_user_attr("front_offset_m", front)
-            return objective_value(runs, collision_penalty=args.collision_penalty)
+            return objective_value(runs, collision_penalty=args.collision_penalty,
+                                   cul_de_sac_penalty=args.cul_de_sac_penalty)
 
         study.optimize(objective, n_trials=args.trials, show_progress_bar=True)
     best = study.best_trial
     sets, front = best.user_attrs["sets"], best.user_attrs["front_offset_m"]
     runs = best.user_attrs["runs"]
     print(f"{name}: {len(study.trials)} trials in {storage}; best #{best.number}: "
-          f"objective {best.value:.3f} (worst in band "
-          f"{min(r['in_band_last_500s'] for r in runs):.1%}, "
-          f"{sum(r['collisions'] for r in runs)} collisions over {len(runs)} tuning runs)")
+          f"objective {best.value:.3f} (worst exp1/exp2 in band "
+          f"{min(r['in_band_last_500s'] for r in runs if r['arena'] != 'exp3'):.1%}, "
+          f"{sum(r['collisions'] for r in runs)} collisions over {len(runs)} tuning runs, "
+          f"{sum(r['escaped'] for r in runs)} of {sum(r['regions'] for r in runs)} "
+          f"cul-de-sacs left)")
     print(" ".join(f"--set {s}" for s in sets)
           + (f" --front-offset {front:g}" if front != FRONT_OFFSET_M else ""))
     return 0
