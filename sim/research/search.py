@@ -4,7 +4,7 @@ Each trial picks a setting from `SPACE` (booleans for the protocol variants of
 `model.params.LearningParams`, a few values for the numeric CHOICE fields, the front laser
 region's offset), runs exp1 and exp2 (exp2 continuing exp1's network) without the safety limiter
 and exp3 (a new network) at each tuning seed (0-4; a validation seed is refused), and scores it
-as item 2's target reads: the worst time in band over the last 500 s of the exp1 and exp2 runs,
+as the target reads (docs/results.md): the worst time in band over the last 500 s of the exp1 and exp2 runs,
 less ``--collision-penalty`` per collision in any run and ``--cul-de-sac-penalty`` per
 cul-de-sac an exp3 run does not leave (exp3's band is not scored); the robot drives at
 ``--forward-speed`` and ``--turn-rate`` (the simulator's defaults unless given). The study lives
