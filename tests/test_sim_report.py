@@ -9,7 +9,8 @@ import sim.research.evaluate as ev
 from sim.research.ablate import markdown as ablate_markdown
 from sim.research.noise_sweep import markdown as noise_markdown
 from sim.research.report import report, run_rows, split_of, table
-from sim.research.search import SPACE, _check_defaults, assignments, measured_before, objective_value
+from sim.research.search import (SPACE, _check_defaults, assignments, continued_sampler,
+                                 measured_before, objective_value)
 
 
 def _summary(band, collisions=0, vetoed=0, regions=None, all_round=None):
@@ -160,6 +161,24 @@ def test_search_answers_a_setting_measured_before_from_its_trial():
     assert measured_before(study.get_trials(deepcopy=False), choice).number == first.number
     _, other = ask(1, False)
     assert measured_before(study.get_trials(deepcopy=False), other) is None   # never completed
+
+
+def test_a_continued_study_draws_new_settings():
+    import optuna
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = {k: [0, 1, 2, 3] for k in "abcd"}
+
+    def draw(study, n):
+        study.sampler = continued_sampler(study, 0)
+        study.optimize(lambda t: sum(t.suggest_categorical(k, v) for k, v in space.items()),
+                       n_trials=n)
+        return [t.params for t in study.trials[-n:]]
+
+    study = optuna.create_study(direction="maximize")
+    first = draw(study, 4)
+    again = draw(study, 4)                      # the same seed, continued
+    assert first == draw(optuna.create_study(direction="maximize"), 4)   # reproducible
+    assert all(p not in first for p in again)
 
 
 def test_make_experiments_keeps_the_figures_across_seeds():

@@ -13,7 +13,8 @@ penalties, a digest of `SPACE` and any speeds other than the defaults, so a late
 same space and objective continues
 it; the first trial of a new study is the defaults. The space is discrete and the runs are
 deterministic, so a trial that draws a setting already measured in the study is answered from
-that trial's runs, not run again. At the end the best trial is printed as
+that trial's runs, not run again; a continued study's sampler is seeded with ``--sampler-seed``
+plus the trials it holds, so that it does not draw the first call's settings again. At the end the best trial is printed as
 ``--set`` arguments for `make evaluate`, where it is then judged on the validation seeds.
 
     python -m sim.research.search --trials 20 --jobs 2
@@ -34,7 +35,8 @@ from sim.research.report import TUNING_SEEDS
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
-__all__ = ["SPACE", "assignments", "objective_value", "measured_before", "main"]
+__all__ = ["SPACE", "assignments", "objective_value", "measured_before", "continued_sampler",
+           "main"]
 
 # name -> the values a trial may take (the first is the default); "front_offset_m" is the
 # simulator's, every other name a `--set` field
@@ -129,6 +131,12 @@ def measured_before(trials, choice: dict):
     return None
 
 
+def continued_sampler(study, seed: int):
+    """Optuna's TPE sampler for ``study``, seeded with ``seed`` plus the trials it holds."""
+    import optuna
+    return optuna.samplers.TPESampler(seed=seed + len(study.trials))
+
+
 def main(argv: list[str] | None = None) -> int:
     p = cli.Parser(prog="python -m sim.research.search", description=__doc__.splitlines()[0])
     p.add_argument("--trials", type=cli.positive_int, required=True, help="trials to add")
@@ -169,8 +177,8 @@ def main(argv: list[str] | None = None) -> int:
             + ("" if speeds == (FORWARD_SPEED_M_S, TURN_RATE_RAD_S)
                else f"-speeds{speeds[0]:g}_{speeds[1]:g}"))
     study = optuna.create_study(study_name=name, storage=storage, direction="maximize",
-                                sampler=optuna.samplers.TPESampler(seed=args.sampler_seed),
                                 load_if_exists=True)
+    study.sampler = continued_sampler(study, args.sampler_seed)
     if not study.trials:
         study.enqueue_trial({k: v[0] for k, v in SPACE.items()})
 
