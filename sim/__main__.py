@@ -102,7 +102,8 @@ def main(argv: list[str] | None = None) -> int:
           f"(last 500 s {s['in_band_fraction_last_500s']:.1%}, "
           f"all round {s['in_band_fraction_last_500s_all_round']:.1%}); "
           f"collisions {s['collisions']} (limiter vetoed {s['limiter']['vetoed_steps']} steps); "
-          f"min clearance {s['min_clearance_m']:.3f} m"
+          f"min clearance {s['min_clearance_m']:.3f} m; "
+          f"longest stay in the last 500 s {s['longest_stay_last_500s_s']:.0f} s"
           + ("; learned as wanted {as_wanted} of {completed}".format(**s["learned_as_wanted"])
              if s["learned_as_wanted"]["completed"] else ""))
     print(run_dir / "index.html")

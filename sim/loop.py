@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
-from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, move_fractions,
+from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, longest_stay, move_fractions,
                          out_of_band_fractions, path_length, region_visit)
 from sim.probe import learning_probe
 from sim.step import CompiledStep
@@ -169,6 +169,9 @@ class RunResult:
                             (self.move != self.driven)[last]))},
             "min_clearance_m": self.min_clearance_m,
             "path_length_m": path_length(self.x, self.y),
+            "path_length_last_500s_m": path_length(self.x[last], self.y[last]),
+            "longest_stay_last_500s_s": longest_stay(self.time_s[last], self.x[last],
+                                                     self.y[last]),
             "move_fractions": move_fractions(self.move),
             "timing_s": dict(self.timing_s),
             "regions": {name: region_visit(self.x, self.y, box)

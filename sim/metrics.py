@@ -12,10 +12,17 @@ import numpy as np
 from model.frame import D_MAX_M, Move
 
 __all__ = ["BAND_M", "LAST_WINDOW_S", "in_band", "in_band_fraction", "out_of_band_fractions",
-           "path_length", "move_fractions", "region_visit"]
+           "path_length", "STALL_RADIUS_M", "STALL_S", "longest_stay", "move_fractions",
+           "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
+# A stall: the robot's centre stays within STALL_RADIUS_M of one point for STALL_S or more. A
+# robot turning left and right in place in a corner can stay in the band without following any
+# wall; the controller's own manoeuvres in place (a 180-degree turn takes 42 s at 0.075 rad/s,
+# a neuron's three learning movements 36 s) stay shorter.
+STALL_RADIUS_M = 0.3
+STALL_S = 120.0
 
 
 def in_band(distance_m: np.ndarray, *, band: tuple[float, float] = BAND_M) -> np.ndarray:
@@ -49,6 +56,21 @@ def out_of_band_fractions(distance_m: np.ndarray, *, band: tuple[float, float] =
 def path_length(x: np.ndarray, y: np.ndarray) -> float:
     """Length of the polyline through the points (m)."""
     return float(np.hypot(np.diff(x), np.diff(y)).sum())
+
+
+def longest_stay(t: np.ndarray, x: np.ndarray, y: np.ndarray, *,
+                 radius: float = STALL_RADIUS_M) -> float:
+    """The longest time (s) the points stay within ``radius`` of the first point of their
+    stretch, the stretches taken one after another (each begins where the last one left its
+    circle); 0.0 for fewer than two points."""
+    t, x, y = (np.asarray(a, dtype=float) for a in (t, x, y))
+    best, i, n = 0.0, 0, t.size
+    while i < n:
+        away = np.flatnonzero(np.hypot(x[i:] - x[i], y[i:] - y[i]) > radius)
+        j = i + (int(away[0]) if away.size else n - i)   # the first point outside, or the end
+        best = max(best, float(t[j - 1] - t[i]))
+        i = j
+    return best
 
 
 def move_fractions(moves: np.ndarray) -> dict[str, float]:

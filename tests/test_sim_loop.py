@@ -14,7 +14,7 @@ from sim.__main__ import main
 from sim.world import pioneer
 from sim.world.limiter import CLEARANCE_M, HORIZON_S
 from sim.loop import run_experiment
-from sim.metrics import in_band, in_band_fraction, out_of_band_fractions
+from sim.metrics import in_band, in_band_fraction, longest_stay, out_of_band_fractions
 from sim.world.sonar import SONAR_NOISE_M
 from sim.output.files import write_run
 from sim.world.robot import FORWARD_SPEED_M_S
@@ -53,6 +53,20 @@ class BangBang:
 
     def stats(self):
         return STATS
+
+
+def test_longest_stay_finds_a_robot_turning_in_place():
+    t = np.arange(0.0, 400.0, 0.01)
+    # drives at 0.05 m/s for 100 s, stands (turning in place) for 200 s, drives on
+    x = np.concatenate([0.05 * t[t < 100], np.full(np.sum((t >= 100) & (t < 300)), 5.0),
+                        5.0 + 0.05 * (t[t >= 300] - 300)])
+    y = np.zeros_like(t)
+    # a stretch begins at the first point beyond 0.3 m of the last one's start: every 0.3005 m
+    # (6.01 s); the 17th begins at 4.808 m (96.16 s), holds the stop, and its last point within
+    # 0.3 m is at 5.108 m (302.15 s)
+    assert longest_stay(t, x, y) == pytest.approx(302.15 - 96.16, abs=0.015)
+    assert longest_stay(t[t < 100], x[t < 100], y[t < 100]) == pytest.approx(6.0, abs=0.02)
+    assert longest_stay(t[:1], x[:1], y[:1]) == 0.0
 
 
 def test_loop_ticks_and_trajectory_shape():

@@ -13,8 +13,9 @@ from sim.research.search import (SPACE, _check_defaults, assignments, continued_
                                  measured_before, objective_value)
 
 
-def _summary(band, collisions=0, vetoed=0, regions=None, all_round=None):
+def _summary(band, collisions=0, vetoed=0, regions=None, all_round=None, stay=30.0):
     return {"in_band_fraction_last_500s": band, "collisions": collisions,
+            "longest_stay_last_500s_s": stay,
             "in_band_fraction_last_500s_all_round": band if all_round is None else all_round,
             "out_of_band_last_500s": {"near": 0.0, "far": round(1.0 - band, 2), "lost": 0.0},
             "limiter": {"vetoed_steps": vetoed, "vetoed_steps_last_500s": vetoed // 2},
@@ -27,7 +28,7 @@ RESULTS = {
     0: {"exp1": _summary(0.96), "exp3": _summary(0.90, regions={"A": True, "B": True})},
     1: {"exp1": _summary(0.80, 2, 10, all_round=0.97), "exp3": _summary(0.70, regions={"A": True, "B": False})},
     5: {"exp1": _summary(0.95), "exp3": _summary(0.99, regions={"A": False, "B": False})},
-    6: {"exp1": _summary(0.99), "exp3": _summary(0.60, 1, regions={"A": True, "B": True})},
+    6: {"exp1": _summary(0.99, stay=300.0), "exp3": _summary(0.60, 1, regions={"A": True, "B": True})},
     7: {"exp1": _summary(0.50, 7, 100, all_round=0.96), "exp3": _summary(0.97, regions={"A": True, "B": True})},
     12: {"exp1": _summary(0.20), "exp3": _summary(0.10, regions={"A": False, "B": True})},
 }
@@ -62,6 +63,9 @@ def test_report_figures_by_hand():
             e1["validation"]["at_or_above_target_all_round"],
             e1["all"]["at_or_above_target_all_round"]) == (2, 3, 5)
     assert e1["validation"]["median_in_band_all_round"] == 0.96
+    # without a stall (120 s or more in one place): seed 6's 0.99 stayed 300 s
+    assert (e1["validation"]["at_or_above_target_no_stall"],
+            e1["all"]["at_or_above_target_no_stall"]) == (1, 2)
     # exp3: left 2 + 1 + 0 + 2 + 2 + 1 of 12; all left in 3 runs (seeds 0, 6, 7)
     assert (e3["all"]["escaped"], e3["all"]["regions"], e3["all"]["runs_all_escaped"]) == \
         (8, 12, 3)
@@ -72,13 +76,19 @@ def test_report_figures_by_hand():
     runs = {(r["seed"], r["arena"]): r for r in rep["runs"]}
     assert runs[(1, "exp3")]["escaped"] == ["A"] and runs[(7, "exp1")]["split"] == "validation"
     lines = table(rep).splitlines()
-    assert "| exp1 | validation (5-7) | 95.0% | 50.0% (7) | 2 of 3 | 7 (1) | - | 3 of 3 |" in lines
-    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | 0 of 2 |" in lines
+    assert ("| exp1 | validation (5-7) | 95.0% | 50.0% (7) | 2 of 3 | 7 (1) | - | 3 of 3 | "
+            "1 of 3 |") in lines
+    assert ("| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | 0 of 2 | "
+            "0 of 2 |") in lines
     for by_split in rep["experiments"].values():         # a report written before "all round"
         for f in by_split.values():
             del f["at_or_above_target_all_round"]
-    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | - |" in \
-        table(rep).splitlines()
+    assert "| exp3 | tuning (0,1) | 80.0% | 70.0% (1) | 0 of 2 | 0 (0) | 3 of 4 | - | 0 of 2 |" \
+        in table(rep).splitlines()
+    old = _summary(0.99)
+    del old["longest_stay_last_500s_s"]                  # a run stored without the stay
+    f = report(run_rows({5: {"exp1": old}, 6: {"exp1": _summary(0.99)}}))["experiments"]["exp1"]
+    assert f["all"]["at_or_above_target_no_stall"] is None and f["validation"]["runs"] == 2
 
 
 def test_evaluate_writes_report_json_and_the_plot(monkeypatch, tmp_path, capsys):

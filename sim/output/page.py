@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 
 from model.frame import Side
+from sim.metrics import STALL_S
 from sim.output.paper import PAPER, PAPER_LEARNED
 from sim.wanted import wanted_for
 
@@ -66,6 +67,15 @@ def _all_round(s: dict) -> str:
     return "-" if v is None else f"{v:.1%}"
 
 
+def _stay(s: dict) -> str:
+    """The last 500 s's path and longest stay (`sim.metrics.longest_stay`); "-" for a summary
+    without them."""
+    if "longest_stay_last_500s_s" not in s:
+        return "-"
+    stall = " (a stall)" if s["longest_stay_last_500s_s"] >= STALL_S else ""
+    return f"{s['path_length_last_500s_m']:.1f} m, {s['longest_stay_last_500s_s']:.0f} s{stall}"
+
+
 def _measures(s: dict) -> str:
     lim = s["limiter"]
     vetoes = (f"{lim['vetoed_steps']} steps ({lim['vetoed_steps_last_500s']} in the last 500 s)"
@@ -79,7 +89,8 @@ def _measures(s: dict) -> str:
             ["collisions", _e(s["collisions"]), _e(paper.get("collisions", "-"))],
             ["safety limiter vetoes", _e(vetoes), "-"],
             ["smallest clearance to a wall", f"{s['min_clearance_m']:.3f} m", "-"],
-            ["path length", f"{s['path_length_m']:.1f} m", "-"]]
+            ["path length", f"{s['path_length_m']:.1f} m", "-"],
+            ["last 500 s: path, longest stay within 0.3 m of one point", _stay(s), "-"]]
     for name, visit in s.get("regions", {}).items():
         state = "escaped" if visit["escaped"] else "entered" if visit["entered"] else "not entered"
         rows.append([_e(name), state, _e(paper.get("regions", "-"))])

@@ -7,13 +7,18 @@ and over each split: median and worst in band, runs at or above the 95 % target,
 the runs with any, cul-de-sacs left of those entered or not. The band is the sensed one (the
 quantity the paper plots); beside it, how many runs reach the target with the follow side's wall
 behind the laser's field counted ("all round", `sim.world.laser.side_all_round`), which tells
-time the robot was out of the band from time its laser did not see the wall it was following.
+time the robot was out of the band from time its laser did not see the wall it was following;
+and how many reach it without a stall (`sim.metrics.STALL_S` or more within 0.3 m of one point
+in the last 500 s), which tells a robot following the wall from one turning in place in a
+corner inside the band.
 """
 
 from __future__ import annotations
 
 import statistics
 from pathlib import Path
+
+from sim.metrics import STALL_S
 
 __all__ = ["TUNING_SEEDS", "VALIDATION_SEEDS", "TARGET", "split_of", "run_rows", "save_figure",
            "experiment_figures", "report", "table", "strip_plot"]
@@ -37,6 +42,7 @@ def run_rows(results: dict[int, dict[str, dict]]) -> list[dict]:
              "in_band_last_500s": s["in_band_fraction_last_500s"],
              "in_band_all_round_last_500s": s["in_band_fraction_last_500s_all_round"],
              "collisions": s["collisions"],
+             "longest_stay_last_500s_s": s.get("longest_stay_last_500s_s"),
              "vetoed_steps": s["limiter"]["vetoed_steps"],
              "vetoed_steps_last_500s": s["limiter"]["vetoed_steps_last_500s"],
              "escaped": sorted(k for k, v in s["regions"].items() if v["escaped"]),
@@ -60,6 +66,10 @@ def experiment_figures(rows: list[dict]) -> dict | None:
                 r["in_band_all_round_last_500s"] for r in rows),
             "at_or_above_target_all_round": sum(
                 r["in_band_all_round_last_500s"] >= TARGET for r in rows),
+            "at_or_above_target_no_stall": (
+                None if any(r["longest_stay_last_500s_s"] is None for r in rows)
+                else sum(r["in_band_last_500s"] >= TARGET
+                         and r["longest_stay_last_500s_s"] < STALL_S for r in rows)),
             "collisions": sum(r["collisions"] for r in rows),
             "runs_with_collisions": sum(r["collisions"] > 0 for r in rows),
             "vetoed_steps": sum(r["vetoed_steps"] for r in rows),
@@ -89,19 +99,22 @@ def report(rows: list[dict]) -> dict:
 def table(rep: dict) -> str:
     """The per-experiment figures as a markdown table, one row per experiment and split."""
     lines = ["| experiment | seeds | median in band | worst (seed) | runs >= 95 % | collisions "
-             "(runs with any) | cul-de-sacs left | runs >= 95 % all round |",
-             "|---|---|---|---|---|---|---|---|"]
+             "(runs with any) | cul-de-sacs left | runs >= 95 % all round | runs >= 95 % "
+             "without a stall |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for arena, by_split in rep["experiments"].items():
         for split, f in by_split.items():
             left = f"{f['escaped']} of {f['regions']}" if f["regions"] else "-"
             # "-" for a report written before the all-round count
             all_round = (f"{f['at_or_above_target_all_round']} of {f['runs']}"
                          if "at_or_above_target_all_round" in f else "-")
+            moving = f.get("at_or_above_target_no_stall")
+            moving = "-" if moving is None else f"{moving} of {f['runs']}"
             lines.append(f"| {arena} | {split} ({_seeds(f['seeds'])}) | "
                          f"{f['median_in_band']:.1%} | {f['worst_in_band']:.1%} "
                          f"({f['worst_seed']}) | {f['at_or_above_target']} of {f['runs']} | "
                          f"{f['collisions']} ({f['runs_with_collisions']}) | {left} | "
-                         f"{all_round} |")
+                         f"{all_round} | {moving} |")
     return "\n".join(lines)
 
 
@@ -131,8 +144,13 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
         for j, r in enumerate(sorted(rows, key=lambda r: r["seed"])):
             x = i + (j - (len(rows) - 1) / 2) * min(0.5 / max(len(rows), 1), 0.06)
             split = r["split"]
-            ax.scatter(x, 100 * r["in_band_last_500s"], s=22, color=_COLOURS[split],
-                       marker="x" if r["collisions"] else "o", zorder=3)
+            stalled = (r.get("longest_stay_last_500s_s") or 0.0) >= STALL_S
+            if r["collisions"]:
+                style = {"marker": "x", "color": _COLOURS[split]}
+            else:
+                style = {"marker": "o", "edgecolors": _COLOURS[split],
+                         "facecolors": "none" if stalled else _COLOURS[split]}
+            ax.scatter(x, 100 * r["in_band_last_500s"], s=22, zorder=3, **style)
             seen.add(split)
         med = reports[label]["experiments"][arena]["all"]["median_in_band"]
         ax.plot([i - 0.3, i + 0.3], [100 * med] * 2, color="black", lw=1.5, zorder=2)
@@ -147,6 +165,8 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
     for split in (s for s in _COLOURS if s in seen):
         ax.scatter([], [], marker="o", color=_COLOURS[split], label=f"{split} seed")
     ax.scatter([], [], marker="x", color="black", label="run with a collision")
+    ax.scatter([], [], marker="o", facecolors="none", edgecolors="black",
+               label=f"run with a stall ({STALL_S:.0f} s in one place)")
     ax.plot([], [], color="black", lw=1.5, label="median")
     ax.legend(fontsize=7, loc="lower left")
     return save_figure(fig, path)
