@@ -12,8 +12,8 @@ import numpy as np
 from model.frame import D_MAX_M, Move
 
 __all__ = ["BAND_M", "LAST_WINDOW_S", "in_band", "in_band_fraction", "out_of_band_fractions",
-           "path_length", "STALL_RADIUS_M", "STALL_S", "longest_stay", "move_fractions",
-           "region_visit"]
+           "path_length", "STALL_RADIUS_M", "STALL_S", "longest_stay", "is_stall",
+           "move_fractions", "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
@@ -71,6 +71,11 @@ def longest_stay(t: np.ndarray, x: np.ndarray, y: np.ndarray, *,
         best = max(best, float(t[j - 1] - t[i]))
         i = j
     return best
+
+
+def is_stall(longest_stay_s: float | None) -> bool:
+    """A `longest_stay` of `STALL_S` or more; None (not measured) is none."""
+    return longest_stay_s is not None and longest_stay_s >= STALL_S
 
 
 def move_fractions(moves: np.ndarray) -> dict[str, float]:

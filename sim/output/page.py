@@ -17,7 +17,7 @@ import json
 from pathlib import Path
 
 from model.frame import Side
-from sim.metrics import STALL_S
+from sim.metrics import STALL_RADIUS_M, is_stall
 from sim.output.paper import PAPER, PAPER_LEARNED
 from sim.wanted import wanted_for
 
@@ -72,7 +72,7 @@ def _stay(s: dict) -> str:
     without them."""
     if "longest_stay_last_500s_s" not in s:
         return "-"
-    stall = " (a stall)" if s["longest_stay_last_500s_s"] >= STALL_S else ""
+    stall = " (a stall)" if is_stall(s["longest_stay_last_500s_s"]) else ""
     return f"{s['path_length_last_500s_m']:.1f} m, {s['longest_stay_last_500s_s']:.0f} s{stall}"
 
 
@@ -90,7 +90,8 @@ def _measures(s: dict) -> str:
             ["safety limiter vetoes", _e(vetoes), "-"],
             ["smallest clearance to a wall", f"{s['min_clearance_m']:.3f} m", "-"],
             ["path length", f"{s['path_length_m']:.1f} m", "-"],
-            ["last 500 s: path, longest stay within 0.3 m of one point", _stay(s), "-"]]
+            [f"last 500 s: path, longest stay within {STALL_RADIUS_M:g} m of one point",
+             _stay(s), "-"]]
     for name, visit in s.get("regions", {}).items():
         state = "escaped" if visit["escaped"] else "entered" if visit["entered"] else "not entered"
         rows.append([_e(name), state, _e(paper.get("regions", "-"))])

@@ -46,7 +46,7 @@ from tqdm import tqdm
 from model.params import ControllerParams
 from sim import cli
 from sim.backends.oracle import REFERENCES
-from sim.metrics import STALL_RADIUS_M, STALL_S
+from sim.metrics import STALL_RADIUS_M, STALL_S, is_stall
 from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, departure, noisy_sensors,
                                      override, setting_for)
 from sim.research.experiments import run_all
@@ -357,7 +357,7 @@ def main(argv: list[str] | None = None) -> int:
           "side)")
     stalls = [f"{r['arena']} seed {r['seed']} ({r['longest_stay_last_500s_s']:.0f} s, "
               f"{r['in_band_last_500s']:.1%} in band)" for r in rep["runs"]
-              if (r["longest_stay_last_500s_s"] or 0.0) >= STALL_S]
+              if is_stall(r["longest_stay_last_500s_s"])]
     print(f"stalls ({STALL_S:.0f} s or more within {STALL_RADIUS_M:g} m of one point in the last "
           f"500 s): {', '.join(stalls) or 'none'}")
     print(table(rep))

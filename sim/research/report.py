@@ -8,8 +8,8 @@ the runs with any, cul-de-sacs left of those entered or not. The band is the sen
 quantity the paper plots); beside it, how many runs reach the target with the follow side's wall
 behind the laser's field counted ("all round", `sim.world.laser.side_all_round`), which tells
 time the robot was out of the band from time its laser did not see the wall it was following;
-and how many reach it without a stall (`sim.metrics.STALL_S` or more within 0.3 m of one point
-in the last 500 s), which tells a robot following the wall from one turning in place in a
+and how many reach it without a stall (`sim.metrics.is_stall`: `STALL_S` or more within
+`STALL_RADIUS_M` of one point in the last 500 s), which tells a robot following the wall from one turning in place in a
 corner inside the band.
 """
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 import statistics
 from pathlib import Path
 
-from sim.metrics import STALL_S
+from sim.metrics import STALL_S, is_stall
 
 __all__ = ["TUNING_SEEDS", "VALIDATION_SEEDS", "TARGET", "split_of", "run_rows", "save_figure",
            "experiment_figures", "report", "table", "strip_plot"]
@@ -69,7 +69,7 @@ def experiment_figures(rows: list[dict]) -> dict | None:
             "at_or_above_target_no_stall": (
                 None if any(r["longest_stay_last_500s_s"] is None for r in rows)
                 else sum(r["in_band_last_500s"] >= TARGET
-                         and r["longest_stay_last_500s_s"] < STALL_S for r in rows)),
+                         and not is_stall(r["longest_stay_last_500s_s"]) for r in rows)),
             "collisions": sum(r["collisions"] for r in rows),
             "runs_with_collisions": sum(r["collisions"] > 0 for r in rows),
             "vetoed_steps": sum(r["vetoed_steps"] for r in rows),
@@ -144,12 +144,12 @@ def strip_plot(reports: dict[str, dict], path: Path, *, title: str) -> Path:
         for j, r in enumerate(sorted(rows, key=lambda r: r["seed"])):
             x = i + (j - (len(rows) - 1) / 2) * min(0.5 / max(len(rows), 1), 0.06)
             split = r["split"]
-            stalled = (r.get("longest_stay_last_500s_s") or 0.0) >= STALL_S
             if r["collisions"]:
                 style = {"marker": "x", "color": _COLOURS[split]}
             else:
                 style = {"marker": "o", "edgecolors": _COLOURS[split],
-                         "facecolors": "none" if stalled else _COLOURS[split]}
+                         "facecolors": ("none" if is_stall(r["longest_stay_last_500s_s"])
+                                        else _COLOURS[split])}
             ax.scatter(x, 100 * r["in_band_last_500s"], s=22, zorder=3, **style)
             seen.add(split)
         med = reports[label]["experiments"][arena]["all"]["median_in_band"]
