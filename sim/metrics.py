@@ -12,7 +12,7 @@ import numpy as np
 from model.frame import D_MAX_M, Move
 
 __all__ = ["BAND_M", "LAST_WINDOW_S", "in_band", "in_band_fraction", "out_of_band_fractions",
-           "path_length", "STALL_RADIUS_M", "STALL_S", "longest_stay", "is_stall",
+           "path_length", "STALL_RADIUS_M", "STALL_S", "stays", "longest_stay", "is_stall",
            "move_fractions", "region_visit"]
 
 BAND_M = (0.8, 1.2)     # Figs. 22 and 25
@@ -58,19 +58,25 @@ def path_length(x: np.ndarray, y: np.ndarray) -> float:
     return float(np.hypot(np.diff(x), np.diff(y)).sum())
 
 
-def longest_stay(t: np.ndarray, x: np.ndarray, y: np.ndarray, *,
-                 radius: float = STALL_RADIUS_M) -> float:
-    """The longest time (s) the points stay within ``radius`` of the first point of their
-    stretch, the stretches taken one after another (each begins where the last one left its
-    circle); 0.0 for fewer than two points."""
+def stays(t: np.ndarray, x: np.ndarray, y: np.ndarray, *,
+          radius: float = STALL_RADIUS_M) -> list[tuple[float, float]]:
+    """The stretches (first and last time, s) in which the points stay within ``radius`` of the
+    stretch's first point, taken one after another (each begins where the last one left its
+    circle)."""
     t, x, y = (np.asarray(a, dtype=float) for a in (t, x, y))
-    best, i, n = 0.0, 0, t.size
+    found, i, n = [], 0, t.size
     while i < n:
         away = np.flatnonzero(np.hypot(x[i:] - x[i], y[i:] - y[i]) > radius)
         j = i + (int(away[0]) if away.size else n - i)   # the first point outside, or the end
-        best = max(best, float(t[j - 1] - t[i]))
+        found.append((float(t[i]), float(t[j - 1])))
         i = j
-    return best
+    return found
+
+
+def longest_stay(t: np.ndarray, x: np.ndarray, y: np.ndarray, *,
+                 radius: float = STALL_RADIUS_M) -> float:
+    """The longest of the `stays` (s); 0.0 for fewer than two points."""
+    return max((b - a for a, b in stays(t, x, y, radius=radius)), default=0.0)
 
 
 def is_stall(longest_stay_s: float | None) -> bool:

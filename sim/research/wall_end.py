@@ -38,7 +38,8 @@ from sim.research.report import TARGET
 from sim.world.arena import load_arena
 from sim.world.laser import side_all_round
 
-__all__ = ["END_M", "Pass", "at_the_end", "passes", "run_passes", "main"]
+__all__ = ["END_M", "Pass", "at_the_end", "passes", "Track", "read_track", "run_passes",
+           "main"]
 
 END_M = (6.0, 3.0)   # the middle wall's end: the midpoint of its 0.1-m end face (exp1.json)
 RADIUS_M = 1.8       # CHOICE: the band's outer edge, 1.2 m, and room for the swing out round it
@@ -82,21 +83,48 @@ def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarra
     return found
 
 
-def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
-    """The passes of the run in directory ``run`` (`sim.output.files`), the fraction of its last
-    500 s out of band `at_the_end`, and its summary."""
+@dataclass(frozen=True)
+class Track:
+    """A run's trajectory as `run_passes` and `sim.research.timeline` read it: per sample the
+    time (s), the centre (m), the follow-side distance as sensed and all round (m), whether a
+    learning movement ran (None for a trajectory without that column); and its summary."""
+    time_s: np.ndarray
+    x_m: np.ndarray
+    y_m: np.ndarray
+    d_follow_m: np.ndarray
+    d_all_round_m: np.ndarray
+    learning: np.ndarray | None
+    summary: dict
+
+    @property
+    def period_s(self) -> float:
+        return self.summary["period_ms"] / 1000.0
+
+
+def read_track(run: Path) -> Track:
+    """The `Track` of the run in directory ``run`` (`sim.output.files`)."""
     summary = json.loads((run / "summary.json").read_text())
     key = "d_right_m" if summary["follow"] == "right" else "d_left_m"
     arena = load_arena(run / "arena.json")
     with (run / "trajectory.csv").open() as f:
-        rows = list(csv.DictReader(f))
-    t, x, y, h, d = (np.array([float(r[k]) for r in rows])
+        header, *rows = csv.reader(f)
+    table = np.array(rows, dtype=str).reshape(len(rows), len(header))
+    t, x, y, h, d = (table[:, header.index(k)].astype(float)
                      for k in ("time_s", "x_m", "y_m", "heading_deg", key))
-    d_all_round = side_all_round(arena.walls, x, y, np.radians(h), arena.follow)
-    last = t >= summary["model_seconds"] - LAST_WINDOW_S
-    lost_there = float(np.mean((at_the_end(x, y) & ~in_band(d))[last])) if last.any() else 0.0
-    return (passes(t, x, y, d, d_all_round, period_s=summary["period_ms"] / 1000.0), lost_there,
-            summary)
+    learning = table[:, header.index("learning")] == "1" if "learning" in header else None
+    return Track(t, x, y, d, side_all_round(arena.walls, x, y, np.radians(h), arena.follow),
+                 learning, summary)
+
+
+def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
+    """The passes of the run in directory ``run`` (`sim.output.files`), the fraction of its last
+    500 s out of band `at_the_end`, and its summary."""
+    k = read_track(run)
+    last = k.time_s >= k.summary["model_seconds"] - LAST_WINDOW_S
+    lost_there = (float(np.mean((at_the_end(k.x_m, k.y_m) & ~in_band(k.d_follow_m))[last]))
+                  if last.any() else 0.0)
+    return (passes(k.time_s, k.x_m, k.y_m, k.d_follow_m, k.d_all_round_m, period_s=k.period_s),
+            lost_there, k.summary)
 
 
 def _runs(path: Path) -> list[Path]:
