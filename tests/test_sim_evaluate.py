@@ -95,6 +95,7 @@ def test_cli_prints_and_writes_the_figures(tmp_path, capsys):
     fig = json.loads((tmp_path / "learning.start_hold_ms=0" / "evaluate.json").read_text())
     assert fig["sets"] == ["learning.start_hold_ms=0"] and len(fig["runs"]) == 3
     assert fig["regions"] == 2          # exp3's two cul-de-sacs
+    assert (tmp_path / "learning.start_hold_ms=0" / "timeline.png").stat().st_size > 0
     assert main(["--forward-speed", "0.2", "--turn-rate", "0.3", "--seeds", "2", "--duration",
                  "2", "--jobs", "1", "--out", str(tmp_path), "--no-progress"]) == 0
     fig = json.loads((tmp_path / "speeds0.2_0.3" / "evaluate.json").read_text())

@@ -9,7 +9,9 @@ wanted movement (`sim.wanted`); then the means over all runs, and per experiment
 the worst and the runs at or above 95 %, over all seeds and split into the tuning seeds 0-4 and
 the validation seeds 5-9 (`sim.research.report`). Each run's files go to
 ``out/evaluate/<label>/seed<n>/``, the figures to ``out/evaluate/<label>/evaluate.json`` and
-``report.json``, a strip plot of in band per experiment to ``in_band.png``.
+``report.json``, a strip plot of in band per experiment to ``in_band.png`` and a timeline of
+every run (where it left the band, its passes round the wall's end, its stalls:
+`sim.research.timeline`) to ``timeline.png``.
 
     python -m sim.research.evaluate                                   # the defaults
     python -m sim.research.evaluate --set learning.relearn_after_ms=0 --set activity.decay_shift=7
@@ -51,6 +53,7 @@ from sim.research.departures import (DEPARTURES, PROTOCOLS, Setting, departure, 
                                      override, setting_for)
 from sim.research.experiments import run_all
 from sim.research.report import VALIDATION_SEEDS, report, run_rows, strip_plot, table
+from sim.research.timeline import runs, timeline_plot
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
@@ -337,7 +340,10 @@ def main(argv: list[str] | None = None) -> int:
                                                    "limiter": setting.limiter,
                                                    "noise_scale": setting.noise_scale,
                                                    "wall_seconds": wall_s, **fig}, indent=2) + "\n")
-    rep = write_report(results, out, title=f"{name}: {args.backend}, {args.duration:g} s per run")
+    title = f"{name}: {args.backend}, {args.duration:g} s per run"
+    rep = write_report(results, out, title=title)
+    if found := runs(out):
+        timeline_plot(found, out / "timeline.png", title=title)
     print(f"{name}: {args.backend}, {args.duration:g} s per run; in band over the last 500 s, "
           "collisions, completed layer-4 neurons that learned the wanted movement")
     print("seed  " + "".join(f"{e:<22s}" for e in results[seeds[0]]))
@@ -361,7 +367,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stalls ({STALL_S:.0f} s or more within {STALL_RADIUS_M:g} m of one point in the last "
           f"500 s): {', '.join(stalls) or 'none'}")
     print(table(rep))
-    print(f"{out / 'report.json'}, {out / 'in_band.png'}")
+    print(f"{out / 'report.json'}, {out / 'in_band.png'}, {out / 'timeline.png'}")
     print(f"{len(fig['runs'])} runs of {args.duration:g} model s in {wall_s:.0f} s wall "
           f"({args.jobs or os.cpu_count()} processes)")
     return 0
