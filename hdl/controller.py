@@ -170,7 +170,8 @@ def td_ranges(fixed: FixedParams) -> TdRanges:
                     turn.append(0)       # unused codes
                     values.append(0)
                     continue
-                value = int(turn_value(sonar, follow, regime, C.turn_ideal_offset))
+                value = int(turn_value(sonar, follow, regime, C.turn_ideal_toward,
+                                       C.turn_ideal_away))
                 values.append(value)
                 turn.append(int(golden.td.reward(LP.LEFT, frame, value, C)))
     value_reward = [int(golden.td.reward(LP.LEFT, frame, v, C))

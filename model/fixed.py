@@ -114,7 +114,8 @@ class FixedParams:
     s_seventh: int
     turn_near_mm: int
     turn_far_mm: int
-    turn_ideal_offset: int
+    turn_ideal_toward: int
+    turn_ideal_away: int
     turn_small_difference: int
     winner_interrupt: int  # protocol variants (LearningParams), 0/1 flags and ticks
     start_hold_ticks: int
@@ -210,7 +211,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         forward_offset_mm=round(lp.forward_offset * 1000),
         k_per_mm=k_mm, s_per_mm=s_mm, k_seventh=k_7, s_seventh=s_7,
         turn_near_mm=round(lp.turn_near_m * 1000), turn_far_mm=round(lp.turn_far_m * 1000),
-        turn_ideal_offset=lp.turn_ideal_offset,
+        turn_ideal_toward=lp.turn_ideal_toward, turn_ideal_away=lp.turn_ideal_away,
         turn_small_difference=round(lp.turn_small_difference_na * 2 ** F_ASE),
         winner_interrupt=int(lp.interrupt_on_winner_change), start_hold_ticks=lp.start_hold_ms,
         turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,

@@ -168,7 +168,12 @@ class LearningParams:
     turn_near_m: float = 0.9        # closer than this -> ideal is facing away (Sec. III-F)
     turn_far_m: float = 1.1         # farther than this -> ideal is facing toward (both at the
                                     # layer-1 side classes' boundaries, isi_at_zero_ms)
-    turn_ideal_offset: int = 1      # CHOICE: facing toward/away = one sonar from the side pair
+    # CHOICE (docs/learning.md, "The ideal sonar"): (13)'s ideal closest sonar, counted from the
+    # follow-side pair: too far, facing the wall, this many sonars toward the front; too close,
+    # facing away, this many toward the back. Two, so that a neuron facing away (K) by one
+    # sonar with a wall ahead learns to turn further away, as the table of wanted movements has
+    turn_ideal_toward: int = 1
+    turn_ideal_away: int = 2
     turn_small_difference_na: float = 1.5  # CHOICE: |ASE_left - ASE_right| below -> cut both
     # CHOICE (docs/learning.md): protocol variants that start each movement from its own
     # neuron's situation and relearn a situation that keeps the robot out of the band;
@@ -213,6 +218,10 @@ class LearningParams:
             raise ValueError("LearningParams.turn_near_m must not exceed turn_far_m")
         if self.epochs != len(self.v_coef):
             raise ValueError(f"LearningParams.v_coef needs one pair per epoch ({self.epochs})")
+        for name in ("turn_ideal_toward", "turn_ideal_away"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 7):
+                raise ValueError(f"LearningParams.{name} must be a sonar count 0-7, not {v!r}")
         if not self.ase_init_na < self.ase_max_na:
             raise ValueError("LearningParams.ase_init_na must be below ase_max_na")
         if self.turn_small_difference_na < 0:

@@ -234,7 +234,8 @@ def test_reward_every_input(name):
         for sonar in range(16):
             for f in (0, 1):
                 for reg in (-1, 0, 1):
-                    v_abs = int(receptors.turn_value(sonar, f, reg, C.turn_ideal_offset))
+                    v_abs = int(receptors.turn_value(sonar, f, reg, C.turn_ideal_toward,
+                                                     C.turn_ideal_away))
                     for ran in (0, 1):
                         for start in range(receptors.TURN_VALUE_MAX + 1):
                             ctx.set(dut.sonar, sonar)

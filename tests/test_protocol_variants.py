@@ -16,7 +16,9 @@ from test_protocol import STILL
 
 
 @pytest.mark.parametrize("field, bad", [("start_hold_ms", -1), ("turn_epoch_ms", 1.5),
-                                        ("relearn_after_ms", 70000), ("start_hold_ms", True)])
+                                        ("relearn_after_ms", 70000), ("start_hold_ms", True),
+                                        ("turn_ideal_away", 8), ("turn_ideal_toward", -1),
+                                        ("turn_ideal_away", 1.0), ("turn_ideal_toward", True)])
 def test_bad_variant_values_are_refused(field, bad):
     with pytest.raises(ValueError, match=field):
         LearningParams(**{field: bad})

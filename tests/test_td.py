@@ -6,9 +6,11 @@ import numpy as np
 import pytest
 
 from model import golden, reference
+from model.blocks.receptors import turn_value
 from model.controller import make_controller
 from model.fixed import F_ASE
 from model.frame import SensorFrame
+from model.params import DEFAULT
 
 Pocket = namedtuple("Pocket", "ase r_prev v_prev")
 FORWARD, LEFT, RIGHT = 0, 1, 2
@@ -76,3 +78,19 @@ def test_ase_saturates_at_zero(backend):
     f = np.zeros(5, dtype)
     arith.epoch(S, 0, LEFT, 1, f, 0, ctrl.consts)
     assert S.ase[0, LEFT] == 0
+
+
+def test_turn_value_counts_sonars_from_each_regimes_ideal():
+    """(13) / Fig. 15, the defaults' ideals: too far one sonar ahead of the side pair, too close
+    two behind it, at the target the pair itself. Following on the right the pair is sonars 7
+    and 8, 6 and 5 lie toward the front, 9 and 10 toward the back (Fig. 17); on the left the
+    pair is 0 and 15, then 1 toward the front and 14, 13 toward the back."""
+    lp = DEFAULT.learning
+    assert (lp.turn_ideal_toward, lp.turn_ideal_away) == (1, 2)
+    right = {s: [turn_value(s, 1, reg, 1, 2) for reg in (-1, 0, 1)] for s in (5, 6, 7, 8, 9, 10)}
+    #              too close, target, too far
+    assert right == {5: [3, 5, 6], 6: [4, 6, 7], 7: [5, 7, 6], 8: [5, 7, 6], 9: [6, 6, 5],
+                     10: [7, 5, 4]}
+    left = {s: [turn_value(s, 0, reg, 1, 2) for reg in (-1, 0, 1)] for s in (1, 0, 15, 14, 13)}
+    assert left == {1: [4, 6, 7], 0: [5, 7, 6], 15: [5, 7, 6], 14: [6, 6, 5], 13: [7, 5, 4]}
+    assert turn_value(3, 1, -1, 1, 2) == 1 and turn_value(0, 1, -1, 1, 2) == 0   # 6 and 9 away

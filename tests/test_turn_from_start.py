@@ -40,14 +40,14 @@ def frames(seed: int, n: int):
 def test_turns_are_scored_on_the_change_since_their_start(backend):
     c = make_controller(backend, params=PARAMS, seed=0)
     td = golden_td if backend == "golden" else float_td
-    offset = c.consts.turn_ideal_offset
+    ideal = (c.consts.turn_ideal_toward, c.consts.turn_ideal_away)
     starts = scored = moved = 0
     for frame, hold in frames(seed=3, n=60_000):
         enc = c.encode(frame)
         for _ in range(hold):
             running, n_log = c.state.ep[0], int(c.state.log_n[0])
             regime = c.hold[HOLD_REGIME] if running else turn_regime(enc, c.consts)
-            value = turn_value(frame.closest_sonar, int(frame.follow), regime, offset)
+            value = turn_value(frame.closest_sonar, int(frame.follow), regime, *ideal)
             at_start = int(c.hold[HOLD_VALUE])
             c.tick(frame)
             if running and c.state.log_n[0] > n_log and c.state.log[n_log, 2] != FORWARD:

@@ -117,7 +117,7 @@ class Layout:
         # (13): the turn reward of the closest sonar, by (regime, follow, sonar); with
         # C.turn_from_start its value instead, and the reward of each value
         frame = np.zeros(N_FRAME, np.int64)
-        values = [int(turn_value(s, f, regime, C.turn_ideal_offset))
+        values = [int(turn_value(s, f, regime, C.turn_ideal_toward, C.turn_ideal_away))
                   for regime in (-1, 0, 1) for f in (0, 1) for s in range(N_SONARS)]
         if C.turn_from_start:
             self._table("turn_value", values)

@@ -157,7 +157,7 @@ def step(S, H, C, frame, sonar, follow, regime, vetoed, td_epoch, td_start, forw
     else:
         regime_now = regime
     reg = H[HOLD_REGIME] if S.ep[EP_RUNNING] and C.regime_from_start else regime_now
-    value_abs = turn_value(sonar, follow, reg, C.turn_ideal_offset)
+    value_abs = turn_value(sonar, follow, reg, C.turn_ideal_toward, C.turn_ideal_away)
     value = value_abs
     if C.turn_from_start and S.ep[EP_RUNNING]:
         value = value_from_start(value_abs, H[HOLD_VALUE])

@@ -32,12 +32,14 @@ def orientation(sonar, follow):
 
 
 @njit(inline="always")
-def turn_value(sonar, follow, regime, ideal_offset):
+def turn_value(sonar, follow, regime, toward, away):
     """(13) / Fig. 15: 7 when the closest sonar is the ideal one, one less per sonar between.
 
-    regime: -1 too close (ideal: facing away), 0 at the target distance (ideal: alongside),
-    +1 too far (ideal: facing toward the wall)."""
-    d = sonar_position(sonar, follow) - regime * ideal_offset
+    regime: -1 too close (ideal: facing away, ``away`` sonars behind the side pair), 0 at the
+    target distance (ideal: alongside, the side pair), +1 too far (ideal: facing toward the
+    wall, ``toward`` sonars ahead of it)."""
+    ideal = toward if regime > 0 else -away if regime < 0 else 0
+    d = sonar_position(sonar, follow) - ideal
     if d < 0:
         d = -d
     return TURN_VALUE_MAX - d if d < TURN_VALUE_MAX else 0
