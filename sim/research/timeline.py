@@ -21,11 +21,9 @@ import numpy as np
 from sim import cli
 from sim.metrics import LAST_WINDOW_S, STALL_RADIUS_M, STALL_S, in_band, stays
 from sim.research.report import TARGET, save_figure
-from sim.research.wall_end import passes, read_track
+from sim.research.wall_end import ARENAS, passes, read_track
 
 __all__ = ["intervals", "runs", "timeline_plot", "main"]
-
-_END_ARENAS = ("exp1", "exp2")   # the rooms with the middle wall's end (wall_end.END_M)
 
 
 def intervals(mask: np.ndarray, time_s: np.ndarray, period_s: float) -> list[tuple[float, float]]:
@@ -61,7 +59,7 @@ def timeline_plot(run_dirs: list[Path], path: Path, *, title: str) -> Path:
         if k.learning is not None:
             ax.broken_barh(intervals(k.learning, t, p), (y - 0.45, 0.1), color="tab:green",
                            lw=0)
-        if run.name.split("-")[0] in _END_ARENAS:
+        if run.name.split("-")[0] in ARENAS:
             ax.broken_barh([(q.start_s, q.end_s - q.start_s)
                             for q in passes(t, k.x_m, k.y_m, k.d_follow_m, k.d_all_round_m,
                                             period_s=p)],

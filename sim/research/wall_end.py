@@ -38,9 +38,10 @@ from sim.research.report import TARGET
 from sim.world.arena import load_arena
 from sim.world.laser import side_all_round
 
-__all__ = ["END_M", "Pass", "at_the_end", "passes", "Track", "read_track", "run_passes",
-           "main"]
+__all__ = ["ARENAS", "END_M", "Pass", "at_the_end", "passes", "Track", "read_track",
+           "run_passes", "main"]
 
+ARENAS = ("exp1", "exp2")   # the rooms with the middle wall
 END_M = (6.0, 3.0)   # the middle wall's end: the midpoint of its 0.1-m end face (exp1.json)
 RADIUS_M = 1.8       # CHOICE: the band's outer edge, 1.2 m, and room for the swing out round it
 SOUTH_M = 0.5        # CHOICE: only points at most this far south of the end (y >= 2.5 m), so
@@ -130,7 +131,8 @@ def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
 def _runs(path: Path) -> list[Path]:
     if (path / "trajectory.csv").exists():
         return [path]
-    runs = [r for r in path.glob("seed*/exp[12]-*") if (r / "trajectory.csv").exists()]
+    runs = [r for r in path.glob("seed*/exp*-*")
+            if r.name.split("-")[0] in ARENAS and (r / "trajectory.csv").exists()]
     return sorted(runs, key=lambda r: (r.name.split("-")[0], int(r.parent.name[4:])))
 
 
