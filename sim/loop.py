@@ -174,7 +174,7 @@ class RunResult:
                                                      self.y[last]),
             "move_fractions": move_fractions(self.move),
             "timing_s": dict(self.timing_s),
-            "regions": {name: region_visit(self.x, self.y, box)
+            "regions": {name: region_visit(self.time_s, self.x, self.y, box)
                         for name, box in self.arena.regions.items()},
             "layer_counts": self.stats["layer_counts"],
             "learned": self.stats["learned"],

@@ -91,10 +91,20 @@ def move_fractions(moves: np.ndarray) -> dict[str, float]:
     return {Move(int(c)).label: float(n / total) for c, n in zip(codes, counts)}
 
 
-def region_visit(x: np.ndarray, y: np.ndarray, box: tuple[float, float, float, float]) -> dict:
-    """Did the robot's centre enter the box, and leave it again afterwards (an escape)?"""
+def region_visit(t: np.ndarray, x: np.ndarray, y: np.ndarray,
+                 box: tuple[float, float, float, float]) -> dict:
+    """Did the robot's centre enter the box, and leave it again afterwards (an escape)? With
+    every visit as [entered s, left s], left None for a visit the run's end cuts short, so that
+    a robot inside at the end can be told from one that is stuck there."""
+    t = np.asarray(t, dtype=float)
     inside = (x >= box[0]) & (x <= box[2]) & (y >= box[1]) & (y <= box[3])
     if not inside.any():
-        return {"entered": False, "escaped": False, "entered_at_step": None}
+        return {"entered": False, "escaped": False, "entered_at_step": None, "visits_s": []}
     first = int(np.argmax(inside))
-    return {"entered": True, "escaped": bool((~inside[first:]).any()), "entered_at_step": first}
+    edges = np.flatnonzero(np.diff(inside.astype(np.int8))) + 1   # first sample of each change
+    starts = ([0] if inside[0] else []) + [int(i) for i in edges if inside[i]]
+    ends = [int(i) for i in edges if not inside[i]]
+    visits = [[float(t[a]), float(t[ends[k]]) if k < len(ends) else None]
+              for k, a in enumerate(starts)]
+    return {"entered": True, "escaped": bool((~inside[first:]).any()), "entered_at_step": first,
+            "visits_s": visits}

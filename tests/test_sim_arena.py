@@ -101,8 +101,23 @@ def test_regions_are_validated_and_reported():
         parse_arena({**base, "regions": {"dead end": [3, 3, 2, 4]}}, name="t", where="t.json")
     arena = parse_arena({**base, "regions": {"corner": [3, 3, 4, 4]}}, name="t", where="t.json")
     assert arena.regions == {"corner": (3.0, 3.0, 4.0, 4.0)}
+    t = np.array([0.0, 0.5, 1.0, 1.5])
     x = np.array([1.0, 3.5, 3.5, 2.0])
     y = np.array([1.0, 3.5, 3.6, 2.0])
-    assert region_visit(x, y, arena.regions["corner"]) == {"entered": True, "escaped": True,
-                                                           "entered_at_step": 1}
-    assert region_visit(x[:3], y[:3], arena.regions["corner"])["escaped"] is False
+    assert region_visit(t, x, y, arena.regions["corner"]) == {
+        "entered": True, "escaped": True, "entered_at_step": 1, "visits_s": [[0.5, 1.5]]}
+    cut_short = region_visit(t[:3], x[:3], y[:3], arena.regions["corner"])
+    assert cut_short["escaped"] is False and cut_short["visits_s"] == [[0.5, None]]
+    assert region_visit(t, x * 0, y * 0, arena.regions["corner"]) == {
+        "entered": False, "escaped": False, "entered_at_step": None, "visits_s": []}
+
+
+def test_region_visits_in_and_out_again():
+    """Inside from the first sample, out, back in until the end: two visits, the last cut
+    short by the run's end."""
+    from sim.metrics import region_visit
+    t = np.arange(6) * 10.0
+    x = np.array([3.5, 3.5, 1.0, 1.0, 3.5, 3.5])
+    visit = region_visit(t, x, np.full(6, 3.5), (3.0, 3.0, 4.0, 4.0))
+    assert visit["visits_s"] == [[0.0, 20.0], [40.0, None]]
+    assert visit["escaped"] is True and visit["entered_at_step"] == 0

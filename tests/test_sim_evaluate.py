@@ -8,7 +8,7 @@ from model.controller import make_controller
 from model.params import DEFAULT, paper_protocol
 from sim.backends.oracle import make_oracle
 from sim.loop import run_experiment
-from sim.research.evaluate import evaluate, main, override
+from sim.research.evaluate import evaluate, kept_regions, main, override
 
 
 def test_override_changes_one_field():
@@ -106,6 +106,18 @@ def test_cli_prints_and_writes_the_figures(tmp_path, capsys):
     fig = json.loads((tmp_path / "nolimiter" / "evaluate.json").read_text())
     assert fig["limiter"] is False and fig["vetoed_steps"] == 0
     assert all(r["vetoed_steps"] == 0 for r in fig["runs"])
+
+
+def test_kept_regions_names_a_visit_cut_short_beside_the_ones_that_ended():
+    def run(seed, visits, escaped):
+        return {"arena": "exp3", "seed": seed, "model_seconds": 1500.0, "escaped": escaped,
+                "visits_s": visits}
+    runs = [run(0, {"west": [[900.0, 1130.0]], "east": [[600.0, 789.5]]}, ["west", "east"]),
+            run(1, {"west": [[1325.0, None]], "east": [[500.0, 844.0]]}, ["east"]),
+            run(2, {"west": [], "east": None}, [])]       # not entered; a summary without visits
+    assert kept_regions(runs) == ("exp3 seed 1 west (entered at 1325 s, inside for the last 175 s)"
+                                  "; the visits that ended lasted 190-344 s")
+    assert kept_regions(runs[:1]) == ""
 
 
 def test_cli_refuses_a_bad_assignment_naming_it(capsys):

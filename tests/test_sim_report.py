@@ -14,7 +14,7 @@ from sim.research.search import (SPACE, _check_defaults, assignments, continued_
 
 
 def _summary(band, collisions=0, vetoed=0, regions=None, all_round=None, stay=30.0):
-    return {"in_band_fraction_last_500s": band, "collisions": collisions,
+    return {"model_seconds": 1500.0, "in_band_fraction_last_500s": band, "collisions": collisions,
             "longest_stay_last_500s_s": stay,
             "in_band_fraction_last_500s_all_round": band if all_round is None else all_round,
             "out_of_band_last_500s": {"near": 0.0, "far": round(1.0 - band, 2), "lost": 0.0},

@@ -76,6 +76,19 @@ def _stay(s: dict) -> str:
     return f"{s['path_length_last_500s_m']:.1f} m, {s['longest_stay_last_500s_s']:.0f} s{stall}"
 
 
+def _visit(visit: dict, model_seconds: float) -> str:
+    """A region escaped, not entered, or entered and inside at the end (since when, if the
+    summary has its visits: `sim.metrics.region_visit`)."""
+    if visit["escaped"]:
+        return "escaped"
+    if not visit["entered"]:
+        return "not entered"
+    if not visit.get("visits_s"):
+        return "entered"
+    since = visit["visits_s"][-1][0]
+    return f"entered at {since:.0f} s, inside for the last {model_seconds - since:.0f} s"
+
+
 def _measures(s: dict) -> str:
     lim = s["limiter"]
     vetoes = (f"{lim['vetoed_steps']} steps ({lim['vetoed_steps_last_500s']} in the last 500 s)"
@@ -93,8 +106,7 @@ def _measures(s: dict) -> str:
             [f"last 500 s: path, longest stay within {STALL_RADIUS_M:g} m of one point",
              _stay(s), "-"]]
     for name, visit in s.get("regions", {}).items():
-        state = "escaped" if visit["escaped"] else "entered" if visit["entered"] else "not entered"
-        rows.append([_e(name), state, _e(paper.get("regions", "-"))])
+        rows.append([_e(name), _visit(visit, s["model_seconds"]), _e(paper.get("regions", "-"))])
     return _table(["", "this run", "paper (Sec. V)"], rows)
 
 

@@ -57,7 +57,8 @@ from sim.research.timeline import runs, timeline_plot
 from sim.world.laser import FRONT_OF_BODY_M, FRONT_OFFSET_M
 from sim.world.robot import FORWARD_SPEED_M_S, TURN_RATE_RAD_S
 
-__all__ = ["override", "evaluate", "evaluate_setting", "figures", "main", "SEEDS", "BACKENDS"]
+__all__ = ["override", "evaluate", "evaluate_setting", "figures", "kept_regions", "main", "SEEDS",
+           "BACKENDS"]
 
 EXPERIMENTS = ("exp1", "exp2", "exp3")
 
@@ -176,7 +177,9 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
              "as_wanted": s["learned_as_wanted"]["as_wanted"],
              "completed": s["learned_as_wanted"]["completed"],
              "escaped": [k for k, v in s["regions"].items() if v["escaped"]],
-             "regions": sorted(s["regions"])}
+             "regions": sorted(s["regions"]),
+             "visits_s": {k: v.get("visits_s") for k, v in s["regions"].items()},
+             "model_seconds": s["model_seconds"]}
             for seed, by_name in results.items() for name, s in by_name.items()]
     n = len(runs)
     return {"runs": runs,
@@ -191,6 +194,26 @@ def figures(results: dict[int, dict[str, dict]]) -> dict:
             "completed": sum(r["completed"] for r in runs),
             "escaped": sum(len(r["escaped"]) for r in runs),
             "regions": sum(len(r["regions"]) for r in runs)}
+
+
+def kept_regions(runs: list[dict]) -> str:
+    """The regions entered and not left, each with the time it was entered and how long the
+    robot had been inside when the run ended, beside how long the visits that did end lasted:
+    a robot inside at the end is not necessarily stuck there. Empty if none (or if the runs'
+    summaries predate visits)."""
+    kept, done = [], []
+    for r in runs:
+        for name, visits in r["visits_s"].items():
+            if not visits:
+                continue
+            done += [b - a for a, b in visits if b is not None]
+            if name not in r["escaped"]:
+                kept.append(f"{r['arena']} seed {r['seed']} {name} (entered at {visits[-1][0]:.0f}"
+                            f" s, inside for the last {r['model_seconds'] - visits[-1][0]:.0f} s)")
+    if not kept:
+        return ""
+    spread = f"{min(done):.0f}-{max(done):.0f} s" if done else "none"
+    return ", ".join(kept) + f"; the visits that ended lasted {spread}"
 
 
 def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 1500.0,
@@ -361,6 +384,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"out of band over the last 500 s (means): {away['near']:.1%} nearer, {away['far']:.1%} "
           f"farther, {away['lost']:.1%} with the wall lost (no wall within 2 m on the follow "
           "side)")
+    if kept := kept_regions(fig["runs"]):
+        print(f"cul-de-sacs not left: {kept}")
     stalls = [f"{r['arena']} seed {r['seed']} ({r['longest_stay_last_500s_s']:.0f} s, "
               f"{r['in_band_last_500s']:.1%} in band)" for r in rep["runs"]
               if is_stall(r["longest_stay_last_500s_s"])]
