@@ -56,6 +56,22 @@ def test_the_command_draws_every_run_of_an_evaluation(tmp_path, capsys):
     assert (tmp_path / "timeline.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def test_relearnings_are_a_first_epoch_logged_again(tmp_path):
+    """JEH learns forward, is interrupted in its turn away's second epoch and resumes it (epoch
+    3 follows, no epoch 1), learns the turn toward, and is learned again from 400 s; KEG only
+    starts. One relearning, timed at its first epoch's update."""
+    rows = [(4, "JEH", "forward", 1), (8, "JEH", "forward", 2), (12, "JEH", "forward", 3),
+            (16, "KEG", "forward", 1), (20, "JEH", "left", 1), (24, "JEH", "left", 2),
+            (90, "JEH", "left", 3), (94, "JEH", "right", 1), (98, "JEH", "right", 2),
+            (102, "JEH", "right", 3), (404, "JEH", "forward", 1), (408, "JEH", "forward", 2),
+            (420, "JEH", "left", 1)]
+    path = tmp_path / "episodes.csv"
+    path.write_text("time_s,cluster,index,situation,movement,epoch\n" + "".join(
+        f"{t:.3f},right,{3 if n == 'JEH' else 5},{n},{m},{e}\n" for t, n, m, e in rows))
+    assert timeline.relearnings(path) == [(404.0, "JEH")]
+    assert timeline.relearnings(tmp_path / "none.csv") == []
+
+
 def test_a_folder_without_runs_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as e:
         timeline.main([str(tmp_path)])

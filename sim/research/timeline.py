@@ -4,8 +4,10 @@ One row per run (`make evaluate`'s ``seed<n>/<experiment>-<backend>/``), time al
 stretches out of the 0.8-1.2 m band as sensed (the figure the target counts) and all round (the
 wall behind the laser's field counted, `sim.world.laser.side_all_round`), the passes round exp1
 and exp2's middle wall's end (`sim.research.wall_end`), the stays of `sim.metrics.STALL_S` or
-more within `sim.metrics.STALL_RADIUS_M` of one point (stalls), and the learning movements. The
-last 500 s, which the target judges, are shaded. It shows in one picture what decides a run's
+more within `sim.metrics.STALL_RADIUS_M` of one point (stalls), the learning movements, and
+where a completed layer-4 neuron is learned again (relearning, `LearningParams.relearn_after_ms`;
+read from ``episodes.csv``), with its situation. The last 500 s, which the target judges, are
+shaded. It shows in one picture what decides a run's
 figure: a pass round the end inside the last 500 s, a stall, or the controller's own misses.
 
     python -m sim.research.timeline out/evaluate/nolimiter     # writes .../timeline.png
@@ -13,6 +15,7 @@ figure: a pass round the end inside the last 500 s, a stall, or the controller's
 
 from __future__ import annotations
 
+import csv
 import sys
 from pathlib import Path
 
@@ -23,13 +26,31 @@ from sim.metrics import LAST_WINDOW_S, STALL_RADIUS_M, STALL_S, in_band, stays
 from sim.research.report import TARGET, save_figure
 from sim.research.wall_end import ARENAS, passes, read_track
 
-__all__ = ["intervals", "runs", "timeline_plot", "main"]
+__all__ = ["intervals", "relearnings", "runs", "timeline_plot", "main"]
 
 
 def intervals(mask: np.ndarray, time_s: np.ndarray, period_s: float) -> list[tuple[float, float]]:
     """The runs of True in ``mask`` as (start, width) in s, each sample ``period_s`` long."""
     edges = np.flatnonzero(np.diff(np.concatenate(([0], np.asarray(mask, np.int8), [0]))))
     return [(float(time_s[a]), (b - a) * period_s) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def relearnings(episodes: Path) -> list[tuple[float, str]]:
+    """(time s, situation) of each time a neuron is learned again, from a run's ``episodes.csv``:
+    the first epoch of a movement its current learning has already logged (a resumed movement
+    logs its next epoch, not its first), timed at that epoch's update. Empty without the file."""
+    if not episodes.exists():
+        return []
+    found, logged = [], {}
+    with episodes.open() as f:
+        for row in csv.DictReader(f):
+            neuron = (row["cluster"], row["index"])
+            seen = logged.setdefault(neuron, set())
+            if row["epoch"] == "1" and row["movement"] in seen:
+                found.append((float(row["time_s"]), row["situation"]))
+                seen.clear()
+            seen.add(row["movement"])
+    return found
 
 
 def runs(evaluation: Path) -> list[Path]:
@@ -43,6 +64,7 @@ def timeline_plot(run_dirs: list[Path], path: Path, *, title: str) -> Path:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
     fig, ax = plt.subplots(figsize=(11.0, 0.34 * len(run_dirs) + 1.6))
@@ -67,6 +89,9 @@ def timeline_plot(run_dirs: list[Path], path: Path, *, title: str) -> Path:
         ax.broken_barh([(a, b - a) for a, b in stays(t, k.x_m, k.y_m) if b - a >= STALL_S],
                        (y - 0.45, 0.9), facecolors="none", edgecolors="tab:orange",
                        hatch="////", lw=0.8)
+        for at, situation in relearnings(run / "episodes.csv"):
+            ax.plot(at, y + 0.3, marker="v", color="black", ms=3.5, lw=0)
+            ax.text(at, y + 0.42, situation, fontsize=4.5, ha="center", va="bottom")
         band = s["in_band_fraction_last_500s"]
         ax.text(1.005, y, f"{band:.1%}", transform=ax.get_yaxis_transform(), va="center",
                 fontsize=7, fontweight="bold" if band >= TARGET else "normal")
@@ -86,8 +111,10 @@ def timeline_plot(run_dirs: list[Path], path: Path, *, title: str) -> Path:
         Patch(facecolor="none", edgecolor="tab:orange", hatch="////",
               label=f"a stall ({STALL_S:.0f} s within {STALL_RADIUS_M:g} m)"),
         Patch(color="tab:green", label="a learning movement"),
+        Line2D([], [], marker="v", color="black", ms=3.5, lw=0,
+               label="a neuron learned again (its situation)"),
         Patch(color="grey", alpha=0.25, label="the last 500 s")],
-        fontsize=7, ncol=6, loc="lower center", bbox_to_anchor=(0.5, 1.0 + 0.5 / len(run_dirs)),
+        fontsize=7, ncol=4, loc="lower center", bbox_to_anchor=(0.5, 1.0 + 0.5 / len(run_dirs)),
         frameon=False)
     return save_figure(fig, path)
 
