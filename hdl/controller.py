@@ -115,7 +115,7 @@ def slot_word(in0: int, in1: int, neuron: int) -> int:
 # the protocol variants of model.params (docs/learning.md) the RTL does not implement, and
 # their "off" values (the others are generated only when on: `Controller`)
 _VARIANTS_OFF = {"turn_epoch_ticks": lambda fx: fx.epoch_ticks, "persist_l1": lambda fx: 0,
-                 "stop_l1": lambda fx: 0}
+                 "stop_l1": lambda fx: 0, "relearn_progress_mm": lambda fx: 0}
 
 
 def has_hold(fixed: FixedParams) -> bool:
@@ -240,8 +240,9 @@ class Controller(wiring.Component):
     Parameters
     ----------
     fixed : FixedParams
-        `model.fixed.derive(params)`. Every protocol variant but turn_epoch_ticks and the
-        movement held until layer 1 changes (persist_l1, stop_l1) is accepted.
+        `model.fixed.derive(params)`. Every protocol variant but turn_epoch_ticks, the
+        movement held until layer 1 changes (persist_l1, stop_l1) and relearning's count
+        restarted on progress (relearn_progress_mm) is accepted.
     seed : int
         The controller seed: the movement orders are `movement_orders(seed, away_first=...)`
         (a ROM), as in `model.controller.GoldenController(seed=seed)`.

@@ -74,6 +74,7 @@ def _float_constant_values(p: ControllerParams, fx) -> dict:
         eta=p.learning.eta_na, ase_init=p.learning.ase_init_na, ase_max=p.learning.ase_max_na,
         turn_small_difference=p.learning.turn_small_difference_na,
         forward_stop=p.learning.forward_stop_m,
+        relearn_progress=p.learning.relearn_progress_m, progress_scale=1000.0,   # H[HOLD_BEST]: mm
     )
     fields.update(_shared_constants(fx))
     return _values_only(fields)
@@ -96,7 +97,8 @@ def _shared_constants(fx) -> dict:
 def _golden_constant_values(fx) -> dict:
     fields = {k: getattr(fx, k) for k in fx.__dataclass_fields__}
     fields.update(turn_near=fx.turn_near_mm, turn_far=fx.turn_far_mm, phase_eps=0,
-                  forward_stop=fx.forward_stop_mm)
+                  forward_stop=fx.forward_stop_mm, relearn_progress=fx.relearn_progress_mm,
+                  progress_scale=1)
     return _values_only(fields)
 
 

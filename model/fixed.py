@@ -123,6 +123,7 @@ class FixedParams:
     regime_from_start: int
     regime_from_layer1: int
     relearn_ticks: int
+    relearn_progress_mm: int  # LearningParams.relearn_progress_m; 0: off
     turn_from_start: int
     away_first: int        # LearningParams.away_first: the movement orders (selforg)
     forward_stop_mm: int   # LearningParams.forward_stop_m; 0: off
@@ -217,6 +218,7 @@ def derive(p: ControllerParams = DEFAULT) -> FixedParams:
         turn_epoch_ticks=lp.turn_epoch_ms or lp.epoch_ms,
         regime_from_start=int(lp.regime_from_start),
         regime_from_layer1=int(lp.regime_from_layer1), relearn_ticks=lp.relearn_after_ms,
+        relearn_progress_mm=round(lp.relearn_progress_m * 1000),
         turn_from_start=int(lp.turn_from_start), away_first=int(lp.away_first),
         forward_stop_mm=round(lp.forward_stop_m * 1000),
         act_shift=act.decay_shift, act_inc=act.increment, act_max=2 ** act.bits - 1,

@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from .frame import D_MAX_M
+
 __all__ = [
     "SynapseClass", "NeuronParams", "ReceptorParams", "ActivityParams", "LearningParams",
     "MotorParams", "ControllerParams", "DEFAULT", "SYNAPSE_CLASS_NAMES",
@@ -195,6 +197,12 @@ class LearningParams:
     relearn_after_ms: int = 40000   # after this long out of the target distance (turn regime
                                     # not 0) with no episode running, the completed follow-side
                                     # layer-4 winner is learned again; 0: never
+    relearn_progress_m: float = 0.0  # the time out of the target distance counts again from
+                                    # zero whenever the distance (min(d_side, d_front), as the
+                                    # regime reads it) comes this much nearer the target range
+                                    # than it has been since the count started, so a winner
+                                    # bringing the robot back is not learned again; 0: off
+                                    # (docs/learning.md, "What to try next"; the RTLs refuse it)
     away_first: bool = True         # each layer-4 neuron learns forward, then the turn away
                                     # from its cluster's side, then the turn toward it, the
                                     # order with the best worst runs (docs/learning.md, "The
@@ -234,6 +242,11 @@ class LearningParams:
         if not isinstance(self.away_first, bool):
             raise ValueError(f"LearningParams.away_first must be true or false, "
                              f"not {self.away_first!r}")
+        progress = self.relearn_progress_m
+        if isinstance(progress, bool) or not isinstance(progress, (int, float)) \
+                or not 0.0 <= progress <= D_MAX_M:
+            raise ValueError(f"LearningParams.relearn_progress_m must be 0 (off) to {D_MAX_M} m, "
+                             f"not {progress!r}")
         for name in ("start_hold_ms", "turn_epoch_ms", "relearn_after_ms"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= 65535:

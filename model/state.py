@@ -106,6 +106,7 @@ State = namedtuple("State", [f.name for f in FIELDS])
 # hold it beside the state (the lane controller only in a build with a variant on)
 HOLD_INITIAL = (-1, -1, 0, 0, 0, 0, 0)
 HOLD_PERSIST_INITIAL = (0, -1, -1, -1, -1)      # model.blocks.motor.PERSIST_*
+HOLD_PROGRESS_INITIAL = (0,)                    # model.blocks.learning.HOLD_BEST, after those
 HOLD = Field("hold", (len(HOLD_INITIAL),), INT, signed=True)
 FIELD = {f.name: f for f in FIELDS + (HOLD,)}
 DYNAMIC = tuple(f.name for f in FIELDS if f.role == TICK)        # the arrays the tick changes
@@ -119,10 +120,13 @@ def new_hold(fixed=None) -> np.ndarray:
     latched at the episode's start, how long the follow-side winner has held out of the target
     distance, (13)'s value when the movement started (turn_from_start); with
     ``fixed.persist_l1`` (`model.blocks.motor`) also whether the latched movement persists and
-    the layer-1 neurons active at its latch."""
+    the layer-1 neurons active at its latch; with ``fixed.relearn_progress_mm`` (those slots as
+    well, then) the distance from the target range nearest since the time out of it began."""
     hold = HOLD_INITIAL
-    if fixed is not None and fixed.persist_l1:
+    if fixed is not None and (fixed.persist_l1 or fixed.relearn_progress_mm):
         hold += HOLD_PERSIST_INITIAL
+    if fixed is not None and fixed.relearn_progress_mm:
+        hold += HOLD_PROGRESS_INITIAL
     return np.array(hold, np.int64)
 
 

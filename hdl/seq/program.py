@@ -469,6 +469,9 @@ def build(*, fixed: FixedParams, seed: int = 0) -> tuple[Program, Layout]:
     if fixed.persist_l1 or fixed.stop_l1:
         raise ValueError("the sequencer does not implement the movement held until layer 1 "
                          "changes (MotorParams.persist_until_layer1_change); it must be off")
+    if fixed.relearn_progress_mm:
+        raise ValueError("the sequencer does not implement relearning's count restarted on "
+                         "progress (LearningParams.relearn_progress_m); it must be 0")
     g = _Gen(fixed, seed)
     g.b.entry("init")
     init(g)

@@ -22,7 +22,8 @@ once that winner has held for C.start_hold_ticks; the turn reward regime is latc
 episode starts (C.regime_from_start); the turn reward regime is read from the active layer-1
 neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the
 target distance for C.relearn_ticks with no episode running, the completed follow-side winner
-is learned again; a turn epoch is scored on the change of (13)'s value since its movement
+is learned again (C.relearn_progress: the count starts again whenever the distance comes that
+much nearer the target range than it has been since the count began); a turn epoch is scored on the change of (13)'s value since its movement
 started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start); a
 learning forward whose frame's dfront is at or below C.forward_stop ends on that tick, its epoch
 scored, the movement finished and cut, and the latched forward cleared (0: off).
@@ -43,6 +44,7 @@ from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
 from .selforg import FORWARD, LEFT, PERMUTATIONS, RIGHT
 HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
+HOLD_BEST = 12   # C.relearn_progress: H[12], after motor.PERSIST_* (model.state.new_hold)
 TURN_KEPT = 6   # C.turn_from_start: the value of a turn that leaves the closest sonar where it was
 
 
@@ -98,7 +100,7 @@ def _finish(S, j, m, forward_cut, turn_cut, C):
 
 
 @njit(inline="always")
-def _track_winners(S, H, C, follow, regime):
+def _track_winners(S, H, C, follow, regime, frame):
     for side in range(2):
         w = S.active[T.C_L4[side]]
         if w != H[HOLD_WINNER + side]:
@@ -114,6 +116,16 @@ def _track_winners(S, H, C, follow, regime):
     if regime == 0 or S.ep[EP_RUNNING]:
         H[HOLD_OUT] = 0
         return
+    if C.relearn_progress > 0:
+        # the count starts again whenever the distance comes relearn_progress nearer the
+        # target range than at its best since the count began (H[HOLD_BEST], in mm)
+        d = frame[0] if frame[4] == 0 else frame[2]
+        if frame[1] < d:
+            d = frame[1]
+        away = int((d - C.turn_far if regime > 0 else C.turn_near - d) * C.progress_scale)
+        if H[HOLD_OUT] == 0 or away < H[HOLD_BEST] - int(C.relearn_progress * C.progress_scale):
+            H[HOLD_BEST] = away
+            H[HOLD_OUT] = 0
     if H[HOLD_OUT] < C.relearn_ticks:
         H[HOLD_OUT] += 1
     w = H[HOLD_WINNER + follow]
@@ -151,7 +163,7 @@ def layer1_regime(S, follow, regime):
 @njit(inline="always")
 def step(S, H, C, frame, sonar, follow, regime, vetoed, td_epoch, td_start, forward_cut,
          turn_cut):
-    _track_winners(S, H, C, follow, regime)
+    _track_winners(S, H, C, follow, regime, frame)
     if C.regime_from_layer1:
         regime_now = layer1_regime(S, follow, regime)
     else:
