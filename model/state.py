@@ -34,7 +34,7 @@ from .fixed import ASE_BITS, F_SYN, MEM_BITS, FixedParams
 
 __all__ = ["Field", "FIELDS", "FIELD", "State", "Buffers", "allocate", "initial", "LOG_CAPACITY",
            "N_LOG_FIELDS", "LOG_COLUMNS", "filled_log", "EP_FIELDS", "EP_RUNNING", "EP_L4",
-           "EP_MOVEMENT", "EP_TICK", "EP_CHANGED", "EP_L1", "HOLD", "new_hold",
+           "EP_MOVEMENT", "EP_TICK", "EP_CHANGED", "EP_L1", "HOLD", "HOLD_BEST", "new_hold",
            "DYNAMIC", "STATIC", "RECORD", "ReadbackRegion", "readback_regions", "width",
            "Difference", "diff"]
 
@@ -106,7 +106,8 @@ State = namedtuple("State", [f.name for f in FIELDS])
 # hold it beside the state (the lane controller only in a build with a variant on)
 HOLD_INITIAL = (-1, -1, 0, 0, 0, 0, 0)
 HOLD_PERSIST_INITIAL = (0, -1, -1, -1, -1)      # model.blocks.motor.PERSIST_*
-HOLD_PROGRESS_INITIAL = (0,)                    # model.blocks.learning.HOLD_BEST, after those
+HOLD_PROGRESS_INITIAL = (0,)                    # H[HOLD_BEST], after those (relearn_progress)
+HOLD_BEST = len(HOLD_INITIAL) + len(HOLD_PERSIST_INITIAL)
 HOLD = Field("hold", (len(HOLD_INITIAL),), INT, signed=True)
 FIELD = {f.name: f for f in FIELDS + (HOLD,)}
 DYNAMIC = tuple(f.name for f in FIELDS if f.role == TICK)        # the arrays the tick changes

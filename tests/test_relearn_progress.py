@@ -13,6 +13,7 @@ from model.blocks.receptors import turn_regime
 from model.controller import golden_constants, initial_state, new_hold
 from model.fixed import ONE, derive
 from model.params import DEFAULT, LearningParams
+from model.state import HOLD_BEST
 
 RELEARN_MS = 100                 # ticks of 1 ms
 FOLLOW = 1                       # right: frame[2] is the follow side's distance
@@ -58,7 +59,8 @@ def test_a_robot_coming_back_is_not_relearned_one_standing_off_is():
 def test_the_best_distance_has_its_own_slot_of_the_state():
     assert len(new_hold(derive(_params(0.0)))) == 7
     hold = new_hold(derive(_params(0.05)))
-    assert len(hold) == learning.HOLD_BEST + 1 and hold[learning.HOLD_BEST] == 0
+    # after the 7 slots of every variant and the motor persistence's 5
+    assert len(hold) == 13 and HOLD_BEST == 12 and hold[HOLD_BEST] == 0
 
 
 @pytest.mark.parametrize("bad", [-0.01, 2.5, True, "0.05", float("nan")])

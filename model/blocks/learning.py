@@ -23,10 +23,11 @@ episode starts (C.regime_from_start); the turn reward regime is read from the ac
 neurons rather than the distances (C.regime_from_layer1); once the robot has been out of the
 target distance for C.relearn_ticks with no episode running, the completed follow-side winner
 is learned again (C.relearn_progress: the count starts again whenever the distance comes that
-much nearer the target range than it has been since the count began); a turn epoch is scored on the change of (13)'s value since its movement
-started or resumed, 6 + value now - value then, clamped to 0..7 (C.turn_from_start); a
-learning forward whose frame's dfront is at or below C.forward_stop ends on that tick, its epoch
-scored, the movement finished and cut, and the latched forward cleared (0: off).
+much nearer the target range than it has been since the count began); a turn epoch is scored
+on the change of (13)'s value since its movement started or resumed, 6 + value now - value
+then, clamped to 0..7 (C.turn_from_start); a learning forward whose frame's dfront is at or
+below C.forward_stop ends on that tick, its epoch scored, the movement finished and cut, and
+the latched forward cleared (0: off).
 
 A vetoed learning movement (the frame's ``vetoed``: the host's safety layer did not drive the
 last command, which while a movement is learned is that movement) is not scored: its epoch ends
@@ -39,12 +40,11 @@ no frame is vetoed.
 from numba import njit
 
 from .. import topology as T
-from ..state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK
+from ..state import EP_CHANGED, EP_L1, EP_L4, EP_MOVEMENT, EP_RUNNING, EP_TICK, HOLD_BEST
 from . import motor
 from .receptors import TURN_VALUE_MAX, turn_value
 from .selforg import FORWARD, LEFT, PERMUTATIONS, RIGHT
 HOLD_WINNER, HOLD_TICKS, HOLD_REGIME, HOLD_OUT, HOLD_VALUE = 0, 2, 4, 5, 6  # H[0:2], H[2:4], H[4:7]
-HOLD_BEST = 12   # C.relearn_progress: H[12], after motor.PERSIST_* (model.state.new_hold)
 TURN_KEPT = 6   # C.turn_from_start: the value of a turn that leaves the closest sonar where it was
 
 

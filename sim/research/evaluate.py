@@ -212,8 +212,9 @@ def kept_regions(runs: list[dict]) -> str:
                             f" s, inside for the last {r['model_seconds'] - visits[-1][0]:.0f} s)")
     if not kept:
         return ""
-    spread = f"{min(done):.0f}-{max(done):.0f} s" if done else "none"
-    return ", ".join(kept) + f"; the visits that ended lasted {spread}"
+    ended = (f"the visits that ended lasted {min(done):.0f}-{max(done):.0f} s" if done
+             else "no visit ended")
+    return ", ".join(kept) + f"; {ended}"
 
 
 def evaluate_setting(setting: Setting, *, seeds: list[int], duration_s: float = 1500.0,

@@ -7,8 +7,8 @@ and exp2's middle wall's end (`sim.research.wall_end`), the stays of `sim.metric
 more within `sim.metrics.STALL_RADIUS_M` of one point (stalls), the learning movements, and
 where a completed layer-4 neuron is learned again (relearning, `LearningParams.relearn_after_ms`;
 read from ``episodes.csv``), with its situation. The last 500 s, which the target judges, are
-shaded. It shows in one picture what decides a run's
-figure: a pass round the end inside the last 500 s, a stall, or the controller's own misses.
+shaded. It shows in one picture what decides a run's figure: a pass round the end inside the
+last 500 s, a stall, or the controller's own misses.
 
     python -m sim.research.timeline out/evaluate/nolimiter     # writes .../timeline.png
 """
