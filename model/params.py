@@ -183,8 +183,12 @@ class LearningParams:
     # defaults: docs/model.md, "Departures from the paper".
     interrupt_on_winner_change: bool = False  # an epoch in which the layer-4 winner of the
                                               # episode's cluster changed interrupts it
-    start_hold_ms: int = 0          # an episode starts/resumes only once the layer-4 winner has
-                                    # held this long (a saturating counter per cluster)
+    start_hold_ms: int = 1000       # an episode starts/resumes only once the layer-4 winner has
+                                    # held this long (a saturating counter per cluster): without
+                                    # it most learning movements start on a winner that holds
+                                    # for a fraction of a second, and are scored in another
+                                    # neuron's situation (docs/learning.md, "A learning movement
+                                    # starts on a settled winner")
     turn_epoch_ms: int = 0          # epoch of the turn movements; 0: epoch_ms
     regime_from_start: bool = True  # turn reward regime (13) latched when the episode starts
     regime_from_layer1: bool = False  # turn reward regime (13) read from the active layer-1

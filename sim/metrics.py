@@ -19,7 +19,7 @@ BAND_M = (0.8, 1.2)     # Figs. 22 and 25
 LAST_WINDOW_S = 500.0   # "During the final 500 s, the robot did not stray outside" (Sec. V)
 # A stall: the robot's centre stays within STALL_RADIUS_M of one point for STALL_S or more. A
 # robot turning left and right in place in a corner can stay in the band without following any
-# wall; the controller's own manoeuvres in place (a 180-degree turn takes 42 s at 0.075 rad/s,
+# wall; the controller's own manoeuvres in place (a 180-degree turn takes 31 s at 0.1 rad/s,
 # a neuron's three learning movements 36 s) stay shorter.
 STALL_RADIUS_M = 0.3
 STALL_S = 120.0

@@ -59,6 +59,7 @@ ROWS = {
     "turn_reward": ({"learning.turn_from_start"}, 0.3, True),
     "regime_timing": ({"learning.regime_from_start"}, 0.3, True),
     "hysteresis": ({"activity.hysteresis"}, 0.3, True),
+    "start_hold": ({"learning.start_hold_ms"}, 0.3, True),
     "relearning": ({"learning.relearn_after_ms"}, 0.3, True),
     "movement_order": ({"learning.away_first"}, 0.3, True),
     "limiter": (set(), 0.3, False),

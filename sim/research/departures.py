@@ -90,6 +90,12 @@ DEPARTURES: tuple[Departure, ...] = (
     Departure("movement_order", "the three movements of a layer-4 neuron 'selected in a random "
               "order'", "V", "forward, then the turn away from the neuron's side, then the "
               "turn toward it", sets=("learning.away_first=false",)),
+    Departure("start_hold", "a learning movement starts at a layer-4 neuron's output spike: "
+              "'the network then begins to learn ... when the same layer 4 neuron outputs "
+              "subsequent spikes'", "III-E",
+              f"it starts or resumes only once its neuron has been its cluster's active neuron "
+              f"for {DEFAULT.learning.start_hold_ms / 1000:g} s",
+              sets=("learning.start_hold_ms=0",)),
     Departure("relearning", "learning once, for each novel environment", "III-F, V",
               f"a situation out of the target distance for "
               f"{DEFAULT.learning.relearn_after_ms / 1000:g} s is learned again",

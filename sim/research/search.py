@@ -48,7 +48,7 @@ SPACE: dict[str, tuple] = {
     "learning.away_first": (True, False),
     "activity.hysteresis": (2048, 0, 1024, 4096),
     "activity.decay_shift": (8, 9, 10),
-    "learning.start_hold_ms": (0, 150, 300, 600, 1000),
+    "learning.start_hold_ms": (1000, 0, 300, 600, 2000),
     "learning.relearn_after_ms": (40000, 0, 10000, 20000),
     "learning.turn_small_difference_na": (1.5, 0.75, 3.0),
     "receptors.isi_at_zero_ms": (160.0, 159.0),

@@ -32,9 +32,12 @@ __all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYP
 # distance takes the SNN seconds to reach layer 4 (sim.research.step_response): at 0.05 m/s the
 # robot moves about 0.1-0.25 m in that time, and the rule-based reference driving the wanted
 # table on the layer-4 winners keeps the band (docs/learning.md). The learning epoch
-# (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation).
+# (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation). The
+# turn is quick enough to shorten the passes round a wall's free end, where the side region
+# reads 2 m until the end comes back into the laser's field (docs/learning.md, "What limits the
+# band"); with forward it drives an arc of 0.5 m.
 FORWARD_SPEED_M_S = 0.05
-TURN_RATE_RAD_S = 0.075
+TURN_RATE_RAD_S = 0.1
 ROBOT_COLLISION_TYPE = 1
 
 
