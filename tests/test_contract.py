@@ -31,7 +31,7 @@ pytestmark = pytest.mark.xdist_group("test_contract")
 
 DESIGNS = [LaneDesign(), LaneDesign(lanes=4), LaneDesign(params=paper_protocol(), seed=3),
            SequencerDesign(), SequencerDesign(ram="ice40"), SequencerDesign(seed=5)]
-STREAM_TICKS = 6000         # the default parameters' first movement: tick 5490 of this stream
+STREAM_TICKS = 8000         # the default parameters' first movement: tick 7534 of this stream
 TELEMETRY = [item for f in P.RESPONSE_FIELDS for item in f.items]
 
 
