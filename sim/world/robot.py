@@ -34,8 +34,8 @@ __all__ = ["Robot", "FORWARD_SPEED_M_S", "TURN_RATE_RAD_S", "ROBOT_COLLISION_TYP
 # table on the layer-4 winners keeps the band (docs/learning.md). The learning epoch
 # (LearningParams.epoch_ms) is set to match (the `epoch` row of docs/model.md's ablation). The
 # turn is quick enough to shorten the passes round a wall's free end, where the side region
-# reads 2 m until the end comes back into the laser's field (docs/learning.md, "What limits the
-# band"); with forward it drives an arc of 0.5 m.
+# reads 2 m until the end comes back into the laser's field (docs/learning.md, "A learning
+# movement starts on a settled winner"); with forward it drives an arc of 0.5 m.
 FORWARD_SPEED_M_S = 0.05
 TURN_RATE_RAD_S = 0.1
 ROBOT_COLLISION_TYPE = 1
