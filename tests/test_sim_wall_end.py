@@ -93,3 +93,40 @@ def test_a_folder_without_runs_or_a_broken_run_is_refused(tmp_path, capsys):
         wall_end.main([str(tmp_path)])
     assert e.value.code == 2
     assert "exp2-golden: not a readable run (KeyError: 'follow')" in capsys.readouterr().err
+
+
+def test_a_loss_of_the_wall_is_split_at_the_first_turn_toward_it():
+    # the wall lost at 10-15 s (turned toward from 12 s), 20-22 s (never turned toward) and from
+    # 30 s to the end (not over: left out); in band meanwhile, and turning toward at 16-17 s
+    t = np.arange(4000) * PERIOD_S
+    d = np.where(((t >= 10) & (t < 15)) | ((t >= 20) & (t < 22)) | (t >= 30), 2.0, 1.0)
+    toward = ((t >= 12) & (t < 14)) | ((t >= 16) & (t < 17))
+    found = wall_end.losses(t, d, toward)
+    assert [(q.start_s, q.end_s) for q in found] == [pytest.approx((10.0, 15.0)),
+                                                     pytest.approx((20.0, 22.0))]
+    assert found[0].to_turn_s == pytest.approx(2.0)
+    assert found[1].to_turn_s is None
+    # 1.99 m is a wall seen, not lost
+    assert wall_end.losses(t[:3], np.array([1.99, 2.0, 1.0]), np.zeros(3, bool))[0].start_s \
+        == pytest.approx(PERIOD_S)
+
+
+def test_the_report_gives_the_losses_of_the_passes_with_the_wheels_movement(tmp_path, capsys):
+    run = tmp_path / "seed0" / "exp1-golden"
+    _write_run(run, 600.0, [(520.0, 560.0)], [(520.0, 524.0, 2.0), (530.0, 536.0, 2.0)])
+    # the same run with the wheels' movement: forward, turning right (toward the wall followed
+    # on the right) from 521 s and from 535 s: 1 s and 5 s after each loss began
+    lines = run.joinpath("trajectory.csv").read_text().splitlines()
+    rows = [lines[0] + ",driven"]
+    for row in lines[1:]:
+        t = float(row.split(",")[0])
+        rows.append(row + "," + ("forward+right" if 521 <= t < 523 or 535 <= t < 536
+                                 else "forward"))
+    run.joinpath("trajectory.csv").write_text("\n".join(rows) + "\n")
+    (q,), _, _ = wall_end.run_passes(run)
+    assert [(x.start_s, x.end_s, x.to_turn_s) for x in q.losses] == [
+        pytest.approx((520.0, 524.0, 1.0)), pytest.approx((530.0, 536.0, 5.0))]
+    assert wall_end.main([str(tmp_path)]) == 0
+    assert ("the wall lost 2 times a pass (median, 2-2), 5.0 s each (median); the wheels turn "
+            "toward the wall 3.0 s after it is lost and it is seen again 2.0 s later (medians of "
+            "the 2 of 2 losses that turn)") in capsys.readouterr().out

@@ -16,7 +16,10 @@ laser's field counted, `sim.world.laser.side_all_round`: how much of it the robo
 band while its laser did not see the end). Per evaluation: the passes after the first
 `SETTLED_S` (the first pass comes while the network is still learning), their median time out of
 band, and how many runs reach the target, and would with no time out of band at the end in their
-last 500 s.
+last 500 s. Where the trajectory has the wheels' movement (``driven``), each pass is also split
+into its losses, the stretches with the wall lost (the region at the 2-m clamp), and each loss
+into the time before the wheels first turn toward the follow side (the perception's lag: the
+robot drives on as it was) and the time after it until the wall is seen again.
 
     python -m sim.research.wall_end out/evaluate/nolimiter out/evaluate/oracle-l4_nolimiter
 """
@@ -33,13 +36,14 @@ from pathlib import Path
 import numpy as np
 
 from sim import cli
+from model.frame import D_MAX_M, Move
 from sim.metrics import LAST_WINDOW_S, in_band
 from sim.research.report import TARGET
 from sim.world.arena import load_arena
 from sim.world.laser import side_all_round
 
-__all__ = ["ARENAS", "END_M", "Pass", "at_the_end", "passes", "Track", "read_track",
-           "run_passes", "main"]
+__all__ = ["ARENAS", "END_M", "Loss", "Pass", "at_the_end", "losses", "passes", "Track",
+           "read_track", "run_passes", "main"]
 
 ARENAS = ("exp1", "exp2")   # the rooms with the middle wall
 END_M = (6.0, 3.0)   # the middle wall's end: the midpoint of its 0.1-m end face (exp1.json)
@@ -52,13 +56,41 @@ SETTLED_S = 500.0    # passes that start later are the learned network's, not th
 
 
 @dataclass(frozen=True)
+class Loss:
+    """A stretch with the follow-side wall lost: the times of its first sample and of the first
+    sample that sees the wall again (s), and the time from its start until the wheels first turn
+    toward the follow side (s; None: they did not before the wall came back)."""
+    start_s: float
+    end_s: float
+    to_turn_s: float | None
+
+
+@dataclass(frozen=True)
 class Pass:
     """One pass round the end: the times of its first and last samples, its time out of the
-    band (s), as sensed and all round."""
+    band (s), as sensed and all round, and its `losses` (empty without the wheels' movement)."""
     start_s: float
     end_s: float
     out_of_band_s: float
     out_of_band_all_round_s: float
+    losses: tuple[Loss, ...] = ()
+
+
+def losses(time_s: np.ndarray, d_follow: np.ndarray, toward: np.ndarray) -> list[Loss]:
+    """The stretches of ``d_follow`` at the 2-m clamp (`model.frame.D_MAX_M`: no wall within the
+    region), each with the time until the first sample of ``toward`` (per sample: the wheels
+    turn toward the follow side) within it; a stretch the samples end in is left out."""
+    lost = d_follow >= D_MAX_M
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], lost.astype(np.int8), [0]))))
+    found = []
+    for first, stop in zip(edges[::2], edges[1::2]):
+        if stop == lost.size:
+            break
+        turned = np.flatnonzero(toward[first:stop])
+        found.append(Loss(float(time_s[first]), float(time_s[stop]),
+                          float(time_s[first + turned[0]] - time_s[first]) if turned.size
+                          else None))
+    return found
 
 
 def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -68,19 +100,24 @@ def at_the_end(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarray,
-           d_all_round: np.ndarray, *, period_s: float) -> list[Pass]:
+           d_all_round: np.ndarray, *, period_s: float,
+           toward: np.ndarray | None = None) -> list[Pass]:
     """The passes round `END_M` in a trajectory sampled every ``period_s``: each stay
     `at_the_end` of `MIN_PASS_S` or more, with its time out of the band (`sim.metrics.in_band`)
-    on the follow side, sensed (``d_follow``) and all round (``d_all_round``)."""
+    on the follow side, sensed (``d_follow``) and all round (``d_all_round``), and, given
+    ``toward`` (per sample: the wheels turn toward the follow side), its `losses`."""
     near = at_the_end(x, y)
     out, out_all_round = ~in_band(d_follow), ~in_band(d_all_round)
     edges = np.flatnonzero(np.diff(np.concatenate(([0], near.astype(np.int8), [0]))))
     found = []
     for first, stop in zip(edges[::2], edges[1::2]):
         if time_s[stop - 1] - time_s[first] >= MIN_PASS_S:
+            lost = () if toward is None else tuple(
+                losses(time_s[first:stop], d_follow[first:stop], toward[first:stop]))
             found.append(Pass(float(time_s[first]), float(time_s[stop - 1]),
                               float(np.count_nonzero(out[first:stop]) * period_s),
-                              float(np.count_nonzero(out_all_round[first:stop]) * period_s)))
+                              float(np.count_nonzero(out_all_round[first:stop]) * period_s),
+                              lost))
     return found
 
 
@@ -88,13 +125,15 @@ def passes(time_s: np.ndarray, x: np.ndarray, y: np.ndarray, d_follow: np.ndarra
 class Track:
     """A run's trajectory as `run_passes` and `sim.research.timeline` read it: per sample the
     time (s), the centre (m), the follow-side distance as sensed and all round (m), whether a
-    learning movement ran (None for a trajectory without that column); and its summary."""
+    learning movement ran and whether the wheels turned toward the follow side (each None for a
+    trajectory without its column, ``learning`` or ``driven``); and its summary."""
     time_s: np.ndarray
     x_m: np.ndarray
     y_m: np.ndarray
     d_follow_m: np.ndarray
     d_all_round_m: np.ndarray
     learning: np.ndarray | None
+    toward: np.ndarray | None
     summary: dict
 
     @property
@@ -105,7 +144,8 @@ class Track:
 def read_track(run: Path) -> Track:
     """The `Track` of the run in directory ``run`` (`sim.output.files`)."""
     summary = json.loads((run / "summary.json").read_text())
-    key = "d_right_m" if summary["follow"] == "right" else "d_left_m"
+    right = summary["follow"] == "right"
+    key = "d_right_m" if right else "d_left_m"
     arena = load_arena(run / "arena.json")
     with (run / "trajectory.csv").open() as f:
         header, *rows = csv.reader(f)
@@ -113,8 +153,11 @@ def read_track(run: Path) -> Track:
     t, x, y, h, d = (table[:, header.index(k)].astype(float)
                      for k in ("time_s", "x_m", "y_m", "heading_deg", key))
     learning = table[:, header.index("learning")] == "1" if "learning" in header else None
+    turn = (Move.RIGHT if right else Move.LEFT).label
+    toward = (np.char.find(table[:, header.index("driven")], turn) >= 0
+              if "driven" in header else None)
     return Track(t, x, y, d, side_all_round(arena.walls, x, y, np.radians(h), arena.follow),
-                 learning, summary)
+                 learning, toward, summary)
 
 
 def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
@@ -124,8 +167,8 @@ def run_passes(run: Path) -> tuple[list[Pass], float, dict]:
     last = k.time_s >= k.summary["model_seconds"] - LAST_WINDOW_S
     lost_there = (float(np.mean((at_the_end(k.x_m, k.y_m) & ~in_band(k.d_follow_m))[last]))
                   if last.any() else 0.0)
-    return (passes(k.time_s, k.x_m, k.y_m, k.d_follow_m, k.d_all_round_m, period_s=k.period_s),
-            lost_there, k.summary)
+    return (passes(k.time_s, k.x_m, k.y_m, k.d_follow_m, k.d_all_round_m, period_s=k.period_s,
+                   toward=k.toward), lost_there, k.summary)
 
 
 def _runs(path: Path) -> list[Path]:
@@ -134,6 +177,26 @@ def _runs(path: Path) -> list[Path]:
     runs = [r for r in path.glob("seed*/exp*-*")
             if r.name.split("-")[0] in ARENAS and (r / "trajectory.csv").exists()]
     return sorted(runs, key=lambda r: (r.name.split("-")[0], int(r.parent.name[4:])))
+
+
+def _print_losses(per_pass: list[list[Loss]]) -> None:
+    """The losses of the wall in the given passes: how many a pass, how long, and the median
+    time before and after the wheels turn toward the follow side."""
+    every = [q for p in per_pass for q in p]
+    if not every:
+        return
+    count = [len(p) for p in per_pass]
+    turned = [q for q in every if q.to_turn_s is not None]
+    line = (f"  the wall lost {statistics.median(count):g} times a pass (median, {min(count)}-"
+            f"{max(count)}), {statistics.median(q.end_s - q.start_s for q in every):.1f} s "
+            f"each (median)")
+    if turned:
+        before = statistics.median(q.to_turn_s for q in turned)
+        after = statistics.median(q.end_s - q.start_s - q.to_turn_s for q in turned)
+        line += (f"; the wheels turn toward the wall {before:.1f} s after it is lost and it is "
+                 f"seen again {after:.1f} s later (medians of the {len(turned)} of {len(every)} "
+                 "losses that turn)")
+    print(line)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -147,6 +210,7 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"{path}: no exp1 or exp2 run with a trajectory.csv")
         print(f"{path}: passes round the middle wall's end (start-end s: time out of band)")
         settled, settled_all_round, there, reach, reach_without = [], [], 0, 0, 0
+        settled_losses: list[list[Loss]] = []
         for run in runs:
             try:
                 found, lost_there, s = run_passes(run)
@@ -159,6 +223,7 @@ def main(argv: list[str] | None = None) -> int:
             settled += [q.out_of_band_s for q in found if q.start_s >= SETTLED_S]
             settled_all_round += [q.out_of_band_all_round_s for q in found
                                   if q.start_s >= SETTLED_S]
+            settled_losses += [list(q.losses) for q in found if q.start_s >= SETTLED_S]
             print(f"  {run.parent.name}/{run.name}: in band {band:.1%} of the last 500 s, "
                   f"{lost_there:.1%} out of it at the end; "
                   + (" ".join(f"{q.start_s:.0f}-{q.end_s:.0f}: {q.out_of_band_s:.1f} s "
@@ -171,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"({min(settled):.1f}-{max(settled):.1f} s), all round "
                   f"{statistics.median(settled_all_round):.1f} s "
                   f"({min(settled_all_round):.1f}-{max(settled_all_round):.1f} s)")
+            _print_losses(settled_losses)
         print(f"  {there} of {len(runs)} runs are out of band at the end in their last 500 s; "
               f"{reach} reach {TARGET:.0%}, {reach_without} would with no time out of band there")
     return 0
