@@ -44,7 +44,8 @@ DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped 
 DISTANCE_ALL_ROUND = ("nearest wall point on the follow side from the laser, -180 to -30 degrees "
                       "following right, 30 to 180 following left (behind the laser's field "
                       "too), by the arena's geometry, clamped at 2 m")
-BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l4")
+BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l2", "oracle-l3",
+            "oracle-l4")
 
 
 class Controller(Protocol):
@@ -59,7 +60,8 @@ def controller_for(backend: str, *, seed: int) -> Controller:
     """The project's controller for ``backend`` (one of ``BACKENDS``): "float" or "golden" from
     ``model.controller``, "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into
     build/rtl/ on first use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.backends.board``),
-    "oracle", "oracle-snn" and "oracle-l4" the rule-based references of ``sim.backends.oracle``."""
+    "oracle", "oracle-snn", "oracle-l2", "oracle-l3" and "oracle-l4" the rule-based references of
+    ``sim.backends.oracle``."""
     if backend in ("float", "golden"):
         from model.controller import make_controller
         return make_controller(backend, seed=seed)

@@ -45,7 +45,7 @@ def test_boundaries_are_the_turn_regimes(near, far):
 
 
 def test_oracles_drive_a_short_run_without_collision():
-    for backend in ("oracle", "oracle-snn", "oracle-l4"):
+    for backend in ("oracle", "oracle-snn", "oracle-l2", "oracle-l3", "oracle-l4"):
         c = controller_for(backend, seed=0)
         assert isinstance(c, (SituationOracle, PerceivedOracle))
         r = run_experiment("exp1", c, duration_s=20, seed=0)
@@ -55,8 +55,21 @@ def test_oracles_drive_a_short_run_without_collision():
 
 
 def test_perceived_oracle_refuses_other_layers():
-    with pytest.raises(ValueError, match="layer.*2"):
-        PerceivedOracle(layer=2)
+    for layer in (0, 5):
+        with pytest.raises(ValueError, match=f"layer must be 1, 2, 3 or 4, not {layer}"):
+            PerceivedOracle(layer=layer)
+
+
+def test_the_layer_2_reference_takes_its_orientation_from_layer_1():
+    # right-wall following, the wall 1.0 m to the side, its closest sonar 10 (facing away: K):
+    # once grown, layer 2 names the front far and the side at the target (EG) and layer 1 the
+    # orientation K, so the reference drives KEG's wanted movement, forward with the turn right
+    o = PerceivedOracle(layer=2)
+    frame = SensorFrame(2.0, 2.0, 1.0, 10, Side.RIGHT)
+    for _ in range(1000):
+        move = o.run(frame, 10)
+    assert o.seen.of_layer(2, Side.RIGHT) == "EG" and o.seen.of_layer(1, Side.RIGHT) == "KEG"
+    assert move == F | R
 
 
 def test_unknown_backend_names_the_known_ones():

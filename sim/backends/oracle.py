@@ -10,6 +10,10 @@ movement the reward rules keep when it is learned from that situation), read fro
   layer-1 classes lie, `ReceptorParams.isi_at_zero_ms`; the paper's 0.9 / 1.1 m, Sec. III-A);
 * backend ``oracle-snn`` (`PerceivedOracle`): the situation the golden model perceives, its
   active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
+* backends ``oracle-l2`` and ``oracle-l3`` (`PerceivedOracle(layer=2 or 3)`): the situation
+  of the follow side's layer-3 winner, or the front and side of its layer-2 winner with the
+  orientation of layer 1 (the two inputs layer 3 fuses): where between layers 1 and 4 the lag
+  arises;
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
   layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
   stands for the situation of layer-3 neuron i; `sim.perceived.PerceivedSituations`).
@@ -34,7 +38,8 @@ from sim.wanted import (FRONT_FAR, FRONT_NEAR, SIDE_FAR, SIDE_NEAR, SIDE_TARGET,
 
 __all__ = ["REFERENCES", "SituationOracle", "PerceivedOracle", "make_oracle"]
 
-REFERENCES = ("oracle", "oracle-snn", "oracle-l4")   # the backends `make_oracle` makes
+REFERENCES = ("oracle", "oracle-snn", "oracle-l2", "oracle-l3", "oracle-l4")   # `make_oracle`'s
+_LAYER_OF = {"oracle-snn": 1, "oracle-l2": 2, "oracle-l3": 3, "oracle-l4": 4}
 
 
 class SituationOracle:
@@ -72,18 +77,19 @@ def _is_situation(name, side: Side) -> bool:
 
 
 class PerceivedOracle:
-    """Backends ``oracle-snn`` (layer 1) and ``oracle-l4`` (layer 4): `wanted_move` of the
-    situation the golden model's active neurons of that layer stand for, after each period's
-    ticks; forward while there is none (no active neuron, or one not yet grown).
+    """Backends ``oracle-snn`` (layer 1), ``oracle-l2``, ``oracle-l3`` and ``oracle-l4``:
+    `wanted_move` of the situation the golden model's active neurons of that layer stand for
+    (layer 2: its front and side, with layer 1's orientation), after each period's ticks; forward
+    while there is none (no active neuron, or one not yet grown).
 
-    Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1 or 4,
+    Parameters (keyword-only): ``seed`` and ``params`` of the golden model, ``layer`` 1-4,
     ``table``: situation ("IEH") -> the movement to take there instead of the wanted one
     (`Move.NONE`: the command before it goes on)."""
 
     def __init__(self, *, seed: int = 0, params: ControllerParams = DEFAULT, layer: int = 1,
                  table: dict[str, Move] | None = None):
-        if layer not in (1, 4):
-            raise ValueError(f"layer must be 1 or 4, not {layer!r}")
+        if layer not in _LAYER_OF.values():
+            raise ValueError(f"layer must be 1, 2, 3 or 4, not {layer!r}")
         self.table = dict(table or {})
         for name, move in self.table.items():
             if not any(_is_situation(name, side) for side in Side):
@@ -93,12 +99,15 @@ class PerceivedOracle:
         self.golden = make_controller("golden", seed=seed, params=params)
         self.seen = PerceivedSituations(self.golden)
         self.layer = layer
-        self.backend = "oracle-snn" if layer == 1 else "oracle-l4"
+        self.backend = next(name for name, n in _LAYER_OF.items() if n == layer)
         self.command = Move.FORWARD
 
     def run(self, frame: SensorFrame, n_ticks: int) -> Move:
         self.golden.run(frame, n_ticks)
         name = self.seen.of_layer(self.layer, frame.follow)
+        if self.layer == 2 and name is not None:
+            seen = self.seen.of_layer(1, frame.follow)
+            name = None if seen is None else seen[0] + name   # layer 1's orientation
         if name is None:
             self.command = Move.FORWARD
         elif name not in self.table:
@@ -115,6 +124,6 @@ def make_oracle(backend: str, *, seed: int = 0, params: ControllerParams = DEFAU
     """The reference named ``backend``: "oracle", "oracle-snn" or "oracle-l4"."""
     if backend == "oracle":
         return SituationOracle(params=params)
-    if backend in ("oracle-snn", "oracle-l4"):
-        return PerceivedOracle(seed=seed, params=params, layer=1 if backend == "oracle-snn" else 4)
+    if backend in _LAYER_OF:
+        return PerceivedOracle(seed=seed, params=params, layer=_LAYER_OF[backend])
     raise ValueError(f"unknown reference {backend!r}; known: {', '.join(REFERENCES)}")
