@@ -10,10 +10,10 @@ movement the reward rules keep when it is learned from that situation), read fro
   layer-1 classes lie, `ReceptorParams.isi_at_zero_ms`; the paper's 0.9 / 1.1 m, Sec. III-A);
 * backend ``oracle-snn`` (`PerceivedOracle`): the situation the golden model perceives, its
   active layer-1 neurons (front, follow side, orientation clusters), with the SNN's lag;
-* backends ``oracle-l2`` and ``oracle-l3`` (`PerceivedOracle(layer=2 or 3)`): the situation
-  of the follow side's layer-3 winner, or the front and side of its layer-2 winner with the
-  orientation of layer 1 (the two inputs layer 3 fuses): where between layers 1 and 4 the lag
-  arises;
+* backend ``oracle-l2`` (`PerceivedOracle(layer=2)`): the front and side of the follow side's
+  layer-2 winner with the orientation of layer 1 (the two inputs layer 3 fuses), and backend
+  ``oracle-l3`` (`PerceivedOracle(layer=3)`): the situation of its layer-3 winner; with the
+  others they show where between layers 1 and 4 the perception's lag arises;
 * backend ``oracle-l4`` (`PerceivedOracle(layer=4)`): the situation of the follow side's
   layer-4 winner, the neuron whose learned movement the controller would take (layer-4 neuron i
   stands for the situation of layer-3 neuron i; `sim.perceived.PerceivedSituations`).
@@ -121,7 +121,7 @@ class PerceivedOracle:
 
 
 def make_oracle(backend: str, *, seed: int = 0, params: ControllerParams = DEFAULT):
-    """The reference named ``backend``: "oracle", "oracle-snn" or "oracle-l4"."""
+    """The reference named ``backend``, one of `REFERENCES`."""
     if backend == "oracle":
         return SituationOracle(params=params)
     if backend in _LAYER_OF:

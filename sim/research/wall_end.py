@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sim import cli
 from model.frame import D_MAX_M, Move
+from sim import cli
 from sim.metrics import LAST_WINDOW_S, in_band
 from sim.research.report import TARGET
 from sim.world.arena import load_arena
