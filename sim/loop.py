@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from model.controller import Controller as ModelController
 from model.frame import Move, SensorFrame, Side
+from sim.backends.oracle import REFERENCES, make_oracle
 from sim.metrics import (BAND_M, LAST_WINDOW_S, in_band_fraction, longest_stay, move_fractions,
                          out_of_band_fractions, path_length, region_visit)
 from sim.probe import learning_probe
@@ -44,8 +45,7 @@ DISTANCE_TO_WALL = "laser region minimum on the follow side, as sensed, clamped 
 DISTANCE_ALL_ROUND = ("nearest wall point on the follow side from the laser, -180 to -30 degrees "
                       "following right, 30 to 180 following left (behind the laser's field "
                       "too), by the arena's geometry, clamped at 2 m")
-BACKENDS = ("float", "golden", "rtl", "board", "oracle", "oracle-snn", "oracle-l2", "oracle-l3",
-            "oracle-l4")
+BACKENDS = ("float", "golden", "rtl", "board") + REFERENCES
 
 
 class Controller(Protocol):
@@ -60,8 +60,7 @@ def controller_for(backend: str, *, seed: int) -> Controller:
     """The project's controller for ``backend`` (one of ``BACKENDS``): "float" or "golden" from
     ``model.controller``, "rtl" the Verilated controller RTL (``hdl.verilated.rtl``, built into
     build/rtl/ on first use), "board" an FPGA board on $SNN_BOARD_PORT (``sim.backends.board``),
-    "oracle", "oracle-snn", "oracle-l2", "oracle-l3" and "oracle-l4" the rule-based references of
-    ``sim.backends.oracle``."""
+    and the rule-based references of ``sim.backends.oracle`` (`REFERENCES`)."""
     if backend in ("float", "golden"):
         from model.controller import make_controller
         return make_controller(backend, seed=seed)
@@ -72,7 +71,6 @@ def controller_for(backend: str, *, seed: int) -> Controller:
     if backend == "board":
         from sim.backends.board import BoardController
         return BoardController.from_env()
-    from sim.backends.oracle import REFERENCES, make_oracle
     if backend in REFERENCES:
         return make_oracle(backend, seed=seed)
     raise ValueError(f"unknown controller backend {backend!r}; known: {', '.join(BACKENDS)}")
