@@ -8,8 +8,9 @@ from model import topology as T
 from model.controller import make_controller
 from model.frame import Side
 from model.params import DEFAULT
-from sim.research.step_response import (GROW, RAMPS, SIDE_M, STEPS, _frame, _settled, main,
-                                        ramp_crossings, steady_spikes, step_responses)
+from sim.research.step_response import (GROW, RAMP_RATES_M_S, RAMPS, SIDE_M, STEPS, _frame,
+                                        _settled, main, ramp_crossings, steady_spikes,
+                                        step_responses)
 
 
 def test_settled_is_the_first_tick_of_the_final_agreeing_run():
@@ -60,15 +61,45 @@ def test_a_ramp_names_the_far_class_no_sooner_than_its_full_rate_boundary():
     # model.md's calibration: the target neurons fire on every receptor spike at 178-182 ms, so
     # the far class is named no sooner than the distance (15) gives 182 ms; the near class, with
     # the 256-ms activity trace, up to 6 cm before 178 ms' distance on the way in (0.953 m at
-    # 2 cm/s); each ramp ends inside the next class, where it must be named
+    # 2 cm/s); each ramp ends inside the next class, where every layer must have settled on it
     r = DEFAULT.receptors
     at = lambda isi_ms: (isi_ms - r.isi_at_zero_ms) / r.isi_per_m   # noqa: E731
-    far, back_from_far, near, back_from_near = ramp_crossings(0.02, grow_s=4.0, hold_s=4.0)
+    crossings = ramp_crossings(0.02, grow_s=4.0, hold_s=4.0)
     assert [w for _, _, w in RAMPS] == ["far", "target", "near", "target"]
+    far, back_from_far, near, back_from_near = (c.first_m[0] for c in crossings)
     assert at(182) <= far <= 1.45 and 1.0 <= back_from_far <= at(183)
     assert 0.6 <= near <= at(178) + 0.06 and at(177) <= back_from_near <= 1.0
+    for (start, end, _), c in zip(RAMPS, crossings):
+        for first, settled in zip(c.first_m, c.settled_m):
+            # a layer settles no sooner than it first names the class, and before the ramp's end
+            assert first is not None and settled is not None
+            lo, hi = sorted((start, end))
+            assert lo <= first <= hi and lo <= settled <= hi
+            assert (settled - first) * (end - start) >= 0
     with pytest.raises(ValueError, match="rate_m_s must be positive, not 0"):
         ramp_crossings(0)
+
+
+def test_a_ramp_settles_where_a_second_run_recorded_by_the_kernel_agrees():
+    # layer 1's settled distance on the first ramp, checked on a second golden model run the
+    # same way: the step after the last on which the follow side's side cluster does not hold
+    # the far neuron
+    rate, grow_s, hold_s = 0.02, 4.0, 4.0
+    settled = ramp_crossings(rate, grow_s=grow_s, hold_s=hold_s)[0].settled_m[0]
+    golden = make_controller("golden", seed=0)
+    for side_class in GROW:
+        golden.run(_frame(SIDE_M[side_class], Side.RIGHT), int(grow_s * 1000))
+    start, end, _ = RAMPS[0]
+    golden.run(_frame(start, Side.RIGHT), int(hold_s * 1000))
+    far = T.SIDE_NEURONS[int(Side.RIGHT)][2]
+    distances = np.linspace(start, end, round(abs(end - start) / rate * 100))
+    active = []
+    for d in distances:
+        golden.run(_frame(float(d), Side.RIGHT), 10)
+        active.append(int(golden.state.active[T.C_RIGHT]) == far)
+    assert active[-1]
+    last_other = int(np.flatnonzero(~np.array(active))[-1])
+    assert settled == round(float(distances[last_other + 1]), 3)
 
 
 def test_hold_and_grow_are_validated():
@@ -82,5 +113,6 @@ def test_cli_prints_one_row_per_step(capsys):
     assert main(["--hold", "1.5", "--follow", "left"]) == 0
     out = capsys.readouterr().out
     assert out.count(" -> ") == len(STEPS) - 1 and "old / new neuron" in out
-    assert out.count(" cm/s ") == 3 and "first names the next class" in out
+    assert out.count(" cm/s ") == len(RAMP_RATES_M_S) * len(RAMPS)
+    assert "first names the next class" in out
     assert main(["--hold", "0"]) == 2

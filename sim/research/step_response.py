@@ -10,8 +10,9 @@ hold; at layer 1 also how often the old and the new class's neurons fire during 
 facilitating synapse remembers the old ISI, Sec. III-A, and a neuron just outside its range fires
 on every other receptor spike). A second table counts the layer-1 side neurons' spikes at
 constant distances (``steady_spikes``). A third (``ramp_crossings``) moves the side distance at
-a constant rate, as a robot drifting from the wall moves it, and gives the distance at which the
-active side neuron first names the next class: the class boundaries as the loop meets them.
+a constant rate, as a robot drifting from the wall moves it, and gives the distances at which each
+layer first names the next class and from which it keeps naming it: the class boundaries as the
+loop meets them.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from model.frame import SensorFrame, Side
 from model.params import DEFAULT, ControllerParams
 from sim.perceived import PerceivedSituations
 
-__all__ = ["Step", "step_responses", "steady_spikes", "ramp_crossings", "main"]
+__all__ = ["Step", "Crossing", "step_responses", "steady_spikes", "ramp_crossings", "main"]
 
 # CHOICE: one distance per side class of layer 1 (near < 0.95 m <= target <= 1.15 m < far), away
 # from the class boundaries; the front at the 2-m clamp (E); the sonar beside the follow side
@@ -128,31 +129,45 @@ RAMPS = ((1.0, 1.45, "far"), (1.45, 1.0, "target"), (1.0, 0.6, "near"), (0.6, 1.
 RAMP_RATES_M_S = (0.005, 0.01, 0.02)
 
 
+@dataclass(frozen=True)
+class Crossing:
+    """One ramp of `RAMPS`: for layers 1-4 of the follow side, the distance (m) at which the
+    layer first names the ramp's class, and the distance from which it names it to the ramp's
+    end (None: not before the end)."""
+    first_m: tuple[float | None, ...]
+    settled_m: tuple[float | None, ...]
+
+
 def ramp_crossings(rate_m_s: float, *, follow: Side = Side.RIGHT, grow_s: float = 15.0,
                    hold_s: float = 8.0, seed: int = 0,
-                   params: ControllerParams = DEFAULT) -> list[float | None]:
+                   params: ControllerParams = DEFAULT) -> list[Crossing]:
     """For each ramp of `RAMPS` in turn (one golden model, grown on ``GROW``): its start held
-    ``hold_s``, then the side distance moved to its end at ``rate_m_s`` in 10-ms steps; the
-    distance (m) at which the follow side's active layer-1 neuron first names the ramp's class
-    (None: not before the end)."""
+    ``hold_s``, then the side distance moved to its end at ``rate_m_s`` in 10-ms steps; where
+    each layer's active neuron of the follow side names the ramp's class (`Crossing`)."""
     follow = Side.parse(follow)
     if isinstance(rate_m_s, bool) or not isinstance(rate_m_s, (int, float)) or not rate_m_s > 0:
         raise ValueError(f"rate_m_s must be positive, not {rate_m_s!r}")
     golden = make_controller("golden", seed=seed, params=params)
+    seen = PerceivedSituations(golden)
     for side_class in GROW:
         golden.run(_frame(SIDE_M[side_class], follow), int(grow_s * 1000))
-    cluster = (T.C_LEFT, T.C_RIGHT)[int(follow)]
-    neurons = list(T.SIDE_NEURONS[int(follow)])
+    letters = T.SIDE_LETTERS[int(follow)]
     crossings = []
     for start, end, want in RAMPS:
         golden.run(_frame(start, follow), int(hold_s * 1000))
-        found = None
-        for d in np.linspace(start, end, max(2, round(abs(end - start) / rate_m_s * 100))):
+        letter = letters[tuple(SIDE_M).index(want)]
+        distances = np.linspace(start, end, max(2, round(abs(end - start) / rate_m_s * 100)))
+        named = np.zeros((4, distances.size), bool)
+        for i, d in enumerate(distances):
             golden.run(_frame(float(d), follow), 10)
-            active = int(golden.state.active[cluster])
-            if found is None and active in neurons and tuple(SIDE_M)[neurons.index(active)] == want:
-                found = round(float(d), 3)
-        crossings.append(found)
+            for layer in range(1, 5):
+                situation = seen.of_layer(layer, follow)
+                named[layer - 1, i] = situation is not None and situation[-1] == letter
+        at = lambda i: round(float(distances[i]), 3)  # noqa: E731
+        first = tuple(at(np.argmax(row)) if row.any() else None for row in named)
+        settled = tuple(None if (i := _settled(row.tolist(), True)) is None else at(i)
+                        for row in named)
+        crossings.append(Crossing(first, settled))
     return crossings
 
 
@@ -180,12 +195,16 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'distance':>8s} {'near':>6s} {'target':>6s} {'far':>6s}")
     for d, counts in steady_spikes(follow=Side.parse(args.follow), seed=args.seed).items():
         print(f"{d:>6.2f} m " + " ".join(f"{n:>6d}" for n in counts))
-    print("\nside distance (m) at which the active layer-1 side neuron first names the next class,"
-          " the distance moving at a constant rate")
-    print(f"{'rate':>9s} " + " ".join(f"{f'{a:g}->{b:g} m {w}':>18s}" for a, b, w in RAMPS))
+    print("\nside distance (m) at which each layer's active side neuron first names the next class,"
+          " and from which it names it to the ramp's end, the distance moving at a constant rate")
+    print(f"{'rate':>9s} {'ramp':>18s} " + " ".join(f"{f'L{k} first/settled':>17s}" for k in
+                                                    range(1, 5)))
     for rate in RAMP_RATES_M_S:
         found = ramp_crossings(rate, follow=Side.parse(args.follow), seed=args.seed)
-        print(f"{rate * 100:>4g} cm/s " + " ".join(f"{fmt(d):>18s}" for d in found))
+        for (a, b, w), c in zip(RAMPS, found):
+            print(f"{rate * 100:>4g} cm/s {f'{a:g}->{b:g} m {w}':>18s} "
+                  + " ".join(f"{f'{fmt(f)} / {fmt(t)}':>17s}"
+                             for f, t in zip(c.first_m, c.settled_m)))
     return 0
 
 
